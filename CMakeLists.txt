@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(excavator_adrc LANGUAGES CXX VERSION 0.1.0)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# The plant simulator and plotting are bench-only; an ECU build turns them off.
+option(EXC_BUILD_PLANT "Build the MuJoCo plant simulator and the bench tools" ON)
+option(EXC_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(EXC_WERROR "Treat warnings as errors" ON)
+
+set(EXC_WARNINGS -Wall -Wextra -pedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(EXC_WERROR)
+  list(APPEND EXC_WARNINGS -Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+if(EXC_BUILD_PLANT)
+  find_package(mujoco REQUIRED)
+endif()
+if(EXC_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+endif()
+
+# The machine's one parameter file; tests and tools find it through this define.
+set(EXC_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+function(exc_target_defaults target)
+  target_compile_options(${target} PRIVATE ${EXC_WARNINGS})
+  target_compile_definitions(${target} PRIVATE EXC_SOURCE_DIR="${EXC_SOURCE_DIR}")
+endfunction()
+
+add_subdirectory(machine_params)
+add_subdirectory(firmware)
+add_subdirectory(hal)
+if(EXC_BUILD_PLANT)
+  add_subdirectory(plant_sim)
+  add_subdirectory(tools)
+endif()
+if(EXC_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

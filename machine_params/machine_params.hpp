@@ -1,0 +1,95 @@
+#pragma once
+// The machine's parameters in SI units, as read from config/machine.toml.
+// Plain data: the firmware and the plant both take what they need from here.
+#include <array>
+#include <cmath>
+#include <numbers>
+
+namespace exc {
+
+inline constexpr int kJoints = 3;  // boom, arm, bucket
+inline constexpr std::array<const char*, kJoints> kJointNames{"boom", "arm", "bucket"};
+
+struct LinkParams {
+  double mass = 0;                       // kg
+  double izz = 0;                        // kg m^2, about the centre of mass
+  std::array<double, 3> com{};           // m, in the link frame
+  double length = 0;                     // m, pivot to next pivot (bucket: to the tip)
+};
+
+struct CylinderParams {
+  double bore = 0, rod = 0;              // m, diameters
+  double a = 0, angle_a = 0;             // m, rad: attachment on the proximal link
+  double b = 0, angle_b = 0;             // m, rad: attachment on the distal link
+  double retracted_length = 0;           // m, pin to pin
+  double stroke = 0;                     // m
+  double dead_volume_cap = 0, dead_volume_rod = 0;  // m^3
+  double coulomb_friction = 0;           // N
+  double viscous_friction = 0;           // N s/m
+  double stribeck_extra = 0;             // N, breakaway minus Coulomb
+  double stribeck_velocity = 0;          // m/s
+  double coulomb_smoothing = 0;          // m/s
+
+  double area_cap() const { return std::numbers::pi / 4.0 * bore * bore; }
+  double area_rod() const { return std::numbers::pi / 4.0 * (bore * bore - rod * rod); }
+  // Angle between the two attachment rays is q + offset (law of cosines).
+  double offset() const { return angle_b - angle_a; }
+  double extended_length() const { return retracted_length + stroke; }
+};
+
+struct ValveParams {
+  double rated_flow = 0;                 // m^3/s at full spool and the rated drop, per land
+  double rated_pressure_drop = 0;        // Pa
+  double spool_time_constant = 0;        // s
+  double laminar_transition = 0;         // Pa
+  double leakage = 0;                    // m^3/(s Pa), cross-port
+  // Orifice coefficient per unit (normalised) spool: Q = kv x sqrt(dp).
+  double kv() const { return rated_flow / std::sqrt(rated_pressure_drop); }
+};
+
+struct SupplyParams {
+  double pump_flow = 0;                  // m^3/s
+  double relief_pressure = 0;            // Pa, main relief cracking pressure (= nominal supply)
+  double relief_override = 0;            // Pa at full pump flow
+  double line_volume = 0;                // m^3
+  double tank_pressure = 0;              // Pa
+  double port_relief_pressure = 0;       // Pa
+  double port_relief_override = 0;       // Pa at rated valve flow
+  double bulk_modulus = 0;               // Pa
+  double cavitation_pressure = 0;        // Pa
+};
+
+struct SensorParams {
+  int encoder_bits = 0;
+  double encoder_noise_counts = 0;       // one sigma, before quantisation
+  double pressure_range = 0;             // Pa, full scale (0 .. range)
+  int pressure_bits = 0;
+  double pressure_noise = 0;             // Pa, one sigma
+
+  double encoder_resolution() const { return 2.0 * std::numbers::pi / std::ldexp(1.0, encoder_bits); }
+  double pressure_resolution() const { return pressure_range / (std::ldexp(1.0, pressure_bits) - 1.0); }
+};
+
+struct LimitParams {
+  double joint_margin = 0;               // rad
+  std::array<double, kJoints> joint_speed_limit{};  // rad/s
+  std::array<double, 2> tip_box_x{}, tip_box_y{};   // m
+};
+
+// How the simulated machine deviates from the datasheet. Only plant_sim/ may read this.
+struct PlantTruth {
+  double bulk_modulus_factor = 1, valve_flow_factor = 1, dead_volume_factor = 1, friction_factor = 1;
+};
+
+struct MachineParams {
+  double gravity = 0;                    // m/s^2
+  std::array<LinkParams, kJoints> links{};
+  std::array<CylinderParams, kJoints> cylinders{};
+  ValveParams valve;
+  SupplyParams supply;
+  SensorParams sensors;
+  LimitParams limits;
+  PlantTruth plant_truth;
+};
+
+}  // namespace exc

@@ -1,0 +1,170 @@
+#include "machine_params_toml.hpp"
+
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "toml_reader.hpp"
+
+namespace exc {
+
+namespace {
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kMm = 1e-3;
+constexpr double kLmin = 1e-3 / 60.0;
+constexpr double kBar = 1e5;
+constexpr double kMPa = 1e6;
+
+std::string join(const std::string& source, const std::vector<std::string>& problems) {
+  std::string s = source + ": " + std::to_string(problems.size()) + " problem(s) in the machine parameters";
+  for (const auto& p : problems) s += "\n  " + p;
+  return s;
+}
+
+void read_link(TomlReader r, LinkParams& l) {
+  l.mass = r.number("mass_kg", 1e-3, 1e4);
+  l.izz = r.number("izz_kg_mm2", 1.0, 1e12, kMm * kMm);
+  l.com = r.numbers<3>("com_mm", -1e4, 1e4, kMm);
+  l.length = r.number("length_mm", 1.0, 1e4, kMm);
+  r.finish();
+}
+
+void read_cylinder(TomlReader r, CylinderParams& c, std::vector<std::string>& problems) {
+  c.bore = r.number("bore_mm", 5.0, 500.0, kMm);
+  c.rod = r.number("rod_mm", 1.0, 400.0, kMm);
+  c.a = r.number("a_m", 0.01, 5.0);
+  c.angle_a = r.number("angle_a_deg", -360.0, 360.0, kDeg);
+  c.b = r.number("b_m", 0.01, 5.0);
+  c.angle_b = r.number("angle_b_deg", -360.0, 360.0, kDeg);
+  c.retracted_length = r.number("retracted_length_m", 0.01, 10.0);
+  c.stroke = r.number("stroke_m", 0.005, 10.0);
+  c.dead_volume_cap = r.number("dead_volume_cap_m3", 1e-7, 1e-1);
+  c.dead_volume_rod = r.number("dead_volume_rod_m3", 1e-7, 1e-1);
+  c.coulomb_friction = r.number("coulomb_friction_N", 0.0, 1e5);
+  c.viscous_friction = r.number("viscous_friction_N_s_m", 0.0, 1e6);
+  c.stribeck_extra = r.number("stribeck_extra_N", 0.0, 1e5);
+  c.stribeck_velocity = r.number("stribeck_velocity_m_s", 1e-5, 1.0);
+  c.coulomb_smoothing = r.number("coulomb_smoothing_m_s", 1e-6, 0.1);
+  r.finish();
+  // Cross-key consistency: only checked when the keys themselves were valid.
+  if (c.rod > 0 && c.bore > 0 && c.rod >= c.bore)
+    problems.push_back(r.path() + ".rod_mm must be smaller than bore_mm");
+  if (c.a > 0 && c.b > 0 && c.retracted_length > 0 && c.stroke > 0) {
+    const double lo = std::abs(c.a - c.b), hi = c.a + c.b;
+    if (c.retracted_length <= lo || c.extended_length() >= hi)
+      problems.push_back(r.path() + ".retracted_length_m/stroke_m: pin-to-pin length " +
+                         std::to_string(c.retracted_length) + ".." + std::to_string(c.extended_length()) +
+                         " m is not strictly inside the triangle's |a-b|..a+b = " + std::to_string(lo) + ".." +
+                         std::to_string(hi) + " m");
+  }
+}
+}  // namespace
+
+ConfigError::ConfigError(std::string source, std::vector<std::string> problems)
+    : std::runtime_error(join(source, problems)), problems_(std::move(problems)) {}
+
+MachineParams parse_machine_params(std::string_view toml_text, std::string_view source_name) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source_name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << "TOML syntax error at line " << e.source().begin.line << ", column " << e.source().begin.column << ": "
+      << e.description();
+    throw ConfigError(std::string(source_name), {s.str()});
+  }
+  std::vector<std::string> problems;
+  TomlReader top(&root, "", &problems);
+  MachineParams p;
+
+  {
+    auto env = top.table("environment");
+    p.gravity = env.number("gravity_m_s2", 0.0, 20.0);
+    env.finish();
+  }
+  {
+    auto links = top.table("links");
+    for (int i = 0; i < kJoints; ++i) read_link(links.table(kJointNames[i]), p.links[i]);
+    links.finish();
+  }
+  {
+    auto cyl = top.table("cylinders");
+    for (int i = 0; i < kJoints; ++i) read_cylinder(cyl.table(kJointNames[i]), p.cylinders[i], problems);
+    cyl.finish();
+  }
+  {
+    auto v = top.table("valve");
+    p.valve.rated_flow = v.number("rated_flow_l_min", 0.1, 1000.0, kLmin);
+    p.valve.rated_pressure_drop = v.number("rated_pressure_drop_bar", 1.0, 100.0, kBar);
+    p.valve.spool_time_constant = v.number("spool_time_constant_ms", 0.1, 200.0, 1e-3);
+    p.valve.laminar_transition = v.number("laminar_transition_bar", 0.01, 20.0, kBar);
+    p.valve.leakage = v.number("leakage_m3_s_Pa", 0.0, 1e-9);
+    v.finish();
+  }
+  {
+    auto s = top.table("supply");
+    p.supply.pump_flow = s.number("pump_flow_l_min", 1.0, 1000.0, kLmin);
+    p.supply.relief_pressure = s.number("relief_pressure_MPa", 1.0, 45.0, kMPa);
+    p.supply.relief_override = s.number("relief_override_MPa", 0.01, 10.0, kMPa);
+    p.supply.line_volume = s.number("line_volume_m3", 1e-5, 1.0);
+    p.supply.tank_pressure = s.number("tank_pressure_MPa", 0.0, 2.0, kMPa);
+    p.supply.port_relief_pressure = s.number("port_relief_pressure_MPa", 1.0, 50.0, kMPa);
+    p.supply.port_relief_override = s.number("port_relief_override_MPa", 0.01, 10.0, kMPa);
+    p.supply.bulk_modulus = s.number("bulk_modulus_MPa", 50.0, 3000.0, kMPa);
+    p.supply.cavitation_pressure = s.number("cavitation_pressure_kPa", 0.0, 100.0, 1e3);
+    s.finish();
+    if (p.supply.port_relief_pressure > 0 && p.supply.relief_pressure > 0 &&
+        p.supply.port_relief_pressure <= p.supply.relief_pressure)
+      problems.push_back("supply.port_relief_pressure_MPa must exceed supply.relief_pressure_MPa");
+    if (p.supply.tank_pressure >= p.supply.relief_pressure && p.supply.relief_pressure > 0)
+      problems.push_back("supply.tank_pressure_MPa must be below supply.relief_pressure_MPa");
+  }
+  {
+    auto s = top.table("sensors");
+    p.sensors.encoder_bits = static_cast<int>(s.integer("encoder_bits", 8, 24));
+    p.sensors.encoder_noise_counts = s.number("encoder_noise_counts", 0.0, 100.0);
+    p.sensors.pressure_range = s.number("pressure_range_MPa", 1.0, 100.0, kMPa);
+    p.sensors.pressure_bits = static_cast<int>(s.integer("pressure_bits", 8, 16));
+    p.sensors.pressure_noise = s.number("pressure_noise_MPa", 0.0, 5.0, kMPa);
+    s.finish();
+  }
+  {
+    auto l = top.table("limits");
+    p.limits.joint_margin = l.number("joint_margin_deg", 0.0, 30.0, kDeg);
+    p.limits.joint_speed_limit = l.numbers<3>("joint_speed_limit_deg_s", 1.0, 1000.0, kDeg);
+    p.limits.tip_box_x = l.numbers<2>("tip_box_x_m", -10.0, 10.0);
+    p.limits.tip_box_y = l.numbers<2>("tip_box_y_m", -10.0, 10.0);
+    l.finish();
+    if (p.limits.tip_box_x[0] >= p.limits.tip_box_x[1]) problems.push_back("limits.tip_box_x_m: min must be < max");
+    if (p.limits.tip_box_y[0] >= p.limits.tip_box_y[1]) problems.push_back("limits.tip_box_y_m: min must be < max");
+  }
+  {
+    auto t = top.table("plant_truth");
+    p.plant_truth.bulk_modulus_factor = t.number("bulk_modulus_factor", 0.1, 10.0);
+    p.plant_truth.valve_flow_factor = t.number("valve_flow_factor", 0.1, 10.0);
+    p.plant_truth.dead_volume_factor = t.number("dead_volume_factor", 0.1, 10.0);
+    p.plant_truth.friction_factor = t.number("friction_factor", 0.0, 10.0);
+    t.finish();
+  }
+  top.finish();
+  if (!problems.empty()) throw ConfigError(std::string(source_name), std::move(problems));
+  return p;
+}
+
+MachineParams load_machine_params(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw ConfigError(path, {"cannot open the file"});
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_machine_params(ss.str(), path);
+}
+
+std::string default_machine_params_path() {
+#ifdef EXC_SOURCE_DIR
+  return std::string(EXC_SOURCE_DIR) + "/config/machine.toml";
+#else
+  return "config/machine.toml";
+#endif
+}
+
+}  // namespace exc

@@ -1,0 +1,179 @@
+#include "toml_reader.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace exc {
+
+namespace {
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+const char* type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    default: return "a date/time";
+  }
+}
+std::optional<double> as_number(const toml::node& n) {
+  if (auto d = n.as_floating_point()) return d->get();
+  if (auto i = n.as_integer()) return static_cast<double>(i->get());
+  return std::nullopt;
+}
+}  // namespace
+
+TomlReader::TomlReader(const toml::table* table, std::string path, std::vector<std::string>* problems)
+    : table_(table), path_(std::move(path)), problems_(problems) {}
+
+std::string TomlReader::full(std::string_view key) const {
+  return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+}
+
+bool TomlReader::has(std::string_view key) const { return table_ && table_->contains(key); }
+
+const toml::node* TomlReader::get(std::string_view key) {
+  seen_.emplace(key);
+  if (!table_) return nullptr;  // the parent's absence was already reported
+  const toml::node* n = table_->get(key);
+  if (!n) problems_->push_back(full(key) + ": missing");
+  return n;
+}
+
+double TomlReader::number(std::string_view key, double min, double max, double to_si) {
+  const toml::node* n = get(key);
+  if (!n) return 0.0;
+  auto v = as_number(*n);
+  if (!v) {
+    problems_->push_back(full(key) + ": expected a number, got " + type_name(*n));
+    return 0.0;
+  }
+  if (!std::isfinite(*v) || *v < min || *v > max) {
+    problems_->push_back(full(key) + " = " + fmt(*v) + " is out of range [" + fmt(min) + ", " + fmt(max) + "]");
+    return 0.0;
+  }
+  return *v * to_si;
+}
+
+double TomlReader::number_or(std::string_view key, double fallback, double min, double max, double to_si) {
+  if (!has(key)) {
+    seen_.emplace(key);
+    return fallback * to_si;
+  }
+  return number(key, min, max, to_si);
+}
+
+long long TomlReader::integer(std::string_view key, long long min, long long max) {
+  const toml::node* n = get(key);
+  if (!n) return 0;
+  auto i = n->as_integer();
+  if (!i) {
+    problems_->push_back(full(key) + ": expected an integer, got " + type_name(*n));
+    return 0;
+  }
+  if (i->get() < min || i->get() > max) {
+    problems_->push_back(full(key) + " = " + std::to_string(i->get()) + " is out of range [" + std::to_string(min) +
+                         ", " + std::to_string(max) + "]");
+    return 0;
+  }
+  return i->get();
+}
+
+std::string TomlReader::string(std::string_view key, const std::vector<std::string>& allowed) {
+  const toml::node* n = get(key);
+  if (!n) return {};
+  auto s = n->as_string();
+  if (!s) {
+    problems_->push_back(full(key) + ": expected a string, got " + type_name(*n));
+    return {};
+  }
+  if (!allowed.empty()) {
+    bool ok = false;
+    std::string list;
+    for (const auto& a : allowed) {
+      ok = ok || a == s->get();
+      list += (list.empty() ? "" : ", ") + a;
+    }
+    if (!ok) {
+      problems_->push_back(full(key) + " = \"" + s->get() + "\" is not one of: " + list);
+      return {};
+    }
+  }
+  return s->get();
+}
+
+std::string TomlReader::string_or(std::string_view key, const std::string& fallback,
+                                  const std::vector<std::string>& allowed) {
+  if (!has(key)) {
+    seen_.emplace(key);
+    return fallback;
+  }
+  return string(key, allowed);
+}
+
+std::vector<double> TomlReader::numbers_dynamic(std::string_view key, std::size_t n, double min, double max,
+                                                double to_si) {
+  std::vector<double> out(n, 0.0);
+  const toml::node* node = get(key);
+  if (!node) return out;
+  auto arr = node->as_array();
+  if (!arr || arr->size() != n) {
+    problems_->push_back(full(key) + ": expected an array of " + std::to_string(n) + " numbers");
+    return out;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    auto v = as_number(*arr->get(i));
+    std::string name = full(key) + "[" + std::to_string(i) + "]";
+    if (!v) {
+      problems_->push_back(name + ": expected a number, got " + type_name(*arr->get(i)));
+    } else if (!std::isfinite(*v) || *v < min || *v > max) {
+      problems_->push_back(name + " = " + fmt(*v) + " is out of range [" + fmt(min) + ", " + fmt(max) + "]");
+    } else {
+      out[i] = *v * to_si;
+    }
+  }
+  return out;
+}
+
+TomlReader TomlReader::table(std::string_view key) {
+  const toml::node* n = get(key);
+  const toml::table* t = n ? n->as_table() : nullptr;
+  if (n && !t) problems_->push_back(full(key) + ": expected a table, got " + type_name(*n));
+  return TomlReader(t, full(key), problems_);
+}
+
+std::vector<TomlReader> TomlReader::array_of_tables(std::string_view key) {
+  std::vector<TomlReader> out;
+  seen_.emplace(key);
+  if (!table_ || !table_->contains(key)) return out;
+  auto arr = table_->get(key)->as_array();
+  if (!arr) {
+    problems_->push_back(full(key) + ": expected an array of tables");
+    return out;
+  }
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    auto t = arr->get(i)->as_table();
+    std::string name = full(key) + "[" + std::to_string(i) + "]";
+    if (!t) {
+      problems_->push_back(name + ": expected a table");
+      continue;
+    }
+    out.emplace_back(t, name, problems_);
+  }
+  return out;
+}
+
+void TomlReader::finish() {
+  if (!table_) return;
+  for (const auto& [k, v] : *table_) {
+    if (!seen_.contains(k.str())) problems_->push_back(full(k.str()) + ": unknown key");
+  }
+}
+
+}  // namespace exc

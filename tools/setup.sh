@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Installs the project's build and run dependencies from Debian's archive, only when missing.
+# Idempotent: a second run does nothing but check. Both README commands call it.
+set -euo pipefail
+
+packages=(
+  cmake g++ make pkg-config
+  libeigen3-dev          # Eigen 3.4 (firmware and model)
+  libmujoco-dev          # plant multibody dynamics
+  libqhull-dev           # named by Debian's MuJoCo CMake config (libqhull_r include dir)
+  libtomlplusplus-dev    # machine parameter file
+  libcli11-dev           # command lines
+  libgtest-dev libgmock-dev googletest
+  libbenchmark-dev
+  python3 python3-matplotlib python3-numpy   # report figures
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]} == 0)); then
+  echo "setup: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "setup: installing ${missing[*]}"
+if [[ $(id -u) -ne 0 ]]; then
+  SUDO=sudo
+else
+  SUDO=
+fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"
