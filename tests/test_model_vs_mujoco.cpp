@@ -57,8 +57,7 @@ TEST_F(VsMujoco, MassMatrixAndBiasForcesAgreeOn200RandomStates) {
     worst_m = std::max(worst_m, rel_err(M, Mmj));
     worst_b = std::max(worst_b, rel_err(vg, bias));
   }
-  RecordProperty("worst_relative_error_M", std::to_string(worst_m));
-  RecordProperty("worst_relative_error_VG", std::to_string(worst_b));
+  std::printf("worst relative error over 200 states: M %.2e, V + G %.2e\n", worst_m, worst_b);
   EXPECT_LE(worst_m, 1e-9);
   EXPECT_LE(worst_b, 1e-9);
 }
