@@ -5,6 +5,7 @@
 #include <random>
 
 #include "excavator_model.hpp"
+#include "random_states.hpp"
 #include "machine_params_toml.hpp"
 
 namespace {
@@ -17,17 +18,8 @@ class ModelTest : public ::testing::Test {
   exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
   exc::ExcavatorModel model{p};
   std::mt19937_64 rng{42};
-  Vec3 random_q() {
-    const Vec3 lo = model.joint_lower_limits(), hi = model.joint_upper_limits();
-    Vec3 q;
-    for (int i = 0; i < 3; ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
-    return q;
-  }
-  Vec3 random_qd() {
-    Vec3 v;
-    for (int i = 0; i < 3; ++i) v[i] = std::uniform_real_distribution<double>(-1.5, 1.5)(rng);
-    return v;
-  }
+  Vec3 random_q() { return exc::test::random_q(model, rng); }
+  Vec3 random_qd() { return exc::test::random_qd(rng, 1.5); }
 };
 
 TEST_F(ModelTest, ForwardKinematicsAtZeroIsTheStretchedArm) {

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "excavator_model.hpp"
+#include "random_states.hpp"
 #include "machine_params_toml.hpp"
 #include "mjcf_builder.hpp"
 #include "plant.hpp"
@@ -26,17 +27,8 @@ class VsMujoco : public ::testing::Test {
   void set_state(const Vec3& q, const Vec3& qd) {
     plant.set_joint_state({q[0], q[1], q[2]}, {qd[0], qd[1], qd[2]});  // runs mj_forward
   }
-  Vec3 random_q() {
-    const Vec3 lo = model.joint_lower_limits(), hi = model.joint_upper_limits();
-    Vec3 q;
-    for (int i = 0; i < 3; ++i) q[i] = std::uniform_real_distribution<double>(lo[i], hi[i])(rng);
-    return q;
-  }
-  Vec3 random_qd() {
-    Vec3 v;
-    for (int i = 0; i < 3; ++i) v[i] = std::uniform_real_distribution<double>(-2.0, 2.0)(rng);
-    return v;
-  }
+  Vec3 random_q() { return exc::test::random_q(model, rng); }
+  Vec3 random_qd() { return exc::test::random_qd(rng, 2.0); }
 };
 
 double rel_err(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return (a - b).norm() / b.norm(); }

@@ -34,6 +34,18 @@ ExcavatorModel::Chain ExcavatorModel::chain(const Vec3& q) const noexcept {
   return c;
 }
 
+std::array<Vec2, 4> ExcavatorModel::pivot_velocities(const Chain& c, const Vec3& qd) const noexcept {
+  // A point p on link i moves at sum_{k<=i} qd_k z x (p - P_k); pivot i + 1 ends link i.
+  std::array<Vec2, 4> vel;
+  vel[0] = Vec2::Zero();
+  for (std::size_t i = 1; i < 4; ++i) {
+    Vec2 v = Vec2::Zero();
+    for (std::size_t k = 0; k < i; ++k) v += qd[static_cast<Eigen::Index>(k)] * perp(c.pivot[i] - c.pivot[k]);
+    vel[i] = v;
+  }
+  return vel;
+}
+
 Vec3 ExcavatorModel::forward_kinematics(const Vec3& q) const noexcept {
   const Chain c = chain(q);
   return Vec3(c.pivot[3].x(), c.pivot[3].y(), c.angle[2]);
@@ -55,13 +67,7 @@ Mat3 ExcavatorModel::jacobian_dot(const Vec3& q, const Vec3& qd) const noexcept 
   // Column j is z x (p_tip - P_j); its rate is z x (v_tip - v_Pj), with the velocity of a point p
   // on link i being sum_{k<=i} qd_k z x (p - P_k).
   const Chain c = chain(q);
-  std::array<Vec2, 4> vel;
-  vel[0] = Vec2::Zero();
-  for (std::size_t i = 1; i < 4; ++i) {
-    Vec2 v = Vec2::Zero();
-    for (std::size_t k = 0; k < i; ++k) v += qd[static_cast<Eigen::Index>(k)] * perp(c.pivot[i] - c.pivot[k]);
-    vel[i] = v;
-  }
+  const std::array<Vec2, 4> vel = pivot_velocities(c, qd);
   Mat3 Jd = Mat3::Zero();
   for (std::size_t j = 0; j < 3; ++j) {
     const Vec2 col = perp(vel[3] - vel[j]);
@@ -94,13 +100,7 @@ Mat3 ExcavatorModel::mass_matrix(const Vec3& q) const noexcept {
 Vec3 ExcavatorModel::coriolis(const Vec3& q, const Vec3& qd) const noexcept {
   // Kane's form: V = sum_i m_i Jv_i^T (Jv_i' q'); rotational terms vanish in the plane.
   const Chain c = chain(q);
-  std::array<Vec2, 3> vp;  // pivot velocities
-  vp[0] = Vec2::Zero();
-  for (std::size_t i = 1; i < 3; ++i) {
-    Vec2 v = Vec2::Zero();
-    for (std::size_t k = 0; k < i; ++k) v += qd[static_cast<Eigen::Index>(k)] * perp(c.pivot[i] - c.pivot[k]);
-    vp[i] = v;
-  }
+  const std::array<Vec2, 4> vp = pivot_velocities(c, qd);
   Vec3 V = Vec3::Zero();
   for (int i = 0; i < 3; ++i) {
     const auto ui = static_cast<std::size_t>(i);

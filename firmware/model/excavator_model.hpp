@@ -59,6 +59,7 @@ class ExcavatorModel {
     std::array<double, 3> angle;  // absolute link angles
   };
   Chain chain(const Vec3& q) const noexcept;
+  std::array<Vec2, 4> pivot_velocities(const Chain& c, const Vec3& qd) const noexcept;
   // Linear-velocity Jacobian of link i's centre of mass (2x3, columns j > i are zero).
   Eigen::Matrix<double, 2, 3> com_jacobian(const Chain& c, int i) const noexcept;
 
