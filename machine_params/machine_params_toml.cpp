@@ -16,7 +16,7 @@ constexpr double kBar = 1e5;
 constexpr double kMPa = 1e6;
 
 std::string join(const std::string& source, const std::vector<std::string>& problems) {
-  std::string s = source + ": " + std::to_string(problems.size()) + " problem(s) in the machine parameters";
+  std::string s = source + ": " + std::to_string(problems.size()) + " problem(s)";
   for (const auto& p : problems) s += "\n  " + p;
   return s;
 }

@@ -7,3 +7,11 @@ exc_target_defaults(exc_lockstep)
 add_executable(excavator_sim lockstep/main.cpp)
 target_link_libraries(excavator_sim PRIVATE exc_lockstep CLI11::CLI11)
 exc_target_defaults(excavator_sim)
+
+# Firmware micro-benchmarks (Google Benchmark). CI builds them and runs each once (no timing asserted).
+add_executable(bench_firmware benchmarks/bench_firmware.cpp)
+target_link_libraries(bench_firmware PRIVATE exc_firmware exc_machine_params benchmark::benchmark)
+exc_target_defaults(bench_firmware)
+if(EXC_BUILD_TESTS)
+  add_test(NAME bench_firmware_runs_once COMMAND bench_firmware --benchmark_min_time=0.001)
+endif()

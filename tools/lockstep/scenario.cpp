@@ -44,7 +44,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     for (char c : sc.name)
       if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'))
         problems.push_back("scenario.name: only letters, digits, '_' and '-' (it names output files)");
-    if (sc.settle_window > sc.duration) problems.push_back("scenario.settle_window_s exceeds scenario.duration_s");
+    if (sc.duration > 0 && sc.settle_window > sc.duration) problems.push_back("scenario.settle_window_s exceeds scenario.duration_s");
   }
   const ExcavatorModel model(machine);
   const Vec3 lo = model.joint_lower_limits(), hi = model.joint_upper_limits();
