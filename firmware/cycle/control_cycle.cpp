@@ -10,7 +10,9 @@ bool finite(const Vec3& v) { return v.allFinite(); }
 
 ControlCycle::ControlCycle(const MachineParams& p, const CycleConfig& cfg, Controller& controller,
                            const JointReference& reference) noexcept
-    : model_(p), force_loop_(p, cfg.force_loop), cfg_(cfg), controller_(controller), reference_(reference) {}
+    : model_(p), force_loop_(p, cfg.force_loop), cfg_(cfg), controller_(controller), reference_(reference) {
+  for (int i = 0; i < 3; ++i) retracted_length_[i] = model_.cylinder(i).retracted_length;
+}
 
 void ControlCycle::reset(const Measurement& first) noexcept {
   q_prev_ = first.q;
@@ -60,9 +62,7 @@ CycleOutput ControlCycle::step(const Measurement& m) noexcept {
   }
   out.force_desired = u;
 
-  const Vec3 y = model_.cylinder_lengths(m.q) -
-                 Vec3(model_.cylinder(0).retracted_length, model_.cylinder(1).retracted_length,
-                      model_.cylinder(2).retracted_length);
+  const Vec3 y = model_.cylinder_lengths(m.q) - retracted_length_;
   const Vec3 yd = model_.actuator_jacobian(m.q) * qd_hat_;
   out.spool = force_loop_.spool_command(u, Vec3::Zero(), m.p_cap, m.p_rod, y, yd);
   if (!finite(out.spool)) {

@@ -58,6 +58,7 @@ class ControlCycle {
   CycleConfig cfg_;
   Controller& controller_;
   JointReference reference_;
+  Vec3 retracted_length_;  // m, cylinder pin-to-pin length at y = 0 (fixed at start-up)
   Vec3 q_prev_ = Vec3::Zero();
   Vec3 qd_hat_ = Vec3::Zero();
   std::uint64_t cycles_ = 0;
