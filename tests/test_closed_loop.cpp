@@ -103,7 +103,7 @@ TEST(Scenario, BadScenariosAreRefusedWithTheKeyNamed) {
             std::string::npos);
   EXPECT_NE(problems(with(kHold, "kind = \"hold\"", "kind = \"circle\"")).find("reference.kind"), std::string::npos);
   EXPECT_NE(problems(with(kHold, "q_deg = [25.0, -75.0, -50.0]", "q_deg = [80.0, -75.0, -50.0]"))
-                .find("initial.q_deg[0]"),
+                .find("initial.q_deg: boom angle 80 deg is outside"),
             std::string::npos);
   EXPECT_NE(problems(kHold + std::string("[[disturbance]]\nt_s = 1.0\nwrench_N_N_Nm = [1, 2]\n"))
                 .find("disturbance[0].wrench_N_N_Nm"),

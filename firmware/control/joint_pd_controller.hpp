@@ -1,8 +1,10 @@
 #pragma once
 // Joint-space PD with model-based gravity compensation, through the cylinders:
 //   tau = G(q) + M(q) (qdd_ref + Kp (q_ref - q) + Kd (qd_ref - qd_hat)),  u = Ja^-T tau.
-// The foundation's stand-in for the paper's controllers; uses the same seam.
+// The foundation's stand-in; no bounds. Its errors are reported in the frame of a horizontal
+// line (eps_n = e_y, eps_t = e_x).
 #include "controller.hpp"
+#include "joint_reference.hpp"
 
 namespace exc {
 
@@ -13,11 +15,13 @@ struct JointPdGains {
 
 class JointPdController final : public Controller {
  public:
-  JointPdController(const ExcavatorModel& model, const JointPdGains& gains) noexcept;
-  Vec3 desired_force(const ControlInput& in) noexcept override;
+  JointPdController(const ExcavatorModel& model, const JointPdGains& gains, const JointReference& reference) noexcept;
+  ControlOutput update(const ControlInput& in) noexcept override;
+  Mat3 task_transform() const noexcept override;
 
  private:
   const ExcavatorModel& model_;
+  JointReference reference_;
   double kp_, kd_;
 };
 

@@ -5,57 +5,58 @@
 namespace exc {
 
 namespace {
-bool finite(const Vec3& v) { return v.allFinite(); }
+ForceLoopConfig with_period(ForceLoopConfig f, double period) {
+  f.period = period;
+  return f;
+}
 }  // namespace
 
-ControlCycle::ControlCycle(const MachineParams& p, const CycleConfig& cfg, Controller& controller,
-                           const JointReference& reference) noexcept
-    : model_(p), force_loop_(p, cfg.force_loop), cfg_(cfg), controller_(controller), reference_(reference) {
+ControlCycle::ControlCycle(const MachineParams& p, const CycleConfig& cfg, Observer& observer,
+                           Controller& controller) noexcept
+    : model_(p), force_loop_(p, with_period(cfg.force_loop, cfg.period)), cfg_(cfg), observer_(observer), controller_(controller) {
   for (int i = 0; i < 3; ++i) retracted_length_[i] = model_.cylinder(i).retracted_length;
 }
 
 void ControlCycle::reset(const Measurement& first) noexcept {
-  q_prev_ = first.q;
-  qd_hat_.setZero();
+  t0_ = first.t;
   cycles_ = 0;
   refused_ = 0;
+  observer_.reset(first.q);
+  force_loop_.reset();
+  force_rate_.setZero();
+  last_command_ = force_loop_.measured_force(first.p_cap, first.p_rod);
   controller_.reset();
 }
 
 CycleOutput ControlCycle::step(const Measurement& m) noexcept {
   CycleOutput out;
   out.spool.setZero();
-  out.qd_hat = qd_hat_;
+  out.qd_hat.setZero();
   out.d_hat.setZero();
   out.force_desired.setZero();
   out.force_measured.setZero();
-  out.q_ref = m.q;
   ++cycles_;
-  if (!finite(m.q) || !finite(m.p_cap) || !finite(m.p_rod) || !std::isfinite(m.t)) {
+  if (!m.q.allFinite() || !m.p_cap.allFinite() || !m.p_rod.allFinite() || !std::isfinite(m.t)) {
     out.flags |= kFlagNonFiniteInput;  // neutral spools, state untouched
     ++refused_;
     return out;
   }
 
-  // Velocity: filtered backward difference of the encoder angles (no observer in this stage).
-  const double a = cfg_.period / (cfg_.velocity_filter_time_constant + cfg_.period);
-  qd_hat_ += a * ((m.q - q_prev_) / cfg_.period - qd_hat_);
-  q_prev_ = m.q;
-  out.qd_hat = qd_hat_;
-
-  const JointReferenceSample ref = reference_.at(m.t);
-  out.q_ref = ref.q;
-  ControlInput in;
-  in.t = m.t;
-  in.q = m.q;
-  in.qd_hat = qd_hat_;
-  in.d_hat.setZero();
-  in.q_ref = ref.q;
-  in.qd_ref = ref.qd;
-  in.qdd_ref = ref.qdd;
-  const Vec3 u = controller_.desired_force(in);
   out.force_measured = force_loop_.measured_force(m.p_cap, m.p_rod);
-  if (!finite(u)) {
+  const StateEstimate est = observer_.update(
+      m.q, cfg_.observer_input == ObserverForceInput::kMeasured ? out.force_measured : last_command_);
+  out.qd_hat = est.qd_hat;
+  out.d_hat = est.d_hat;
+
+  ControlInput in;
+  in.t = m.t - t0_;
+  in.q = m.q;
+  in.qd_hat = est.qd_hat;
+  in.d_hat = est.d_hat;
+  out.control = controller_.update(in);
+  out.flags |= out.control.flags;
+  const Vec3& u = out.control.u;
+  if (!u.allFinite() || !est.qd_hat.allFinite() || !est.d_hat.allFinite()) {
     out.flags |= kFlagNonFiniteForce;
     ++refused_;
     return out;
@@ -63,9 +64,12 @@ CycleOutput ControlCycle::step(const Measurement& m) noexcept {
   out.force_desired = u;
 
   const Vec3 y = model_.cylinder_lengths(m.q) - retracted_length_;
-  const Vec3 yd = model_.actuator_jacobian(m.q) * qd_hat_;
-  out.spool = force_loop_.spool_command(u, Vec3::Zero(), m.p_cap, m.p_rod, y, yd);
-  if (!finite(out.spool)) {
+  const Vec3 yd = model_.actuator_jacobian(m.q) * est.qd_hat;
+  const double a = cfg_.period / (cfg_.force_loop.rate_filter_time_constant + cfg_.period);
+  force_rate_ += a * ((u - last_command_) / cfg_.period - force_rate_);
+  last_command_ = u;
+  out.spool = force_loop_.spool_command(u, cfg_.force_loop.rate_feedforward * force_rate_, m.p_cap, m.p_rod, y, yd);
+  if (!out.spool.allFinite()) {
     out.spool.setZero();
     out.flags |= kFlagNonFiniteForce;
     ++refused_;

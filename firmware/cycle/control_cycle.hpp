@@ -1,32 +1,41 @@
 #pragma once
-// One 1 kHz controller period: estimate -> reference -> control law -> force loop -> checks.
-// Pure: no I/O, no clock, no heap. The same object runs in the lockstep runner, on the bench and
-// in replay; its output depends only on the measurements it is given.
+// One 1 kHz controller period (DESIGN.md): observer -> reference and control law -> force loop
+// -> output checks. Pure: no I/O, no clock, no heap. The same object runs in the lockstep
+// runner, on the bench and in replay; its output depends only on the measurements it is given.
 #include <cstdint>
 
 #include "controller.hpp"
 #include "excavator_model.hpp"
 #include "force_loop.hpp"
-#include "joint_reference.hpp"
+#include "observer.hpp"
 
 namespace exc {
 
 struct Measurement {
-  double t = 0;          // s, the controller's time for this period
+  double t = 0;          // s, the controller's clock for this period
   Vec3 q;                // rad, from the encoders
   Vec3 p_cap, p_rod;     // Pa, chamber pressures
 };
 
+// Which cylinder force the observer is told acted over the last period (the u of eq. 2).
+enum class ObserverForceInput : std::uint8_t {
+  kMeasured,   // p_cap A_cap - p_rod A_rod from this sample's pressures: the force loop's error
+               // stays out of d, the force loop alone must track
+  kCommanded,  // the desired force sent last period: the force loop's error is part of d and
+               // the observer rejects it with the rest
+};
+
 struct CycleConfig {
-  double period = 1e-3;                       // s
-  double velocity_filter_time_constant = 0.005;  // s, first-order filter on the encoder difference
+  double period = 1e-3;  // s
   ForceLoopConfig force_loop;
+  ObserverForceInput observer_input = ObserverForceInput::kMeasured;
 };
 
 enum CycleFlags : std::uint32_t {
   kFlagNonFiniteInput = 1u << 0,
   kFlagNonFiniteForce = 1u << 1,
   kFlagSpoolSaturated = 1u << 2,
+  // bits 8.. : ControlFlags of the controller (controller.hpp)
 };
 
 struct CycleOutput {
@@ -34,17 +43,16 @@ struct CycleOutput {
   Vec3 qd_hat;           // rad/s
   Vec3 d_hat;            // rad/s^2
   Vec3 force_desired;    // N
-  Vec3 force_measured;   // N
-  Vec3 q_ref;            // rad
+  Vec3 force_measured;   // N, from the chamber pressures (the observer's input)
+  ControlOutput control; // reference, task-frame errors, bounds, controller flags
   std::uint32_t flags = 0;
 };
 
 class ControlCycle {
  public:
-  ControlCycle(const MachineParams& p, const CycleConfig& cfg, Controller& controller,
-               const JointReference& reference) noexcept;
+  ControlCycle(const MachineParams& p, const CycleConfig& cfg, Observer& observer, Controller& controller) noexcept;
 
-  // Starts from rest at the first measurement's pose.
+  // Arms at the first measurement: observer at rest at its pose, controller time 0 at m.t.
   void reset(const Measurement& first) noexcept;
   CycleOutput step(const Measurement& m) noexcept;
 
@@ -56,11 +64,12 @@ class ControlCycle {
   ExcavatorModel model_;
   ForceLoop force_loop_;
   CycleConfig cfg_;
+  Observer& observer_;
   Controller& controller_;
-  JointReference reference_;
   Vec3 retracted_length_;  // m, cylinder pin-to-pin length at y = 0 (fixed at start-up)
-  Vec3 q_prev_ = Vec3::Zero();
-  Vec3 qd_hat_ = Vec3::Zero();
+  Vec3 last_command_ = Vec3::Zero();  // N, the desired force sent last period
+  Vec3 force_rate_ = Vec3::Zero();    // N/s, filtered rate of the desired force
+  double t0_ = 0.0;
   std::uint64_t cycles_ = 0;
   std::uint64_t refused_ = 0;
 };

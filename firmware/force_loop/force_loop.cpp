@@ -28,7 +28,7 @@ Vec3 ForceLoop::measured_force(const Vec3& p_cap, const Vec3& p_rod) const noexc
 }
 
 Vec3 ForceLoop::spool_command(const Vec3& force_desired, const Vec3& force_desired_rate, const Vec3& p_cap,
-                              const Vec3& p_rod, const Vec3& extension, const Vec3& extension_rate) const noexcept {
+                              const Vec3& p_rod, const Vec3& extension, const Vec3& extension_rate) noexcept {
   const Vec3 f = measured_force(p_cap, p_rod);
   Vec3 x;
   for (int i = 0; i < 3; ++i) {
@@ -38,7 +38,8 @@ Vec3 ForceLoop::spool_command(const Vec3& force_desired, const Vec3& force_desir
     const double v2 = c.dead_rod + c.area_rod * (c.stroke - y);
     const double p1 = p_cap[i], p2 = p_rod[i];
     // F' = beta [A1/V1 Q1 - A2/V2 Q2] - beta y' (A1^2/V1 + A2^2/V2) - beta QL (A1/V1 + A2/V2)
-    const double wanted_rate = force_desired_rate[i] + cfg_.gain * (force_desired[i] - f[i]);
+    const double err = force_desired[i] - f[i];
+    const double wanted_rate = force_desired_rate[i] + cfg_.gain * err + cfg_.integral_gain * integral_[i];
     const double leak = leakage_ * (p1 - p2);
     const double n = wanted_rate / beta_ +
                      cfg_.motion_compensation * extension_rate[i] * (c.area_cap * c.area_cap / v1 + c.area_rod * c.area_rod / v2) +
@@ -54,6 +55,9 @@ Vec3 ForceLoop::spool_command(const Vec3& force_desired, const Vec3& force_desir
     }
     const double xi = n / (kv_ * gamma);
     x[i] = std::isfinite(xi) ? std::clamp(xi, -1.0, 1.0) : 0.0;
+    // Anti-windup: no integration while the spool is saturated in the error's direction.
+    const bool saturated = (xi >= 1.0 && err > 0.0) || (xi <= -1.0 && err < 0.0);
+    if (std::isfinite(err) && !saturated) integral_[i] += cfg_.period * err;
   }
   return x;
 }

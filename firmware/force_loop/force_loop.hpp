@@ -15,6 +15,13 @@ struct ForceLoopConfig {
   // Share (0..1) of the flow the moving piston needs (A y') that the loop supplies ahead of
   // the pressure error; the velocity comes from an estimate, so its lag limits this.
   double motion_compensation = 0.5;  // robust to +-30 % parameter error: docs/force_loop.md
+  // 1/s^2, integral action on the force error: removes the force error the uncompensated share
+  // of the motion leaves while the piston moves (docs/force_loop.md). 0 = proportional only.
+  double integral_gain = 0.0;
+  double period = 1e-3;  // s, the rate spool_command is called at (for the integral)
+  // Share (0..1) of the desired force's rate fed forward (F_d' from a filtered difference of F_d).
+  double rate_feedforward = 0.0;
+  double rate_filter_time_constant = 0.002;  // s
 };
 
 class ForceLoop {
@@ -25,9 +32,10 @@ class ForceLoop {
   Vec3 measured_force(const Vec3& p_cap, const Vec3& p_rod) const noexcept;
 
   // Spool command from the desired force and its rate, the measured chamber pressures, and the
-  // cylinder extension y (m from retracted) and rate y' (m/s).
+  // cylinder extension y (m from retracted) and rate y' (m/s). Called once per period.
   Vec3 spool_command(const Vec3& force_desired, const Vec3& force_desired_rate, const Vec3& p_cap,
-                     const Vec3& p_rod, const Vec3& extension, const Vec3& extension_rate) const noexcept;
+                     const Vec3& p_rod, const Vec3& extension, const Vec3& extension_rate) noexcept;
+  void reset() noexcept { integral_.setZero(); }
 
   double gain() const noexcept { return cfg_.gain; }
 
@@ -38,6 +46,7 @@ class ForceLoop {
   std::array<Channel, 3> ch_;
   double beta_, kv_, p_supply_, p_tank_, leakage_;
   ForceLoopConfig cfg_;
+  Vec3 integral_ = Vec3::Zero();  // N s, integral of the force error
 };
 
 }  // namespace exc

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Cholesky>
+
 namespace exc {
 
 namespace {
@@ -49,6 +51,19 @@ std::array<Vec2, 4> ExcavatorModel::pivot_velocities(const Chain& c, const Vec3&
 Vec3 ExcavatorModel::forward_kinematics(const Vec3& q) const noexcept {
   const Chain c = chain(q);
   return Vec3(c.pivot[3].x(), c.pivot[3].y(), c.angle[2]);
+}
+
+std::optional<Vec3> ExcavatorModel::inverse_kinematics(const Vec3& r) const noexcept {
+  // Wrist (bucket pivot) from the tip and the bucket angle, then the boom-arm triangle.
+  const double l1 = links_[0].length, l2 = links_[1].length, l3 = links_[2].length;
+  const Vec2 w(r.x() - l3 * std::cos(r.z()), r.y() - l3 * std::sin(r.z()));
+  const double c2 = (w.squaredNorm() - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+  if (!(c2 > -1.0 && c2 < 1.0)) return std::nullopt;
+  Vec3 q;
+  q[1] = -std::acos(c2);
+  q[0] = std::atan2(w.y(), w.x()) - std::atan2(l2 * std::sin(q[1]), l1 + l2 * std::cos(q[1]));
+  q[2] = r.z() - q[0] - q[1];
+  return q;
 }
 
 Mat3 ExcavatorModel::jacobian(const Vec3& q) const noexcept {
@@ -121,6 +136,11 @@ Vec3 ExcavatorModel::gravity(const Vec3& q) const noexcept {
   for (int i = 0; i < 3; ++i)
     G.noalias() += links_[static_cast<std::size_t>(i)].mass * g_ * com_jacobian(c, i).row(1).transpose();
   return G;
+}
+
+Vec3 ExcavatorModel::joint_acceleration(const Vec3& q, const Vec3& qd, const Vec3& u) const noexcept {
+  const Vec3 tau = actuator_jacobian(q).transpose() * u - coriolis(q, qd) - gravity(q);
+  return mass_matrix(q).llt().solve(tau);  // M is symmetric positive definite
 }
 
 Vec3 ExcavatorModel::cylinder_lengths(const Vec3& q) const noexcept {

@@ -4,6 +4,7 @@
 // previous link. r = (x, y, phi): bucket-tip position in the base frame and bucket angle.
 // All functions are pure, allocation-free and noexcept.
 #include <array>
+#include <optional>
 
 #include "machine_params.hpp"
 #include "types.hpp"
@@ -30,6 +31,9 @@ class ExcavatorModel {
 
   // r(q) = (x, y, phi), tip position and bucket angle.
   Vec3 forward_kinematics(const Vec3& q) const noexcept;
+  // Inverse of forward_kinematics on the machine's branch (arm folded down, q2 < 0); empty when
+  // r is out of reach.
+  std::optional<Vec3> inverse_kinematics(const Vec3& r) const noexcept;
   // J = dr/dq.
   Mat3 jacobian(const Vec3& q) const noexcept;
   // J'(q, q') = dJ/dt.
@@ -38,6 +42,8 @@ class ExcavatorModel {
   Mat3 mass_matrix(const Vec3& q) const noexcept;
   Vec3 coriolis(const Vec3& q, const Vec3& qd) const noexcept;
   Vec3 gravity(const Vec3& q) const noexcept;
+  // Eq. 2 without d: q'' = f(q, q') + g(q) u = M^-1 (Ja^T u - V - G) for cylinder forces u (N).
+  Vec3 joint_acceleration(const Vec3& q, const Vec3& qd, const Vec3& u) const noexcept;
 
   // Cylinder pin-to-pin lengths l(q) by the law of cosines, and Ja = dl/dq (diagonal).
   Vec3 cylinder_lengths(const Vec3& q) const noexcept;

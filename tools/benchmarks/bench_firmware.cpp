@@ -3,6 +3,7 @@
 // dependency found and the hot functions measured from the start.
 #include <benchmark/benchmark.h>
 
+#include "contouring_presets.hpp"
 #include "control_cycle.hpp"
 #include "excavator_model.hpp"
 #include "joint_pd_controller.hpp"
@@ -48,11 +49,8 @@ void BM_JacobianAndRate(benchmark::State& st) {
 }
 BENCHMARK(BM_JacobianAndRate);
 
-void BM_ControlCycleStep(benchmark::State& st) {
-  const exc::ExcavatorModel model(params());
-  exc::JointPdController pd(model, exc::JointPdGains{});
-  const exc::Vec3 q0(0.44, -1.31, -0.87);
-  exc::ControlCycle cycle(params(), exc::CycleConfig{}, pd, exc::JointReference(q0, q0, 0.0, 1.0));
+void run_cycle(benchmark::State& st, exc::Observer& obs, exc::Controller& ctl, const exc::Vec3& q0) {
+  exc::ControlCycle cycle(params(), exc::CycleConfig{}, obs, ctl);
   exc::Measurement m;
   m.q = q0;
   m.p_cap = exc::Vec3::Constant(5e6);
@@ -63,7 +61,32 @@ void BM_ControlCycleStep(benchmark::State& st) {
     benchmark::DoNotOptimize(cycle.step(m));
   }
 }
+
+void BM_ControlCycleStep(benchmark::State& st) {
+  const exc::ExcavatorModel model(params());
+  const exc::Vec3 q0(0.44, -1.31, -0.87);
+  exc::JointPdController pd(model, exc::JointPdGains{}, exc::JointReference(q0, q0, 0.0, 1.0));
+  exc::DifferenceVelocityEstimator diff(1e-3, 5e-3);
+  run_cycle(st, diff, pd, q0);
+}
 BENCHMARK(BM_ControlCycleStep);
+
+// The paper's proposed controller: SMO + TCF/BLF on all three errors, Table 2 gains.
+void BM_ProposedCycleStep(benchmark::State& st) {
+  const exc::ExcavatorModel model(params());
+  exc::LineContour c;
+  c.start = exc::Vec2(2.3, -0.4);
+  c.travel = -0.8;
+  c.duration = 8.0;
+  c.phi = -100.0 * 3.14159265358979 / 180.0;
+  const exc::Vec3 q0 = *model.inverse_kinematics(c.at(0.0).r);
+  const exc::BoundFunction bn{0.02, 0.003, 2.0}, bt{0.05, 0.01, 2.0}, bp{0.1, 0.02, 2.0};
+  exc::ContouringController ctl(
+      model, c, exc::table2_contouring_config(exc::ContouringPreset::kProposed, {bn, bt, bp}, 1e-6));
+  exc::SlidingModeObserver smo(model, exc::table2_smo_config(), 1e-3);
+  run_cycle(st, smo, ctl, q0);
+}
+BENCHMARK(BM_ProposedCycleStep);
 
 }  // namespace
 

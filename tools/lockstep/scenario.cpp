@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 #include <numbers>
 #include <sstream>
 
+#include "contouring_presets.hpp"
 #include "excavator_model.hpp"
 #include "machine_params_toml.hpp"
 #include "toml_reader.hpp"
@@ -21,7 +23,28 @@ DisturbanceStep Scenario::wrench_at(double t) const {
   return w;
 }
 
-Scenario parse_scenario(const std::string& text, const std::string& source, const MachineParams& machine) {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, double max, double k) {
+  const auto b = r.numbers<2>(key, 0.0, max, to_si);
+  BoundFunction f{b[0], b[1], k};
+  if (!(b[1] > 0.0) || b[0] < b[1])
+    r.problem(r.path() + "." + key + ": needs [b0, binf] with b0 >= binf > 0");
+  return f;
+}
+
+}  // namespace
+
+Scenario parse_scenario(const std::string& text, const std::string& source, const MachineParams& machine,
+                        const std::string& controller_override) {
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -30,7 +53,6 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     s << "TOML syntax error at line " << e.source().begin.line << ": " << e.description();
     throw ConfigError(source, {s.str()});
   }
-  constexpr double kDeg = std::numbers::pi / 180.0;
   std::vector<std::string> problems;
   TomlReader top(&root, "", &problems);
   Scenario sc;
@@ -48,42 +70,119 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   }
   const ExcavatorModel model(machine);
   const Vec3 lo = model.joint_lower_limits(), hi = model.joint_upper_limits();
-  auto check_pose = [&](const Vec3& q, const std::string& key) {
+  auto pose_problem = [&](const Vec3& q) -> std::string {
     for (int i = 0; i < 3; ++i)
-      if (q[i] <= lo[i] + machine.limits.joint_margin || q[i] >= hi[i] - machine.limits.joint_margin)
-        problems.push_back(key + "[" + std::to_string(i) + "] = " + std::to_string(q[i] / kDeg) +
-                           " deg is outside the stroke-limited range less the margin (" +
-                           std::to_string((lo[i] + machine.limits.joint_margin) / kDeg) + ".." +
-                           std::to_string((hi[i] - machine.limits.joint_margin) / kDeg) + " deg)");
+      if (!(q[i] > lo[i] + machine.limits.joint_margin && q[i] < hi[i] - machine.limits.joint_margin))
+        return std::string(kJointNames[static_cast<std::size_t>(i)]) + " angle " + fmt(q[i] / kDeg) +
+               " deg is outside the stroke-limited range less the margin (" +
+               fmt((lo[i] + machine.limits.joint_margin) / kDeg) + ".." +
+               fmt((hi[i] - machine.limits.joint_margin) / kDeg) + " deg)";
+    return {};
   };
-  {
+  auto check_pose = [&](const Vec3& q, const std::string& key) {
+    const std::string p = pose_problem(q);
+    if (!p.empty()) problems.push_back(key + ": " + p);
+  };
+
+  bool have_initial = false;
+  if (top.has("initial")) {
     auto r = top.table("initial");
     const auto q = r.numbers<3>("q_deg", -360.0, 360.0, kDeg);
     sc.q_initial = Vec3(q[0], q[1], q[2]);
     r.finish();
+    have_initial = true;
     if (problems.empty()) check_pose(sc.q_initial, "initial.q_deg");
   }
   {
     auto r = top.table("reference");
-    const std::string kind = r.string("kind", {"hold", "joint_move"});
+    const std::string kind = r.string("kind", {"hold", "joint_move", "line_contour"});
     sc.q_target = sc.q_initial;
+    if (kind == "hold") sc.reference = ReferenceKind::kHold;
     if (kind == "joint_move") {
+      sc.reference = ReferenceKind::kJointMove;
       const auto q = r.numbers<3>("target_q_deg", -360.0, 360.0, kDeg);
       sc.q_target = Vec3(q[0], q[1], q[2]);
       sc.move_start = r.number("start_s", 0.0, 3600.0);
       sc.move_time = r.number("move_time_s", 0.01, 3600.0);
       if (problems.empty()) check_pose(sc.q_target, "reference.target_q_deg");
     }
+    if (kind == "line_contour") {
+      sc.reference = ReferenceKind::kLineContour;
+      const auto p = r.numbers<2>("start_m", -10.0, 10.0);
+      sc.contour.start = Vec2(p[0], p[1]);
+      sc.contour.theta = r.number("slope_deg", -90.0, 90.0, kDeg);
+      sc.contour.travel = r.number("travel_m", -10.0, 10.0);
+      sc.contour.t0 = r.number("start_s", 0.0, 3600.0);
+      sc.contour.duration = r.number("move_time_s", 0.01, 3600.0);
+      sc.contour.phi = r.number("bucket_angle_deg", -360.0, 360.0, kDeg);
+    }
+    if ((kind == "hold" || kind == "joint_move") && !have_initial)
+      problems.push_back("initial.q_deg: required for a '" + kind + "' reference");
     r.finish();
+  }
+  if (sc.reference == ReferenceKind::kLineContour && problems.empty()) {
+    // Every point of the contour must be reachable inside the joints' ranges and the tip box.
+    constexpr int kSamples = 200;
+    for (int k = 0; k <= kSamples; ++k) {
+      const double t = sc.contour.t0 + sc.contour.duration * k / kSamples;
+      const Vec3 r = sc.contour.at(t).r;
+      const std::string where = "reference: contour point (" + fmt(r.x()) + ", " + fmt(r.y()) + ") m";
+      if (r.x() < machine.limits.tip_box_x[0] || r.x() > machine.limits.tip_box_x[1] ||
+          r.y() < machine.limits.tip_box_y[0] || r.y() > machine.limits.tip_box_y[1]) {
+        problems.push_back(where + " is outside the tip box of [limits]");
+        break;
+      }
+      const auto q = model.inverse_kinematics(r);
+      if (!q) {
+        problems.push_back(where + " with bucket angle " + fmt(r.z() / kDeg) + " deg is out of reach");
+        break;
+      }
+      const std::string p = pose_problem(*q);
+      if (!p.empty()) {
+        problems.push_back(where + ": " + p);
+        break;
+      }
+      if (k == 0 && !have_initial) sc.q_initial = *q;
+    }
   }
   {
     auto r = top.table("controller");
-    r.string("kind", {"joint_pd"});
-    sc.pd.natural_frequency = r.number("natural_frequency_rad_s", 0.1, 500.0);
-    sc.pd.damping_ratio = r.number("damping_ratio", 0.05, 10.0);
+    const bool overridden = !controller_override.empty();
+    const std::vector<std::string> kinds{"joint_pd", "proposed", "smoc", "esoc"};
+    sc.controller = r.string("kind", kinds);
+    if (overridden) {
+      if (std::find(kinds.begin(), kinds.end(), controller_override) == kinds.end())
+        problems.push_back("controller '" + controller_override + "': expected one of joint_pd, proposed, smoc, esoc");
+      sc.controller = controller_override;
+    }
     sc.force_loop.gain = r.number("force_loop_gain_1_s", 1.0, 5000.0);
     sc.force_loop.motion_compensation = r.number_or("force_loop_motion_compensation", 0.5, 0.0, 1.0);
+    sc.force_loop.rate_feedforward = r.number_or("force_loop_rate_feedforward", 0.0, 0.0, 1.0);
+    sc.force_loop.rate_filter_time_constant = r.number_or("force_loop_rate_filter_ms", 2.0, 0.0, 100.0, 1e-3);
+    sc.force_loop.integral_gain = r.number_or("force_loop_integral_gain_1_s2", 0.0, 0.0, 1e7);
+    // joint_pd's own keys; read (and so allowed) whatever the kind, used only by joint_pd
+    if (r.has("natural_frequency_rad_s") || sc.controller == "joint_pd") {
+      sc.pd.natural_frequency = r.number("natural_frequency_rad_s", 0.1, 500.0);
+      sc.pd.damping_ratio = r.number("damping_ratio", 0.05, 10.0);
+    }
+    sc.observer_input = r.string_or("observer_force_input", "measured", {"measured", "commanded"}) == "measured"
+                            ? ObserverForceInput::kMeasured
+                            : ObserverForceInput::kCommanded;
     sc.velocity_filter = r.number_or("velocity_filter_ms", 5.0, 0.0, 100.0, 1e-3);
+    r.finish();
+    if (sc.contouring() && sc.reference != ReferenceKind::kLineContour)
+      problems.push_back("controller '" + sc.controller + "' follows a contour: reference.kind must be line_contour");
+    if (!sc.contouring() && sc.reference == ReferenceKind::kLineContour)
+      problems.push_back("controller 'joint_pd' follows joint references: it cannot run reference.kind = line_contour");
+  }
+  if (sc.contouring() || top.has("bounds")) {
+    auto r = top.table("bounds");
+    const double k = r.number("decay_rate_1_s", 0.0, 1000.0);
+    sc.bounds[0] = read_bound(r, "normal_mm", 1e-3, 1e4, k);
+    sc.bounds[1] = read_bound(r, "tangential_mm", 1e-3, 1e4, k);
+    sc.bounds[2] = read_bound(r, "orientation_rad", 1.0, 3.0, k);
+    sc.barrier_weight = r.number("barrier_weight_m2_s2", 1e-12, 1e3);
+    sc.barrier_clamp_fraction = r.number_or("barrier_clamp_fraction", 0.01, 1e-6, 0.5);
     r.finish();
   }
   double last_t = -1.0;
@@ -100,16 +199,29 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     sc.disturbance.push_back(s);
   }
   top.finish();
+
+  // The barrier law has no meaning where an error starts on or past its bound.
+  if (problems.empty() && sc.contouring()) {
+    const auto preset = *preset_from_name(sc.controller);
+    ContouringController c(model, sc.contour, table2_contouring_config(preset, sc.bounds, sc.barrier_weight));
+    const StartCheck s = c.check_start(sc.q_initial);
+    if (s.channel >= 0) {
+      static const char* names[3] = {"normal", "tangential", "orientation"};
+      problems.push_back(std::string("initial pose: |eps_") + names[s.channel] + "(0)| = " +
+                         fmt(std::abs(s.eps[s.channel])) + " is not inside its bound b(0) = " + fmt(s.bound[s.channel]) +
+                         " (SI units): the barrier law cannot start there");
+    }
+  }
   if (!problems.empty()) throw ConfigError(source, std::move(problems));
   return sc;
 }
 
-Scenario load_scenario(const std::string& path, const MachineParams& machine) {
+Scenario load_scenario(const std::string& path, const MachineParams& machine, const std::string& controller_override) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw ConfigError(path, {"cannot open the file"});
   std::stringstream ss;
   ss << f.rdbuf();
-  return parse_scenario(ss.str(), path, machine);
+  return parse_scenario(ss.str(), path, machine, controller_override);
 }
 
 }  // namespace exc

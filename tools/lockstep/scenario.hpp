@@ -1,10 +1,15 @@
 #pragma once
-// A run's scenario: duration, seed, initial pose, reference, controller settings and the tip
-// disturbance profile. Read from scenarios/*.toml with the same validation as the machine file.
+// A run's scenario: duration, seed, initial pose, reference, controller and the tip disturbance
+// profile. Read from scenarios/*.toml with the same validation as the machine file: every
+// problem is named, all at once, and nothing runs until there are none.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "bound_function.hpp"
+#include "control_cycle.hpp"
+#include "contour_reference.hpp"
 #include "force_loop.hpp"
 #include "joint_pd_controller.hpp"
 #include "machine_params.hpp"
@@ -17,23 +22,39 @@ struct DisturbanceStep {
   double fx = 0, fy = 0, mz = 0;  // N, N, N m at the bucket tip, base frame
 };
 
+enum class ReferenceKind { kHold, kJointMove, kLineContour };
+
 struct Scenario {
   std::string name;
   double duration = 10.0;         // s
   std::uint64_t seed = 1;
   Vec3 q_initial = Vec3::Zero();  // rad
+  // Joint references (hold, joint_move)
+  ReferenceKind reference = ReferenceKind::kHold;
   Vec3 q_target = Vec3::Zero();   // rad (equal to q_initial for a hold)
   double move_start = 0, move_time = 1;  // s
+  // Contour reference (line_contour)
+  LineContour contour;
+  // Controller: "joint_pd", or one of the paper's "proposed", "smoc", "esoc"
+  std::string controller = "joint_pd";
   JointPdGains pd;
+  double velocity_filter = 0.005;  // s, joint_pd's encoder-difference filter
+  std::array<BoundFunction, 3> bounds{};  // b_n (m), b_t (m), b_phi (rad), contouring controllers
+  double barrier_weight = 1e-6;           // m^2/s^2, mu of EQUATIONS.md
+  double barrier_clamp_fraction = 0.01;   // delta: barrier term held at (1 - delta) b
   ForceLoopConfig force_loop;
-  double velocity_filter = 0.005;  // s, time constant of the encoder-difference filter
+  ObserverForceInput observer_input = ObserverForceInput::kMeasured;
   std::vector<DisturbanceStep> disturbance;  // sorted by time
-  double settle_window = 1.0;     // s: the summary's steady-state window is the run's last this-many seconds
+  double settle_window = 1.0;     // s: the steady-state window is the run's last this-many seconds
 
+  bool contouring() const { return controller != "joint_pd"; }
   DisturbanceStep wrench_at(double t) const;
 };
 
-Scenario parse_scenario(const std::string& toml_text, const std::string& source_name, const MachineParams& machine);
-Scenario load_scenario(const std::string& path, const MachineParams& machine);
+// controller_override, when not empty, replaces [controller].kind before validation.
+Scenario parse_scenario(const std::string& toml_text, const std::string& source_name, const MachineParams& machine,
+                        const std::string& controller_override = {});
+Scenario load_scenario(const std::string& path, const MachineParams& machine,
+                       const std::string& controller_override = {});
 
 }  // namespace exc

@@ -1,0 +1,67 @@
+#include "contouring_controller.hpp"
+
+#include <cmath>
+
+#include <Eigen/LU>
+
+namespace exc {
+
+ContouringController::ContouringController(const ExcavatorModel& model, const LineContour& contour,
+                                           const ContouringConfig& cfg) noexcept
+    : model_(model), contour_(contour), cfg_(cfg), T_(contour.transform()) {}
+
+void ContouringController::reset() noexcept { clamped_ = {}; }
+
+StartCheck ContouringController::check_start(const Vec3& q) const noexcept {
+  StartCheck c;
+  c.eps = task_errors(T_, contour_.at(0.0).r, model_.forward_kinematics(q));
+  for (int i = 0; i < 3; ++i) {
+    c.bound[i] = cfg_.bound[static_cast<std::size_t>(i)].at(0.0).b;
+    if (cfg_.law[static_cast<std::size_t>(i)] == ChannelLaw::kBarrier && c.channel < 0 &&
+        !(std::abs(c.eps[i]) < c.bound[i]))
+      c.channel = i;
+  }
+  return c;
+}
+
+ControlOutput ContouringController::update(const ControlInput& in) noexcept {
+  ControlOutput out;
+  const ContourSample ref = contour_.at(in.t);
+  const Mat3 J = model_.jacobian(in.q);
+  out.r_ref = ref.r;
+  out.eps = task_errors(T_, ref.r, model_.forward_kinematics(in.q));       // eq. 15
+  out.eps_dot = task_error_rates(T_, ref.r_dot, J, in.qd_hat);
+
+  Vec3 u2;
+  for (int i = 0; i < 3; ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    const BoundSample b = cfg_.bound[ui].at(in.t);
+    out.bound[i] = b.b;
+    if (cfg_.law[ui] == ChannelLaw::kPd) {
+      u2[i] = pd_law(out.eps[i], out.eps_dot[i], cfg_.pd[ui]);
+      continue;
+    }
+    const BarrierTerms bt =
+        barrier_law(out.eps[i], out.eps_dot[i], b, cfg_.barrier[ui], cfg_.barrier_weight, cfg_.barrier_clamp_fraction);
+    u2[i] = bt.u2;
+    if (bt.clamped) {
+      out.flags |= kFlagBarrierClampedN << i;
+      ++clamped_[ui];
+    }
+  }
+
+  const double det = J.determinant();
+  if (!(std::abs(det) >= cfg_.min_jacobian_determinant)) {
+    out.flags |= kFlagSingularJacobian;
+    out.u.setConstant(std::numeric_limits<double>::quiet_NaN());  // the cycle refuses it
+    return out;
+  }
+  const Mat3 M = model_.mass_matrix(in.q);
+  // eq. 14 (T^-1 = T)
+  const Vec3 u1 = M * (J.inverse() * (ref.r_ddot - model_.jacobian_dot(in.q, in.qd_hat) * in.qd_hat - T_ * u2));
+  const Vec3 tau = model_.coriolis(in.q, in.qd_hat) + model_.gravity(in.q) - M * in.d_hat + u1;
+  out.u = tau.cwiseQuotient(model_.actuator_jacobian(in.q).diagonal());  // Ja is diagonal
+  return out;
+}
+
+}  // namespace exc

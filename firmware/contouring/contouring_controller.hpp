@@ -1,0 +1,62 @@
+#pragma once
+// Task-coordinate-frame contouring control, paper eq. 14 with u1 as restored in EQUATIONS.md:
+//   u  = Ja^-T (V(q, q'_hat) + G(q) - M(q) d_hat + u1)
+//   u1 = M J^-1 (r_d'' - J'(q, q'_hat) q'_hat - T^-1 u2)
+// so that eps'' = u2 + f_d (eq. 16). Each channel's u2 is either the barrier law of eq. 18 or
+// the PD law of Section 5.2; the three controllers of the paper differ only in that choice and
+// in the observer (contouring_presets.hpp).
+#include <array>
+#include <cstdint>
+
+#include "bound_function.hpp"
+#include "channel_laws.hpp"
+#include "contour_reference.hpp"
+#include "controller.hpp"
+
+namespace exc {
+
+enum class ChannelLaw : std::uint8_t { kBarrier, kPd };
+
+struct ContouringConfig {
+  std::array<ChannelLaw, 3> law{ChannelLaw::kBarrier, ChannelLaw::kBarrier, ChannelLaw::kBarrier};  // n, t, phi
+  std::array<BarrierGains, 3> barrier{};
+  std::array<PdGains, 3> pd{};
+  std::array<BoundFunction, 3> bound{};  // b_n (m), b_t (m), b_phi (rad)
+  // mu of EQUATIONS.md (m^2/s^2 for n and t, applied alike to phi): 1e-6 = the barrier in mm.
+  double barrier_weight = 1e-6;
+  double barrier_clamp_fraction = 0.01;    // delta: the barrier term is held at (1 - delta) b
+  double min_jacobian_determinant = 1e-4;  // m^2: below this J^-1 is refused
+};
+
+// Where a start pose is outside the bound at t = 0: the channel index (0 n, 1 t, 2 phi), or -1.
+struct StartCheck {
+  int channel = -1;
+  Vec3 eps = Vec3::Zero();
+  Vec3 bound = Vec3::Zero();
+};
+
+class ContouringController final : public Controller {
+ public:
+  ContouringController(const ExcavatorModel& model, const LineContour& contour, const ContouringConfig& cfg) noexcept;
+
+  void reset() noexcept override;
+  ControlOutput update(const ControlInput& in) noexcept override;
+  Mat3 task_transform() const noexcept override { return T_; }
+
+  // Refuse to arm where |eps_i(0)| >= b_i(0) for a barrier channel: the law has no meaning there.
+  StartCheck check_start(const Vec3& q) const noexcept;
+
+  const ContouringConfig& config() const noexcept { return cfg_; }
+  const LineContour& contour() const noexcept { return contour_; }
+  // Cycles in which each channel's barrier term was clamped (|eps_i| >= (1 - delta) b_i).
+  const std::array<std::uint64_t, 3>& clamped_cycles() const noexcept { return clamped_; }
+
+ private:
+  const ExcavatorModel& model_;
+  LineContour contour_;
+  ContouringConfig cfg_;
+  Mat3 T_;
+  std::array<std::uint64_t, 3> clamped_{};
+};
+
+}  // namespace exc
