@@ -27,3 +27,19 @@ if(EXC_BUILD_PLANT)
   exc_test(test_closed_loop test_closed_loop.cpp)
   target_link_libraries(test_closed_loop PRIVATE exc_lockstep)
 endif()
+
+exc_test(test_contouring test_contouring.cpp)
+target_link_libraries(test_contouring PRIVATE exc_firmware exc_machine_params)
+
+if(EXC_BUILD_PLANT)
+  exc_test(test_observers test_observers.cpp)
+  target_link_libraries(test_observers PRIVATE exc_lockstep)
+endif()
+
+exc_test(test_no_allocation test_no_allocation.cpp)
+target_link_libraries(test_no_allocation PRIVATE exc_firmware exc_machine_params)
+
+if(EXC_BUILD_PLANT)
+  exc_test(test_paper_claims test_paper_claims.cpp)
+  target_link_libraries(test_paper_claims PRIVATE exc_lockstep)
+endif()

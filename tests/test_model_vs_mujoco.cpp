@@ -111,3 +111,46 @@ TEST(Mjcf, HasNoSecondCopyOfTheNumbers) {
 }
 
 }  // namespace
+
+namespace {
+
+// Eq. 2's f + g u against MuJoCo's forward dynamics with the cylinder forces applied through the
+// tendon Jacobian (ten_J, MuJoCo's own Ja).
+TEST_F(VsMujoco, JointAccelerationMatchesMujocoForwardDynamics) {
+  double worst = 0;
+  std::uniform_real_distribution<double> force(-8000.0, 8000.0);
+  for (int n = 0; n < 100; ++n) {
+    const Vec3 q = random_q(), qd = random_qd();
+    const Vec3 u(force(rng), force(rng), force(rng));
+    set_state(q, qd);
+    const mjModel* m = plant.mj_model();
+    mjData* d = plant.mj_data();
+    for (int j = 0; j < 3; ++j) {
+      d->qfrc_applied[j] = 0;
+      for (int t = 0; t < 3; ++t) d->qfrc_applied[j] += d->ten_J[t * 3 + j] * u[t];
+    }
+    mj_forward(m, d);
+    const Eigen::Map<const Eigen::Vector3d> qacc(d->qacc);
+    worst = std::max(worst, rel_err(model.joint_acceleration(q, qd, u), qacc));
+  }
+  std::printf("joint_acceleration vs MuJoCo qacc, worst relative error over 100 states: %.2e\n", worst);
+  EXPECT_LE(worst, 1e-8);
+}
+
+TEST_F(VsMujoco, InverseKinematicsLandsTheMujocoTipOnTheTarget) {
+  for (int n = 0; n < 100; ++n) {
+    const Vec3 q = random_q();
+    const Vec3 r = model.forward_kinematics(q);
+    const auto qi = model.inverse_kinematics(r);
+    ASSERT_TRUE(qi.has_value());
+    set_state(*qi, Vec3::Zero());
+    const auto tip = plant.tip_pose();
+    EXPECT_NEAR(tip[0], r[0], 1e-9);
+    EXPECT_NEAR(tip[1], r[1], 1e-9);
+    EXPECT_NEAR(tip[2], r[2], 1e-12);
+    EXPECT_LT((*qi - q).cwiseAbs().maxCoeff(), 1e-9) << "the machine's branch is q2 < 0";
+  }
+  EXPECT_FALSE(model.inverse_kinematics(Vec3(5.0, 0.0, 0.0)).has_value()) << "out of reach";
+}
+
+}  // namespace

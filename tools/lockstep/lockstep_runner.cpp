@@ -212,6 +212,8 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     if (out.flags & kFlagSpoolSaturated) ++s.saturated_cycles;
     s.end_stop_hit = s.end_stop_hit || plant.at_end_stop();
 
+    if (opt.on_sample) opt.on_sample(Sample{m, out, qd_true, d_true});
+
     // Disturbance steps: this sample is the last before the wrench changes (the plant applies
     // the new wrench from t onwards), the next one carries the jump.
     if (tracker.active()) tracker.sample(t, d_true, out.d_hat);

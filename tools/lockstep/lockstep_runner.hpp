@@ -8,6 +8,7 @@
 #include <ostream>
 #include <vector>
 
+#include "control_cycle.hpp"
 #include "machine_params.hpp"
 #include "scenario.hpp"
 
@@ -46,12 +47,20 @@ struct RunSummary {
   bool end_stop_hit = false;
 };
 
+// One controller sample as the runner saw it (for tests and tools that need more than the CSV).
+struct Sample {
+  Measurement m;      // what the firmware was given
+  CycleOutput out;    // what it answered
+  Vec3 qd_true, d_true;
+};
+
 struct RunOptions {
   double period = 1e-3;              // s, controller
   double plant_step = 1e-4;          // s
   std::ostream* csv = nullptr;       // per-sample output, or none
   // Called once per simulated second with the simulated time (progress reports).
   std::function<void(double)> progress;
+  std::function<void(const Sample&)> on_sample;  // every controller sample, or none
 };
 
 RunSummary run_lockstep(const MachineParams& machine, const Scenario& scenario, const RunOptions& opt);
