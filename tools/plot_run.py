@@ -32,7 +32,7 @@ def load(path):
                 cols[h].append(float(v))
             except ValueError:
                 sys.exit(f"error: {path}:{lineno}: column {h}: not a number: {v!r}")
-    for need in ("t_s", "x_m", "x_ref_m", "q1_rad", "u1_N", "f_cyl1_N", "spool_cmd1", "p_cap1_Pa", "d1_rad_s2"):
+    for need in ("t_s", "x_m", "x_ref_m", "eps_n_m", "q1_rad", "u1_N", "f_cyl1_N", "spool_cmd1", "p_cap1_Pa", "d1_rad_s2"):
         if need not in cols:
             sys.exit(f"error: {path}: missing column {need}")
     return cols
@@ -53,15 +53,15 @@ def main():
     err = [1e3 * math.hypot(x - xr, y - yr) for x, xr, y, yr in zip(c["x_m"], c["x_ref_m"], c["y_m"], c["y_ref_m"])]
     ax[0, 0].plot(t, err, "k")
     ax[0, 0].set_ylabel("tip position error [mm]")
-    ax[0, 0].set_title("|tip - FK(q_ref)|")
-    for i, j in enumerate(joints, 1):
-        ax[0, 1].plot(t, [1e3 * (q - r) for q, r in zip(c[f"q{i}_rad"], c[f"q{i}_ref_rad"])], label=j)
-    ax[0, 1].set_ylabel("joint error q - q_ref [mrad]")
+    ax[0, 0].set_title("|tip - reference| (position)")
+    for col, lab in (("eps_n_m", "eps_n"), ("eps_t_m", "eps_t")):
+        ax[0, 1].plot(t, [1e3 * v for v in c[col]], label=lab)
+    ax[0, 1].set_ylabel("task-frame error [mm]")
+    ax[0, 1].set_title("normal / tangential error of the true tip")
     ax[0, 1].legend()
     for i, j in enumerate(joints, 1):
         ax[1, 0].plot(t, [math.degrees(v) for v in c[f"q{i}_rad"]], label=f"{j}")
-        ax[1, 0].plot(t, [math.degrees(v) for v in c[f"q{i}_ref_rad"]], "k:", lw=1)
-    ax[1, 0].set_ylabel("joint angle [deg] (dotted: reference)")
+    ax[1, 0].set_ylabel("joint angle [deg]")
     ax[1, 0].legend()
     for i, j in enumerate(joints, 1):
         ax[1, 1].plot(t, [v / 1e3 for v in c[f"f_cyl{i}_N"]], label=f"{j} actual")

@@ -140,15 +140,14 @@ def path_panel(ax, case_runs):
     ax.set_ylim(yc - half, yc + half)
     ax.set(xlabel="x (m)", ylabel="y (m)", title="(d) contour: tip path")
     ax.grid(alpha=0.3)
-    # Put the inset and the legend into the two corners the line does not cross.
+    # Put the inset into a corner the line does not cross.
     dx, dy = xr[-1] - xr[0], yr[-1] - yr[0]
     if abs(dy) < 0.2 * abs(dx):
-        box, where = [0.1, 0.62, 0.85, 0.3], "lower center"
+        box = [0.1, 0.62, 0.85, 0.3]
     elif dx * dy > 0:
-        box, where = [0.1, 0.62, 0.5, 0.3], "lower right"
+        box = [0.1, 0.62, 0.5, 0.3]
     else:
-        box, where = [0.45, 0.62, 0.5, 0.3], "lower left"
-    ax.legend(loc=where, fontsize=8)
+        box = [0.45, 0.62, 0.5, 0.3]
     ins = ax.inset_axes(box)
     for k in CONTROLLERS:
         d = case_runs[k][0]
@@ -165,10 +164,21 @@ def fig_errors(case, case_runs, path):
     error_panel(axs[0, 1], case_runs, "eps_t_m", "b_t_m", 1e3, "ε_t (mm)", "(b) tangential error ε_t")
     error_panel(axs[1, 0], case_runs, "eps_phi_rad", "b_phi_rad", 1e3, "ε_φ (mrad)",
                 "(c) orientation error ε_φ")
-    axs[0, 0].legend(loc="upper right", fontsize=8)
     path_panel(axs[1, 1], case_runs)
-    fig.suptitle(f"Case {case}: task-frame errors and contour")
-    fig.tight_layout()
+    finish(fig, f"Case {case}: task-frame errors and contour", path)
+
+
+def finish(fig, title, path):
+    """Title, one legend for the whole figure under it (the curves fill the axes, so a legend
+    inside would hide data), save."""
+    seen = {}
+    for ax in fig.axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    fig.suptitle(title, y=0.995)
+    fig.legend(seen.values(), seen.keys(), loc="upper center", ncol=len(seen), fontsize=9,
+               bbox_to_anchor=(0.5, 0.97), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
@@ -184,13 +194,9 @@ def three_by_two(case, case_runs, path, title, left, right, widths=(1, 1)):
         right(axs[j, 1], j)
         for ax in axs[j]:
             ax.grid(alpha=0.3)
-    axs[0, 0].legend(loc="upper right", fontsize=8, ncol=2)
     for ax in axs[2]:
         ax.set_xlabel("t (s)")
-    fig.suptitle(f"Case {case}: {title}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+    finish(fig, f"Case {case}: {title}", path)
 
 
 def fig_disturbance(case, case_runs, path):
@@ -205,7 +211,7 @@ def fig_disturbance(case, case_runs, path):
             d = case_runs[k][0]
             # The SMO estimates are noisy: draw the smooth ESO estimate over them, not under.
             st = dict(STYLE[k], zorder=2.5) if k == "esoc" else STYLE[k]
-            ax.plot(d["t_s"][sl], d[f"d{j + 1}_hat_rad_s2"][sl], lw=0.8, label=f"$\\hat d$ {LABEL[k]}", **st)
+            ax.plot(d["t_s"][sl], d[f"d{j + 1}_hat_rad_s2"][sl], lw=0.8, label=LABEL[k], **st)
 
     def left(ax, j):
         curves(ax, j)
@@ -225,14 +231,14 @@ def fig_disturbance(case, case_runs, path):
     three_by_two(case, case_runs, path, "lumped disturbance and its estimates", left, right, (3, 1))
 
 
-def layered(ax, case_runs, signal, **kw):
+def layered(ax, case_runs, signal, labelled=True, **kw):
     """One curve per controller, the roughest (largest sample-to-sample spread, e.g. chattering)
     drawn underneath so the smoother ones are not hidden by it."""
     ys = {k: signal(case_runs[k][0]) for k in CONTROLLERS}
     rank = sorted(CONTROLLERS, key=lambda k: -float(np.std(np.diff(ys[k]))))
     for k in CONTROLLERS:
         ax.plot(case_runs[k][0]["t_s"], ys[k], color=COLOR[k], zorder=2 + 0.1 * rank.index(k),
-                label=LABEL[k], **kw)
+                label=LABEL[k] if labelled else "_nolegend_", **kw)
 
 
 def fig_velocity(case, case_runs, path):
@@ -241,29 +247,42 @@ def fig_velocity(case, case_runs, path):
         ax.plot(d0["t_s"], d0[f"qd{j + 1}_rad_s"], color=TRUTH, lw=1.4, zorder=3, label="true $\\dot q$")
         for k in CONTROLLERS:
             d = case_runs[k][0]
-            ax.plot(d["t_s"], d[f"qd{j + 1}_hat_rad_s"], **STYLE[k], lw=0.8, label=f"{QDHAT} {LABEL[k]}")
+            ax.plot(d["t_s"], d[f"qd{j + 1}_hat_rad_s"], **STYLE[k], lw=0.8, label=LABEL[k])
         ax.set(ylabel=f"$\\dot q_{j + 1}$ (rad/s)", title=f"{JOINTS[j]}: joint velocity")
 
     def right(ax, j):
         layered(ax, case_runs, lambda d: d[f"qd{j + 1}_hat_rad_s"] - d[f"qd{j + 1}_rad_s"], lw=0.7)
         ax.set(ylabel=QDHAT + " − $\\dot q$ (rad/s)", title=f"{JOINTS[j]}: estimation error")
-        if j == 0:
-            ax.legend(loc="upper right", fontsize=8)
 
     three_by_two(case, case_runs, path, "joint velocity and its estimates", left, right)
 
 
+def smooth(y, n=20):
+    """Centred n-sample moving mean (edges use the samples that exist)."""
+    k = np.ones(n)
+    return np.convolve(y, k, "same") / np.convolve(np.ones_like(y), k, "same")
+
+
 def fig_control(case, case_runs, path):
+    # u and the spool command chatter at the 1 kHz sample rate; the raw signal is drawn faint and
+    # a 20 ms moving mean solid, so the transient levels of the three controllers can be compared.
+    def panel(ax, col, scale):
+        layered(ax, case_runs, lambda d: d[col] * scale, False, lw=0.5, alpha=0.35)
+        for k in CONTROLLERS:
+            d = case_runs[k][0]
+            ax.plot(d["t_s"], smooth(d[col] * scale), lw=1.1, zorder=3, label=LABEL[k], color=COLOR[k])
+
     def left(ax, j):
-        layered(ax, case_runs, lambda d: d[f"u{j + 1}_N"] / 1e3, lw=0.7)
-        ax.set(ylabel=f"u{j + 1} (kN)", title=f"{JOINTS[j]}: control signal (desired cylinder force)")
+        panel(ax, f"u{j + 1}_N", 1e-3)
+        ax.set(ylabel=f"$u_{j + 1}$ (kN)", title=f"{JOINTS[j]}: control signal u (desired cylinder force)")
 
     def right(ax, j):
-        layered(ax, case_runs, lambda d: d[f"spool_cmd{j + 1}"], lw=0.6)
+        panel(ax, f"spool_cmd{j + 1}", 1.0)
         ax.set_ylim(-1.1, 1.1)
         ax.set(ylabel="spool command (-)", title=f"{JOINTS[j]}: spool command")
 
-    three_by_two(case, case_runs, path, "control signal and spool command", left, right)
+    three_by_two(case, case_runs, path, "control signal and spool command (faint: raw 1 kHz samples, "
+                 "solid: 20 ms moving mean)", left, right)
 
 
 def steady_d_rms(data, summary):
@@ -276,6 +295,10 @@ def steady_d_rms(data, summary):
 
 def mm(x):
     return f"{1e3 * x:.3f}"
+
+
+def max_u(data):
+    return max(float(np.max(np.abs(data[f"u{j}_N"]))) for j in J3)
 
 
 def rise(v):
@@ -323,8 +346,12 @@ def claims(runs):
         return txt, sum(eso) < sum(smo)
 
     def c6(c):
+        # The verdict uses the summary's max_abs_cylinder_force (the true hydraulic force); the
+        # commanded u from the CSV is shown beside it because it can rank differently.
         v = [s(c, k)["max_abs_cylinder_force"] / 1e3 for k in CONTROLLERS]
-        return " / ".join(f"{x:.2f}" for x in v) + " kN max \\|u\\| (P / S / E)", v[2] > max(v[:2])
+        u = [max_u(runs[c, k][0]) / 1e3 for k in CONTROLLERS]
+        return (" / ".join(f"{x:.2f}" for x in v) + " kN max \\|f_cyl\\| (P / S / E; u from CSV: "
+                + " / ".join(f"{x:.2f}" for x in u) + " kN)", v[2] > max(v[:2]))
 
     for text, fn in (("Proposed and SMOC keep ε_n within its bound; ESOC does not", c1),
                      ("Only the proposed keeps ε_t and ε_φ within their bounds", c2),
@@ -348,11 +375,12 @@ def verdict(holds):
 def write_markdown(path, runs, claim_rows, figures):
     lines = ["# Contouring runs: results", "",
              "P = proposed, S = SMOC, E = ESOC. Errors are the true task-frame errors; a violation is a "
-             "sample with \\|ε_i\\| ≥ b_i(t).", "", "## Metrics", "",
+             "sample with \\|ε_i\\| ≥ b_i(t). max \\|f_cyl\\| is the summary's max_abs_cylinder_force (true "
+             "hydraulic force); max \\|u\\| is the commanded force from the CSV.", "", "## Metrics", "",
              "| case | controller | max \\|ε_n\\| (mm) | rms ε_n (mm) | steady max \\|ε_n\\| (mm) "
              "| max \\|ε_t\\| (mm) | max \\|ε_φ\\| (mrad) | violations n / t / φ | d̂ 90 % rise per step (ms) "
-             "| rms q̇ est. error (rad/s) | max \\|u\\| (kN) | max \\|spool\\| | saturated cycles | wall (s) |",
-             "|" + "---|" * 14]
+             "| rms q̇ est. error (rad/s) | max \\|f_cyl\\| (kN) | max \\|u\\| (kN) | max \\|spool\\| | saturated cycles | wall (s) |",
+             "|" + "---|" * 15]
     for c in CASES:
         for k in CONTROLLERS:
             s = runs[c, k][1]
@@ -363,6 +391,7 @@ def write_markdown(path, runs, claim_rows, figures):
                 f"| {1e3 * s['max_abs_eps_phi']:.2f} | {s['bound_violations_n']} / {s['bound_violations_t']} / "
                 f"{s['bound_violations_phi']} | {fmt_rise(s['d_hat_rise_time_90'])} "
                 f"| {s['rms_velocity_estimate_error']:.4f} | {s['max_abs_cylinder_force'] / 1e3:.2f} "
+                f"| {max_u(runs[c, k][0]) / 1e3:.2f} "
                 f"| {s['max_abs_spool']:.3f} | {s['saturated_cycles']} | {s['wall_s']:.3f} |")
     lines += ["", "## The paper's claims vs this run", "",
               "| claim | case 1 result | case 2 result | holds? |", "|---|---|---|---|"]
@@ -407,10 +436,12 @@ def main():
             s = runs[c, k][1]
             print(f"case {c} {k:8s}: max|eps_n| {mm(s['max_abs_eps_n'])} mm, violations n/t/phi "
                   f"{s['bound_violations_n']}/{s['bound_violations_t']}/{s['bound_violations_phi']}, "
-                  f"max|u| {s['max_abs_cylinder_force'] / 1e3:.2f} kN")
+                  f"max|f_cyl| {s['max_abs_cylinder_force'] / 1e3:.2f} kN, max|u| {max_u(runs[c, k][0]) / 1e3:.2f} kN")
     print("claims:")
     for text, cells, holds in rows:
-        print(f"  [{verdict(holds)}] {text.replace(chr(92), '')}")
+        print(f"  [{verdict(holds)}] {text}".replace("\\", ""))
+        for c, cell in zip(CASES, cells):
+            print(f"      case {c}: {cell}".replace("\\", ""))
     print("wrote:")
     for p in written:
         print(f"  {p}")
