@@ -87,6 +87,8 @@ def load_json(path):
 
 
 def load_all(folder):
+    if not os.path.isdir(folder):
+        raise InputError(f"{folder}: no such folder")
     names = [f"case{c}_{k}.{ext}" for c in CASES for k in CONTROLLERS for ext in ("csv", "json")]
     absent = [n for n in names if not os.path.isfile(os.path.join(folder, n))]
     if absent:
@@ -116,7 +118,7 @@ def error_panel(ax, case_runs, key, bkey, scale, unit, title):
         d = case_runs[k][0]
         e = d[key] * scale
         ax.plot(d["t_s"], e, **STYLE[k], lw=0.9, label=LABEL[k])
-        peak = max(peak, float(np.max(np.abs(e))))
+        peak = max(peak, float(np.nanmax(np.abs(e))))
     lim = 1.3 * max(peak, float(b[-1]))
     ax.set_ylim(-lim, lim)
     ax.set_xlim(t[0], t[-1])
@@ -314,8 +316,6 @@ def claims(runs):
     def s(c, k):
         return runs[c, k][1]
 
-    out = []
-
     def viol(c, k, *axes):
         return sum(int(s(c, k)[f"bound_violations_{a}"]) for a in axes)
 
@@ -353,12 +353,14 @@ def claims(runs):
         return (" / ".join(f"{x:.2f}" for x in v) + " kN max \\|f_cyl\\| (P / S / E; u from CSV: "
                 + " / ".join(f"{x:.2f}" for x in u) + " kN)", v[2] > max(v[:2]))
 
-    for text, fn in (("Proposed and SMOC keep ε_n within its bound; ESOC does not", c1),
-                     ("Only the proposed keeps ε_t and ε_φ within their bounds", c2),
-                     ("Proposed has the best contour (smallest max \\|ε_n\\|)", c3),
-                     ("SMO estimates abrupt disturbances faster than the ESO", c4),
-                     ("ESO has the better steady-state disturbance estimate", c5),
-                     ("ESOC's control signal is highest in the transients", c6)):
+    rows = (("Proposed and SMOC keep ε_n within its bound; ESOC does not", c1),
+            ("Only the proposed keeps ε_t and ε_φ within their bounds", c2),
+            ("Proposed has the best contour (smallest max \\|ε_n\\|)", c3),
+            ("SMO estimates abrupt disturbances faster than the ESO", c4),
+            ("ESO has the better steady-state disturbance estimate", c5),
+            ("ESOC's control signal is highest in the transients", c6))
+    out = []
+    for text, fn in rows:
         cells = [fn(c) for c in CASES]
         out.append((text, [x[0] for x in cells], [x[1] for x in cells]))
     return out
@@ -379,7 +381,8 @@ def write_markdown(path, runs, claim_rows, figures):
              "hydraulic force); max \\|u\\| is the commanded force from the CSV.", "", "## Metrics", "",
              "| case | controller | max \\|ε_n\\| (mm) | rms ε_n (mm) | steady max \\|ε_n\\| (mm) "
              "| max \\|ε_t\\| (mm) | max \\|ε_φ\\| (mrad) | violations n / t / φ | d̂ 90 % rise per step (ms) "
-             "| rms q̇ est. error (rad/s) | max \\|f_cyl\\| (kN) | max \\|u\\| (kN) | max \\|spool\\| | saturated cycles | wall (s) |",
+             "| rms q̇ est. error (rad/s) | max \\|f_cyl\\| (kN) | max \\|u\\| (kN) | max \\|spool\\| "
+             "| saturated cycles | wall (s) |",
              "|" + "---|" * 15]
     for c in CASES:
         for k in CONTROLLERS:
@@ -404,8 +407,10 @@ def write_markdown(path, runs, claim_rows, figures):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--runs", default="out/runs", help="folder with the six runs' CSV and JSON (default: out/runs)")
-    ap.add_argument("--output", default="out/report", help="folder for the PNGs and results.md (default: out/report)")
+    ap.add_argument("--runs", default="out/runs",
+                    help="folder with the six runs' CSV and JSON (default: out/runs)")
+    ap.add_argument("--output", default="out/report",
+                    help="folder for the PNGs and results.md (default: out/report)")
     a = ap.parse_args()
     try:
         runs = load_all(a.runs)
@@ -436,7 +441,8 @@ def main():
             s = runs[c, k][1]
             print(f"case {c} {k:8s}: max|eps_n| {mm(s['max_abs_eps_n'])} mm, violations n/t/phi "
                   f"{s['bound_violations_n']}/{s['bound_violations_t']}/{s['bound_violations_phi']}, "
-                  f"max|f_cyl| {s['max_abs_cylinder_force'] / 1e3:.2f} kN, max|u| {max_u(runs[c, k][0]) / 1e3:.2f} kN")
+                  f"max|f_cyl| {s['max_abs_cylinder_force'] / 1e3:.2f} kN, "
+                  f"max|u| {max_u(runs[c, k][0]) / 1e3:.2f} kN")
     print("claims:")
     for text, cells, holds in rows:
         print(f"  [{verdict(holds)}] {text}".replace("\\", ""))
