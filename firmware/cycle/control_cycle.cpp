@@ -15,6 +15,7 @@ ControlCycle::ControlCycle(const MachineParams& p, const CycleConfig& cfg, Obser
                            Controller& controller) noexcept
     : model_(p), force_loop_(p, with_period(cfg.force_loop, cfg.period)), cfg_(cfg), observer_(observer), controller_(controller) {
   for (int i = 0; i < 3; ++i) retracted_length_[i] = model_.cylinder(i).retracted_length;
+  rate_filter_gain_ = cfg.period / (cfg.force_loop.rate_filter_time_constant + cfg.period);
 }
 
 void ControlCycle::reset(const Measurement& first) noexcept {
@@ -65,8 +66,7 @@ CycleOutput ControlCycle::step(const Measurement& m) noexcept {
 
   const Vec3 y = model_.cylinder_lengths(m.q) - retracted_length_;
   const Vec3 yd = model_.actuator_jacobian(m.q) * est.qd_hat;
-  const double a = cfg_.period / (cfg_.force_loop.rate_filter_time_constant + cfg_.period);
-  force_rate_ += a * ((u - last_command_) / cfg_.period - force_rate_);
+  force_rate_ += rate_filter_gain_ * ((u - last_command_) / cfg_.period - force_rate_);
   last_command_ = u;
   out.spool = force_loop_.spool_command(u, cfg_.force_loop.rate_feedforward * force_rate_, m.p_cap, m.p_rod, y, yd);
   if (!out.spool.allFinite()) {

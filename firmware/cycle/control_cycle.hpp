@@ -69,6 +69,7 @@ class ControlCycle {
   Vec3 retracted_length_;  // m, cylinder pin-to-pin length at y = 0 (fixed at start-up)
   Vec3 last_command_ = Vec3::Zero();  // N, the desired force sent last period
   Vec3 force_rate_ = Vec3::Zero();    // N/s, filtered rate of the desired force
+  double rate_filter_gain_ = 0.0;     // first-order filter coefficient (fixed at start-up)
   double t0_ = 0.0;
   std::uint64_t cycles_ = 0;
   std::uint64_t refused_ = 0;
