@@ -5,6 +5,8 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# Every program in one folder: the bench starts its siblings from there.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 # The plant simulator and plotting are bench-only; an ECU build turns them off.
 option(EXC_BUILD_PLANT "Build the MuJoCo plant simulator and the bench tools" ON)
@@ -38,6 +40,7 @@ function(exc_target_defaults target)
 endfunction()
 
 add_subdirectory(machine_params)
+add_subdirectory(protocol)
 add_subdirectory(firmware)
 add_subdirectory(hal)
 if(EXC_BUILD_PLANT)

@@ -12,3 +12,24 @@ add_library(exc_firmware STATIC
 target_include_directories(exc_firmware PUBLIC model force_loop observers contouring control cycle)
 target_link_libraries(exc_firmware PUBLIC exc_machine_params_types Eigen3::Eigen)
 exc_target_defaults(exc_firmware)
+
+# The controller as a bus node (frames in, frames out) and its configuration (the scenario file).
+add_library(exc_scenario STATIC app/scenario.cpp)
+target_include_directories(exc_scenario PUBLIC app)
+target_link_libraries(exc_scenario PUBLIC exc_firmware exc_machine_params)
+exc_target_defaults(exc_scenario)
+
+add_library(exc_controller_node STATIC node/controller_node.cpp)
+target_include_directories(exc_controller_node PUBLIC node)
+target_link_libraries(exc_controller_node PUBLIC exc_firmware exc_scenario exc_protocol)
+exc_target_defaults(exc_controller_node)
+
+# The ECU program: the node on a CAN port, paced in real time or lockstep.
+add_library(exc_controller_loop STATIC app/controller_loop.cpp)
+target_include_directories(exc_controller_loop PUBLIC app)
+target_link_libraries(exc_controller_loop PUBLIC exc_controller_node exc_hal)
+exc_target_defaults(exc_controller_loop)
+
+add_executable(excavator_controller app/controller_main.cpp)
+target_link_libraries(excavator_controller PRIVATE exc_controller_loop CLI11::CLI11)
+exc_target_defaults(excavator_controller)

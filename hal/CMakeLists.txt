@@ -1,2 +1,28 @@
-# Everything that touches the OS (CAN ports, clocks, scheduling) arrives with the bus issue.
-# The lockstep runner needs none of it: firmware and plant meet in-process.
+# Everything that touches the OS: CAN ports (SocketCAN, UDP userspace bus, in-memory), clocks
+# and real-time scheduling.
+add_library(exc_hal_interface INTERFACE)
+target_include_directories(exc_hal_interface INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exc_hal_interface INTERFACE exc_protocol_frame)
+
+find_package(Threads REQUIRED)
+
+# The back-ends behind exc::hal::CanPort, the bus spec parser, the UDP hub (embeddable) and the
+# real-time clock utilities.
+add_library(exc_hal STATIC
+  bus_spec.cpp
+  cannelloni_format.cpp
+  error_frames.cpp
+  memory_bus.cpp
+  rt_clock.cpp
+  socketcan_port.cpp
+  udp_bus_hub.cpp
+  udp_bus_port.cpp
+  wait_fd.cpp
+)
+target_include_directories(exc_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exc_hal PUBLIC exc_hal_interface Threads::Threads)
+exc_target_defaults(exc_hal)
+
+add_executable(udp_bus_hub udp_bus_hub_main.cpp)
+target_link_libraries(udp_bus_hub PRIVATE exc_hal CLI11::CLI11)
+exc_target_defaults(udp_bus_hub)

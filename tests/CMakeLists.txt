@@ -57,3 +57,43 @@ if(EXC_BUILD_PLANT)
   add_test(NAME cli_case_json COMMAND excavator_sim --case 2 --controller esoc --duration 0.5 --json --quiet)
   set_tests_properties(cli_case_json PROPERTIES PASS_REGULAR_EXPRESSION "\"scenario\": \"case2_esoc\".*\"bound_violations_phi\": ")
 endif()
+
+add_subdirectory(protocol)
+add_subdirectory(hal)
+
+# The controller and the plant as bus nodes.
+exc_test(test_controller_node test_controller_node.cpp)
+target_link_libraries(test_controller_node PRIVATE exc_controller_node exc_machine_params)
+target_link_libraries(test_no_allocation PRIVATE exc_controller_node exc_hal)
+if(EXC_BUILD_PLANT)
+  exc_test(test_plant_node test_plant_node.cpp)
+  target_link_libraries(test_plant_node PRIVATE exc_plant exc_machine_params)
+endif()
+
+# The bench: controller and plant as two processes on the userspace bus (each test its own hub port).
+if(EXC_BUILD_PLANT)
+  foreach(c 1 2)
+    add_test(NAME bench_lockstep_bus_equals_inprocess_case${c}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin ${c} 2961${c})
+  endforeach()
+  add_test(NAME bench_realtime_case1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin 29620)
+  set_tests_properties(bench_realtime_case1 PROPERTIES RUN_SERIAL TRUE)
+endif()
+
+# The bus programs refuse bad options before anything moves, naming the option.
+if(EXC_BUILD_PLANT)
+  add_test(NAME cli_controller_rejects_bad_bus COMMAND excavator_controller --case 1 --bus foo)
+  set_tests_properties(cli_controller_rejects_bad_bus PROPERTIES PASS_REGULAR_EXPRESSION "--bus: bus 'foo': expected")
+  add_test(NAME cli_controller_names_a_missing_interface COMMAND excavator_controller --case 1 --bus socketcan:nosuch0)
+  set_tests_properties(cli_controller_names_a_missing_interface PROPERTIES PASS_REGULAR_EXPRESSION "--bus socketcan:nosuch0: .*nosuch0")
+  add_test(NAME cli_controller_rejects_bad_mode COMMAND excavator_controller --case 1 --mode fast)
+  set_tests_properties(cli_controller_rejects_bad_mode PROPERTIES PASS_REGULAR_EXPRESSION "--mode: fast not in")
+  add_test(NAME cli_plant_rejects_bad_bus COMMAND excavator_plant --case 2 --bus udp:1.2.3:9)
+  set_tests_properties(cli_plant_rejects_bad_bus PROPERTIES PASS_REGULAR_EXPRESSION "'1.2.3' is not an IPv4 address")
+  add_test(NAME cli_bench_needs_a_scenario COMMAND excavator_bench)
+  set_tests_properties(cli_bench_needs_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give a scenario")
+endif()
+if(EXC_BUILD_PLANT)
+  exc_test(test_answer_loss test_answer_loss.cpp)
+  target_link_libraries(test_answer_loss PRIVATE exc_lockstep)
+endif()

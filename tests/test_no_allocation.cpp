@@ -11,7 +11,13 @@
 
 #include "contouring_presets.hpp"
 #include "control_cycle.hpp"
+#include "controller_node.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
 #include "machine_params_toml.hpp"
+#include "memory_bus.hpp"
+#include "node_filters.hpp"
+#include "scenario.hpp"
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -74,4 +80,66 @@ TEST(NoAllocation, ThePaperControllersCycleAllocatesNothing) {
   delete probe;
 }
 
+// The controller node's whole period as the bus sees it (SYNC out; encoder and valve-status
+// frames in through the in-memory CAN port, decoded and E2E-checked; observer, controller, force
+// loop; valve command and status encoded and sent), 10 000 periods armed, plus bad frames and an
+// operator request on the way: not one allocation.
+TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
+  const exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
+  const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+  for (const char* file : {"/scenarios/case1_horizontal.toml", "/scenarios/case2_slope45.toml"}) {
+    const exc::Scenario sc = exc::load_scenario(std::string(EXC_SOURCE_DIR) + file, p);
+    exc::ControllerNode node(p, dbc, sc, 1e-3);
+    exc::hal::MemoryBus bus;
+    exc::hal::CanPort& cport = bus.add_port("controller", exc::protocol::controller_rx_ids(dbc));
+    exc::hal::CanPort& sport = bus.add_port("sensors", exc::protocol::plant_rx_ids(dbc));
+    exc::protocol::FrameCodec sensors(dbc), panel(dbc);
+    exc::protocol::Frame f;
+    exc::protocol::OperatorCmdMsg arm;
+    arm.request = 1;
+    ASSERT_TRUE(panel.encode(arm, f));
+    node.on_frame(f);
+    std::uint64_t k = 0;
+    auto period = [&] {
+      sport.send(node.begin_cycle());
+      while (sport.receive(f)) {
+      }
+      for (int j = 0; j < 3; ++j) {
+        exc::protocol::EncoderMsg e;
+        e.position_counts = static_cast<std::uint32_t>(
+            std::lround((sc.q_initial[j] + 1e-5 * static_cast<double>(k % 50) + std::numbers::pi) /
+                        p.sensors.encoder_resolution()));
+        sensors.encode(j, e, f);
+        sport.send(f);
+      }
+      exc::protocol::ValveStatusMsg v;
+      for (std::size_t i = 0; i < 3; ++i) {
+        v.p_cap_counts[i] = static_cast<std::uint16_t>(20000 + k % 7);
+        v.p_rod_counts[i] = 12000;
+      }
+      sensors.encode(v, f);
+      sport.send(f);
+      if (k % 1000 == 500) {  // a corrupted frame now and then
+        f.data[5] ^= 0x40;
+        sport.send(f);
+      }
+      while (cport.receive(f)) node.on_frame(f);
+      const auto& out = node.end_cycle();
+      for (std::size_t i = 0; i < out.count; ++i) cport.send(out.frames[i]);
+      ++k;
+    };
+    period();  // armed here
+    ASSERT_EQ(node.mode(), exc::NodeMode::kArmed) << file;
+    g_allocations = 0;
+    g_counting = true;
+    for (int n = 0; n < 10000; ++n) period();
+    g_counting = false;
+    EXPECT_EQ(g_allocations.load(), 0) << file;
+    EXPECT_EQ(node.mode(), exc::NodeMode::kArmed) << file;
+    EXPECT_EQ(node.counters().rejected_total, 10u) << file;
+    EXPECT_EQ(node.counters().incomplete_cycles, 0u) << file;
+  }
+}
+
 }  // namespace
+

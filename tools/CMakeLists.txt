@@ -1,7 +1,7 @@
 # Bench tools. The lockstep runner is a library (the tests drive it) plus a command.
-add_library(exc_lockstep STATIC lockstep/scenario.cpp lockstep/lockstep_runner.cpp)
+add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/lockstep_runner.cpp)
 target_include_directories(exc_lockstep PUBLIC lockstep)
-target_link_libraries(exc_lockstep PUBLIC exc_firmware exc_plant exc_machine_params)
+target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params)
 exc_target_defaults(exc_lockstep)
 
 add_executable(excavator_sim lockstep/main.cpp)
@@ -15,3 +15,13 @@ exc_target_defaults(bench_firmware)
 if(EXC_BUILD_TESTS)
   add_test(NAME bench_firmware_runs_once COMMAND bench_firmware --benchmark_min_time=0.001)
 endif()
+
+# The two-process bench: the plant on the bus, and the bench command that runs plant + controller.
+add_executable(excavator_plant nodes/plant_main.cpp)
+target_link_libraries(excavator_plant PRIVATE exc_lockstep exc_hal CLI11::CLI11)
+exc_target_defaults(excavator_plant)
+
+add_executable(excavator_bench bench/bench_main.cpp bench/child_process.cpp)
+target_include_directories(excavator_bench PRIVATE bench)
+target_link_libraries(excavator_bench PRIVATE exc_lockstep exc_hal CLI11::CLI11)
+exc_target_defaults(excavator_bench)

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# The README's main command: installs what is missing, builds, and runs the in-process lockstep
-# simulation. With no arguments: the paper's comparison (Case 1 and Case 2, each with the
-# proposed controller, SMOC and ESOC: six 10 s runs through the MuJoCo + hydraulics plant), then
-# the figures and the results table (out/report/), and the foundation's hold_pose scenario.
+# The README's main command: installs what is missing, builds, and runs the bench: the controller
+# (excavator_controller) and the plant (excavator_plant) as two processes on a CAN bus (kernel
+# vcan0 when it exists, else the userspace UDP bus; the bench says which), lockstep.
+# With no arguments: the frame map's bus load, the paper's comparison (Case 1 and Case 2, each
+# with the proposed controller, SMOC and ESOC: six 10 s runs through the MuJoCo + hydraulics
+# plant), then the figures and the results table (out/report/), and the hold_pose scenario.
 # With scenario files as arguments: just those, each to out/<scenario>/ with its figure.
-# (The bench over the CAN bus replaces the in-process runner when the bus issue lands.)
+# Environment: BENCH_BUS (default auto: socketcan:vcan0 or udp), BENCH_MODE (lockstep | realtime).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
@@ -16,24 +18,27 @@ USAGE
 fi
 bash tools/setup.sh
 cmake --preset default >/dev/null
-cmake --build --preset default -j "$(nproc)" --target excavator_sim
-sim=./build/default/tools/excavator_sim
+cmake --build --preset default -j "$(nproc)" --target excavator_bench excavator_controller excavator_plant \
+  udp_bus_hub busload
+bin=./build/default/bin
+bench() { "$bin/excavator_bench" --bus "${BENCH_BUS:-auto}" --mode "${BENCH_MODE:-lockstep}" --quiet "$@"; }
 
 if (($#)); then
   for s in "$@"; do
     name=$(basename "$s" .toml)
-    "$sim" --scenario "$s" --output "out/$name"
+    bench --scenario "$s" --output "out/$name"
     /usr/bin/python3 tools/plot_run.py "out/$name/$name.csv" --output "out/$name"
   done
   exit 0
 fi
 
+"$bin/busload" | tail -4
 for c in 1 2; do
   for k in proposed smoc esoc; do
-    "$sim" --case "$c" --controller "$k" --output out/runs
+    bench --case "$c" --controller "$k" --output out/runs
   done
 done
 /usr/bin/python3 tools/report.py --runs out/runs --output out/report
-"$sim" --scenario scenarios/hold_pose.toml --output out/hold_pose --quiet >/dev/null
+bench --scenario scenarios/hold_pose.toml --output out/hold_pose >/dev/null
 /usr/bin/python3 tools/plot_run.py out/hold_pose/hold_pose.csv --output out/hold_pose
 echo "results: out/report/results.md, figures: out/report/*.png"

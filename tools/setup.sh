@@ -13,6 +13,7 @@ packages=(
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   python3 python3-matplotlib python3-numpy   # report figures
+  python3-canmatrix      # independent DBC reader: the codec is checked against it
 )
 
 missing=()

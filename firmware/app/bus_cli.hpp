@@ -1,0 +1,48 @@
+#pragma once
+// The bus and frame-map options every bus program shares (--bus, --dbc), and opening the port:
+// every failure names the option. Start-up code.
+#include <CLI/CLI.hpp>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "bus_spec.hpp"
+
+namespace exc {
+
+struct BusChoice {
+  std::string bus = "auto";
+  std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
+};
+
+inline void add_bus_options(CLI::App& app, BusChoice& c) {
+  app.add_option("-b,--bus", c.bus,
+                 "CAN bus: socketcan:<interface> (e.g. socketcan:vcan0), udp[:<host>:<port>] (the userspace bus,\n"
+                 "hub default 127.0.0.1:29536) or auto (vcan0 when the kernel has it, else udp)")
+      ->capture_default_str();
+  app.add_option("--dbc", c.dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
+}
+
+inline hal::BusSpec parse_bus_option(const std::string& text) {
+  try {
+    return hal::parse_bus_spec(text);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(std::string("--bus: ") + e.what());
+  }
+}
+
+inline std::unique_ptr<hal::CanPort> open_bus_port(const hal::BusSpec& spec, std::vector<std::uint32_t> rx_ids,
+                                                   const std::string& node) {
+  hal::PortOptions po;
+  po.rx_ids = std::move(rx_ids);
+  po.node_name = node;
+  try {
+    return hal::open_port(spec, po);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("--bus " + spec.text + ": " + e.what());
+  }
+}
+
+}  // namespace exc

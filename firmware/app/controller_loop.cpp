@@ -1,0 +1,140 @@
+#include "controller_loop.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "rt_clock.hpp"
+
+namespace exc {
+
+void LatencyHistogram::add(double seconds) noexcept {
+  if (!(seconds >= 0.0)) seconds = 0.0;
+  const double b = seconds / kBinWidth;
+  const std::size_t i = b >= static_cast<double>(kBins) ? kBins : static_cast<std::size_t>(b);
+  ++bins_[i];
+  ++n_;
+  max_ = std::max(max_, seconds);
+}
+
+double LatencyHistogram::quantile(double q) const noexcept {
+  if (n_ == 0) return 0.0;
+  const auto target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n_)));
+  std::uint64_t acc = 0;
+  for (std::size_t i = 0; i <= kBins; ++i) {
+    acc += bins_[i];
+    if (acc >= target && acc > 0) return i == kBins ? max_ : static_cast<double>(i + 1) * kBinWidth;
+  }
+  return max_;
+}
+
+namespace {
+
+double s_of(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }
+
+void send_all(hal::CanPort& port, const ControllerNode::Outgoing& out, LoopResult& r) noexcept {
+  for (std::size_t i = 0; i < out.count; ++i)
+    if (port.send(out.frames[i]) != hal::SendResult::kOk) ++r.tx_failures;
+}
+
+void record(const ControllerNode& node, const LoopConfig& cfg, LoopResult& r) noexcept {
+  if (!cfg.telemetry) return;
+  if (cfg.telemetry->size() < cfg.telemetry->capacity())
+    cfg.telemetry->push_back(node.telemetry());  // within the reserved capacity: no heap
+  else
+    ++r.telemetry_dropped;
+}
+
+void run_realtime(ControllerNode& node, hal::CanPort& port, const LoopConfig& cfg, const std::atomic<bool>& stop,
+                  LoopResult& r) noexcept {
+  const auto period_ns = static_cast<std::int64_t>(std::llround(node.period() * 1e9));
+  const auto offset_ns = static_cast<std::int64_t>(std::llround(cfg.sample_offset * 1e9));
+  const auto spin_ns = static_cast<std::int64_t>(std::llround(cfg.spin * 1e9));
+  hal::PeriodicTimer timer(period_ns);  // wakes `spin` early; the rest of the way on the clock
+  const std::int64_t first_deadline = hal::monotonic_ns() + period_ns;
+  timer.start(first_deadline - spin_ns);
+  LoopTiming timing;
+  protocol::Frame f;
+  while (!stop.load(std::memory_order_relaxed) && (cfg.cycles == 0 || r.cycles < cfg.cycles)) {
+    hal::PeriodicTimer::Wake w = timer.wait();
+    w.deadline_ns += spin_ns;
+    std::int64_t t0 = hal::monotonic_ns();
+    while (t0 < w.deadline_ns) t0 = hal::monotonic_ns();
+    w.latency_ns = t0 - w.deadline_ns;
+    r.overruns += w.missed;
+    const auto index = static_cast<std::uint32_t>((w.deadline_ns - first_deadline) / period_ns);
+    // Answers that came after the last period's window are taken now, before the SYNC: their
+    // values are the newest there are, but they do not count as this period's answers.
+    while (port.receive(f)) node.on_frame(f);
+    if (port.send(node.begin_cycle(index)) != hal::SendResult::kOk) ++r.tx_failures;
+    const std::int64_t t1 = hal::monotonic_ns();
+    // The answers are read as soon as they are all in, or at the end of the sample window.
+    const std::int64_t window_end = w.deadline_ns + offset_ns;
+    while (port.receive(f)) node.on_frame(f);
+    for (std::int64_t now = hal::monotonic_ns(); !node.inputs_complete() && now < window_end;
+         now = hal::monotonic_ns()) {
+      if (port.wait_readable(std::chrono::nanoseconds(window_end - now)))
+        while (port.receive(f)) node.on_frame(f);
+    }
+    const std::int64_t t2 = hal::monotonic_ns();
+    timing.wake_latency_s = s_of(w.latency_ns);
+    timing.overruns = r.overruns;
+    send_all(port, node.end_cycle(timing), r);
+    record(node, cfg, r);
+    const double exec = s_of((t1 - t0) + (hal::monotonic_ns() - t2));
+    r.exec_time.add(exec);
+    r.wake_latency.add(s_of(w.latency_ns));
+    timing.exec_time_s = exec;
+    timing.max_exec_time_s = r.exec_time.max();
+    ++r.cycles;
+  }
+}
+
+void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cfg, const std::atomic<bool>& stop,
+                  LoopResult& r) noexcept {
+  const auto timeout = std::chrono::nanoseconds(static_cast<std::int64_t>(cfg.lockstep_timeout * 1e9));
+  protocol::Frame f;
+  auto wait_until = [&](auto done) {
+    const std::int64_t give_up = hal::monotonic_ns() + timeout.count();
+    while (!done()) {
+      if (stop.load(std::memory_order_relaxed)) return false;
+      const std::int64_t left = give_up - hal::monotonic_ns();
+      if (left <= 0) return false;
+      if (port.wait_readable(std::chrono::nanoseconds(std::min<std::int64_t>(left, 100'000'000))))
+        while (port.receive(f)) node.on_frame(f);
+    }
+    return true;
+  };
+  if (cfg.wait_for_arm && !wait_until([&] { return node.arm_requested(); })) {
+    if (!stop) r.error = "no arm request from the operator within the lockstep timeout";
+    return;
+  }
+  while (!stop.load(std::memory_order_relaxed) && (cfg.cycles == 0 || r.cycles < cfg.cycles)) {
+    const std::int64_t t0 = hal::monotonic_ns();
+    if (port.send(node.begin_cycle()) != hal::SendResult::kOk) ++r.tx_failures;
+    if (!wait_until([&] { return node.inputs_complete(); })) {
+      if (!stop) r.error = "no complete sensor answer within the lockstep timeout at cycle " + std::to_string(r.cycles);
+      return;
+    }
+    while (port.receive(f)) node.on_frame(f);
+    send_all(port, node.end_cycle(), r);  // no timing fields: the frames depend on the input only
+    record(node, cfg, r);
+    r.exec_time.add(s_of(hal::monotonic_ns() - t0));
+    ++r.cycles;
+  }
+}
+
+}  // namespace
+
+LoopResult run_controller_loop(ControllerNode& node, hal::CanPort& port, const LoopConfig& cfg,
+                               const std::atomic<bool>& stop) noexcept {
+  LoopResult r;
+  if (cfg.mode == TimingMode::kRealTime)
+    run_realtime(node, port, cfg, stop, r);
+  else
+    run_lockstep(node, port, cfg, stop, r);
+  r.stopped = stop.load();
+  return r;
+}
+
+}  // namespace exc

@@ -1,0 +1,193 @@
+// excavator_controller: the ECU program. Init (machine file, DBC, scenario, bus, real-time
+// settings, every allocation), then the fixed-step 1 kHz cycle on the bus until the duration
+// has passed or SIGINT/SIGTERM; a summary at exit.
+#include <CLI/CLI.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include "bus_cli.hpp"
+#include "controller_loop.hpp"
+#include "controller_node.hpp"
+#include "dbc.hpp"
+#include "node_filters.hpp"
+#include "record_file.hpp"
+#include "rt_clock.hpp"
+#include "scenario_cli.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+// The loop's figures as one JSON object (for the bench and the benchmark scripts).
+std::string summary_json(const exc::ControllerNode& node, const exc::LoopResult& r, const exc::hal::CanPort& port) {
+  const auto& c = node.counters();
+  const auto& ps = port.stats();
+  std::ostringstream o;
+  o.precision(9);
+  o << "{\"cycles\": " << r.cycles << ", \"missed_periods\": " << r.overruns
+    << ", \"exec_time_p50_s\": " << r.exec_time.quantile(0.5) << ", \"exec_time_p99_s\": " << r.exec_time.quantile(0.99)
+    << ", \"exec_time_p999_s\": " << r.exec_time.quantile(0.999) << ", \"exec_time_max_s\": " << r.exec_time.max()
+    << ", \"wake_latency_p50_s\": " << r.wake_latency.quantile(0.5)
+    << ", \"wake_latency_p99_s\": " << r.wake_latency.quantile(0.99)
+    << ", \"wake_latency_max_s\": " << r.wake_latency.max() << ", \"incomplete_periods\": " << c.incomplete_cycles
+    << ", \"rejected_total\": " << c.rejected_total << ", \"rejected\": {";
+  for (std::size_t i = 1; i < c.rejected.size(); ++i)
+    o << (i > 1 ? ", " : "") << '"' << exc::protocol::reject_name(static_cast<exc::protocol::Reject>(i)) << "\": " << c.rejected[i];
+  o << "}, \"refused_requests\": " << c.refused_requests << ", \"arms\": " << c.arms
+    << ", \"tx_failures\": " << r.tx_failures << ", \"port_tx_overruns\": " << ps.tx_overruns
+    << ", \"port_rx_drops\": " << ps.rx_drops << ", \"port_error_frames\": " << ps.error_frames << "}";
+  return o.str();
+}
+
+void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, const exc::hal::CanPort& port,
+                   exc::TimingMode mode) {
+  const auto& c = node.counters();
+  std::printf("excavator_controller: %llu cycles (%s), mode at exit %d, arms %llu, disarms %llu\n",
+              static_cast<unsigned long long>(r.cycles), mode == exc::TimingMode::kRealTime ? "real time" : "lockstep",
+              static_cast<int>(node.mode()), static_cast<unsigned long long>(c.arms),
+              static_cast<unsigned long long>(c.disarms));
+  std::printf("  %s per period: p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n",
+              mode == exc::TimingMode::kRealTime ? "execution time" : "handshake + execution",
+              r.exec_time.quantile(0.5) * 1e6, r.exec_time.quantile(0.99) * 1e6, r.exec_time.quantile(0.999) * 1e6,
+              r.exec_time.max() * 1e6);
+  if (mode == exc::TimingMode::kRealTime)
+    std::printf("  wake-up latency: p50 %.1f us, p99 %.1f us, max %.1f us; overruns (missed periods) %llu\n",
+                r.wake_latency.quantile(0.5) * 1e6, r.wake_latency.quantile(0.99) * 1e6, r.wake_latency.max() * 1e6,
+                static_cast<unsigned long long>(r.overruns));
+  std::printf("  frames in %llu, rejected %llu:", static_cast<unsigned long long>(c.frames_in),
+              static_cast<unsigned long long>(c.rejected_total));
+  for (std::size_t i = 1; i < c.rejected.size(); ++i)
+    std::printf(" %s %llu%s", exc::protocol::reject_name(static_cast<exc::protocol::Reject>(i)),
+                static_cast<unsigned long long>(c.rejected[i]), i + 1 < c.rejected.size() ? "," : "");
+  std::printf("\n  incomplete periods %llu (missing joints predicted), refused operator requests %llu, error frames %llu,"
+              " tx failures %llu\n",
+              static_cast<unsigned long long>(c.incomplete_cycles), static_cast<unsigned long long>(c.refused_requests),
+              static_cast<unsigned long long>(c.error_frames), static_cast<unsigned long long>(r.tx_failures));
+  const auto& ps = port.stats();
+  std::printf("  port %s: tx %llu, rx %llu, tx overruns %llu, rx drops %llu, malformed %llu, bus-off %llu\n",
+              port.name().c_str(), static_cast<unsigned long long>(ps.tx_frames),
+              static_cast<unsigned long long>(ps.rx_frames), static_cast<unsigned long long>(ps.tx_overruns),
+              static_cast<unsigned long long>(ps.rx_drops), static_cast<unsigned long long>(ps.rx_malformed),
+              static_cast<unsigned long long>(ps.bus_off));
+  if (r.telemetry_dropped)
+    std::printf("  telemetry: %llu periods beyond the reserved capacity not recorded\n",
+                static_cast<unsigned long long>(r.telemetry_dropped));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "The excavator controller (ECU program): SMO/ESO + TCF contouring controller + force loop at 1 kHz on a CAN bus.\n"
+      "Sends SYNC every period, reads the encoder and valve-driver answers, sends the valve command and its status.\n"
+      "Starts disarmed (valves neutral); an operator frame (OPERATOR_CMD, Request = arm) arms it."};
+  exc::ScenarioChoice choice;
+  exc::BusChoice bus;
+  std::string mode_name = "realtime", telemetry_path;
+  double sample_offset_us = 600.0, lockstep_timeout_s = 5.0;
+  int rt_priority = 0, cpu = -1;
+  bool no_mlock = false, quiet = false;
+  int max_delta_counter = 1;
+  exc::add_scenario_options(app, choice);
+  exc::add_bus_options(app, bus);
+  app.add_option("--mode", mode_name,
+                 "realtime: 1 kHz wall-clock periods; lockstep: paced by the SYNC handshake (waits for the\n"
+                 "arm request, then for every answer), deterministic")
+      ->check(CLI::IsMember({"realtime", "lockstep"}))
+      ->capture_default_str();
+  app.add_option("--sample-offset-us", sample_offset_us, "Real time: longest wait for the answers after SYNC (us); a period\nwithout them all keeps the last values")
+      ->check(CLI::Range(10.0, 900.0))
+      ->capture_default_str();
+  double spin_us = 0.0;
+  app.add_option("--spin-us", spin_us,
+                 "Real time: wake this many microseconds before each deadline and read the clock up to it\n"
+                 "(SYNC on time to a few us, at the cost of that share of a CPU)")
+      ->check(CLI::Range(0.0, 500.0))
+      ->capture_default_str();
+  app.add_option("--lockstep-timeout-s", lockstep_timeout_s, "Lockstep: longest wait for an answer or the arm request")
+      ->check(CLI::Range(0.01, 600.0))
+      ->capture_default_str();
+  std::string summary_path;
+  app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
+  app.add_option("--telemetry", telemetry_path, "Write one record per period to this file at exit (for the bench)");
+  app.add_option("--rt-priority", rt_priority, "SCHED_FIFO priority 1..99 (0: normal scheduling)")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
+  app.add_option("--cpu", cpu, "Pin the loop to this CPU (-1: no affinity)")->capture_default_str();
+  app.add_flag("--no-mlock", no_mlock, "Do not lock memory (mlockall)");
+  app.add_option("--max-delta-counter", max_delta_counter, "E2E: largest accepted alive-counter step (1 = no loss)")
+      ->check(CLI::Range(1, 14))
+      ->capture_default_str();
+  app.add_flag("-q,--quiet", quiet, "No start-up lines, only the summary");
+  CLI11_PARSE(app, argc, argv);
+  if (!exc::scenario_given(choice)) {
+    std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
+    return 2;
+  }
+
+  try {
+    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
+    const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
+    if (bus.bus == "auto" && !quiet) std::cout << "excavator_controller: " << exc::hal::describe_auto_choice() << "\n";
+    const auto port = exc::open_bus_port(spec, exc::protocol::controller_rx_ids(dbc), "controller");
+
+    constexpr double kPeriod = 1e-3;
+    exc::protocol::E2eConfig e2e;
+    e2e.max_delta_counter = static_cast<std::uint8_t>(max_delta_counter);
+    exc::ControllerNode node(machine, dbc, sc, kPeriod, e2e);
+
+    exc::LoopConfig lc;
+    lc.mode = mode_name == "lockstep" ? exc::TimingMode::kLockstep : exc::TimingMode::kRealTime;
+    lc.cycles = static_cast<std::uint64_t>(std::llround(choice.duration > 0 ? sc.duration / kPeriod : 0.0));
+    if (lc.mode == exc::TimingMode::kLockstep && lc.cycles == 0)
+      lc.cycles = static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
+    lc.sample_offset = sample_offset_us * 1e-6;
+    lc.spin = spin_us * 1e-6;
+    lc.lockstep_timeout = lockstep_timeout_s;
+    std::vector<exc::ControllerTelemetry> telemetry;
+    if (!telemetry_path.empty()) {
+      const std::uint64_t n = lc.cycles ? lc.cycles : static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
+      telemetry.reserve(n);
+      lc.telemetry = &telemetry;
+    }
+
+    exc::hal::RtConfig rt;
+    rt.lock_memory = !no_mlock;
+    rt.fifo_priority = rt_priority;
+    rt.cpu = cpu;
+    for (const std::string& w : exc::hal::apply_realtime(rt)) std::cerr << "excavator_controller: " << w << "\n";
+
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    if (!quiet) {
+      std::cout << "excavator_controller: ready on " << port->name() << ", scenario " << sc.name << ", controller "
+                << sc.controller << ", " << mode_name << ", "
+                << (lc.cycles ? std::to_string(lc.cycles) + " periods" : std::string("until stopped")) << std::endl;
+    }
+    const exc::LoopResult r = exc::run_controller_loop(node, *port, lc, g_stop);
+    print_summary(node, r, *port, lc.mode);
+    if (!summary_path.empty()) {
+      std::ofstream out(summary_path);
+      out << summary_json(node, r, *port) << "\n";
+      if (!out) throw std::runtime_error(summary_path + ": cannot write");
+    }
+    if (!telemetry_path.empty()) exc::write_records(telemetry_path, exc::kTelemetryMagic, telemetry);
+    if (!r.error.empty()) {
+      std::cerr << "error: " << r.error << "\n";
+      return 1;
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+}

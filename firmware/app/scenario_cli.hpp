@@ -1,0 +1,64 @@
+#pragma once
+// The scenario options every program shares (--scenario | --case, --controller, --machine,
+// --duration, --seed) and how they resolve to one validated Scenario. Start-up code.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <string>
+
+#include "machine_params_toml.hpp"
+#include "scenario.hpp"
+
+namespace exc {
+
+struct ScenarioChoice {
+  std::string machine_path = default_machine_params_path();
+  std::string scenario_path;
+  int case_number = 0;
+  std::string controller;
+  double duration = 0.0;
+  long long seed = -1;
+};
+
+inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
+  auto* scenario_opt =
+      app.add_option("-s,--scenario", c.scenario_path, "Scenario file (TOML), e.g. scenarios/hold_pose.toml")
+          ->check(CLI::ExistingFile);
+  auto* case_opt = app.add_option("-c,--case", c.case_number,
+                                  "The paper's case: 1 = horizontal contour (scenarios/case1_horizontal.toml),\n"
+                                  "2 = 45 degree slope (scenarios/case2_slope45.toml)")
+                       ->check(CLI::IsMember({1, 2}));
+  case_opt->excludes(scenario_opt);
+  app.add_option("--controller", c.controller,
+                 "Controller, overriding the scenario's [controller].kind: proposed | smoc | esoc\n"
+                 "(the paper's three, Table 2 gains) or joint_pd (joint references only)")
+      ->check(CLI::IsMember({"proposed", "smoc", "esoc", "joint_pd"}));
+  app.add_option("-m,--machine", c.machine_path, "Machine parameter file (TOML)")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
+  app.add_option("-d,--duration", c.duration, "Seconds to run (overrides the scenario's duration_s)")
+      ->check(CLI::Range(0.001, 3600.0));
+  app.add_option("--seed", c.seed, "Sensor-noise seed (overrides the scenario's seed)")->check(CLI::NonNegativeNumber);
+}
+
+inline bool scenario_given(const ScenarioChoice& c) { return !c.scenario_path.empty() || c.case_number != 0; }
+
+inline std::string case_path(int case_number) {
+  return std::string(EXC_SOURCE_DIR) +
+         (case_number == 1 ? "/scenarios/case1_horizontal.toml" : "/scenarios/case2_slope45.toml");
+}
+
+// The run's name is the scenario's, with _<controller> when --controller overrides it.
+inline Scenario resolve_scenario(const ScenarioChoice& c, const MachineParams& machine) {
+  const std::string path = c.case_number != 0 ? case_path(c.case_number) : c.scenario_path;
+  Scenario sc = load_scenario(path, machine, c.controller);
+  if (!c.controller.empty()) sc.name += "_" + c.controller;
+  if (c.duration > 0.0) {
+    sc.duration = c.duration;
+    sc.settle_window = std::min(sc.settle_window, c.duration);
+  }
+  if (c.seed >= 0) sc.seed = static_cast<std::uint64_t>(c.seed);
+  return sc;
+}
+
+}  // namespace exc

@@ -1,0 +1,148 @@
+#pragma once
+// The controller as a bus node (DESIGN.md, the 1 kHz cycle): frames in, frames out, no I/O, no
+// clock, no heap after construction. A loop shell (real time, lockstep, in-process, replay)
+// drives it in two phases per period:
+//   begin_cycle()  -> the SYNC frame; the sensor nodes sample on it and answer
+//   on_frame(f)    -> every frame received (answers, operator requests, anything else)
+//   end_cycle(...) -> decode results into a measurement, observer + controller + force loop,
+//                     the valve command, the status frame (and every 100th period the rejects)
+// Mode: ready (valves neutral) until an operator arm request; armed (controlling) until a
+// disarm request. The safety supervisor (faults, safe state) builds on this.
+#include <array>
+#include <cstdint>
+#include <optional>
+
+#include "can_frame.hpp"
+#include "contouring_controller.hpp"
+#include "contouring_presets.hpp"
+#include "control_cycle.hpp"
+#include "extended_state_observer.hpp"
+#include "frame_codec.hpp"
+#include "joint_pd_controller.hpp"
+#include "observer.hpp"
+#include "scenario.hpp"
+#include "sliding_mode_observer.hpp"
+
+namespace exc {
+
+// Telemetry flag (bits 16..: node level; the cycle's and controller's flags stay below).
+enum NodeFlags : std::uint32_t {
+  kFlagPredictedInput = 1u << 16,  // a period without every sensor answer: missing joints predicted
+};
+
+enum class NodeMode : std::uint8_t { kInit = 0, kReady = 1, kArmed = 2, kSafe = 3 };
+
+// Numbers of the ControllerSelect / ControllerKind signals of the DBC.
+enum class ControllerKind : std::uint8_t { kNone = 0, kProposed = 1, kSmoc = 2, kEsoc = 3, kJointPd = 4 };
+ControllerKind controller_kind_from_name(std::string_view name) noexcept;
+const char* controller_kind_name(ControllerKind k) noexcept;
+
+// What the loop shell measured about the last period (zeros where it does not measure, e.g.
+// lockstep and replay, so that their frames depend on the input only).
+struct LoopTiming {
+  double exec_time_s = 0;      // the previous period's cycle execution time
+  double max_exec_time_s = 0;
+  double wake_latency_s = 0;   // this period's wake-up latency
+  std::uint64_t overruns = 0;  // periods missed so far
+};
+
+// Why an operator request was not carried out.
+enum class RequestRefusal : std::uint8_t { kNone, kNotReady, kUnknownController, kUnknownContour, kBadStart };
+
+struct NodeCounters {
+  std::array<std::uint64_t, static_cast<std::size_t>(protocol::Reject::kCount)> rejected{};  // by reason
+  std::uint64_t rejected_total = 0;
+  std::uint64_t frames_in = 0;          // frames offered to on_frame
+  std::uint64_t unexpected = 0;         // valid frames of messages the controller does not consume
+  std::uint64_t error_frames = 0;       // bus error frames seen
+  std::uint64_t incomplete_cycles = 0;  // periods that ended without every sensor answer
+  std::uint64_t refused_requests = 0;   // operator requests not carried out
+  std::uint64_t encode_failures = 0;    // frames that could not be encoded (nothing sent)
+  std::uint64_t arms = 0, disarms = 0;
+};
+
+// One period as the controller saw it: what the bench writes per cycle and the metrics use.
+struct ControllerTelemetry {
+  std::uint32_t cycle = 0;
+  std::uint8_t mode = 0;
+  std::uint8_t inputs_complete = 0;
+  double t = 0;  // s, cycle * period
+  std::array<double, 3> q{}, p_cap{}, p_rod{};        // the measurement (decoded)
+  std::array<double, 3> r_ref{}, eps{}, bound{};      // reference, errors from the measurement, b_i
+  std::array<double, 3> qd_hat{}, d_hat{};
+  std::array<double, 3> force_desired{}, force_measured{};
+  std::array<double, 3> spool{};                      // as commanded (the codec rounds to 1/32767)
+  std::uint32_t flags = 0;
+};
+
+class ControllerNode {
+ public:
+  static constexpr std::size_t kMaxOut = 3;
+  struct Outgoing {
+    std::array<protocol::Frame, kMaxOut> frames{};
+    std::size_t count = 0;
+  };
+
+  // Throws std::invalid_argument if the DBC's encoder or pressure scaling disagrees with the
+  // machine file's sensors, or the scenario's controller cannot run (start-up only).
+  ControllerNode(const MachineParams& machine, const protocol::Dbc& dbc, const Scenario& scenario, double period,
+                 const protocol::E2eConfig& e2e = {});
+  ControllerNode(const ControllerNode&) = delete;
+  ControllerNode& operator=(const ControllerNode&) = delete;
+
+  // Period `index` on the controller's grid (real time: deadlines since start, so a skipped
+  // period shows as a jump and the reference keeps wall-clock time); without it, the next one.
+  const protocol::Frame& begin_cycle(std::uint32_t index) noexcept;
+  const protocol::Frame& begin_cycle() noexcept { return begin_cycle(cycle_); }
+  void on_frame(const protocol::Frame& f) noexcept;
+  bool inputs_complete() const noexcept { return fresh_ == kAllInputs; }
+  const Outgoing& end_cycle(const LoopTiming& timing = {}) noexcept;
+
+  NodeMode mode() const noexcept { return mode_; }
+  bool arm_requested() const noexcept { return arm_pending_; }
+  ControllerKind active_controller() const noexcept { return kind_; }
+  std::uint32_t cycle() const noexcept { return cycle_; }
+  const NodeCounters& counters() const noexcept { return counters_; }
+  RequestRefusal last_refusal() const noexcept { return last_refusal_; }
+  const ControllerTelemetry& telemetry() const noexcept { return telemetry_; }
+  const CycleOutput& last_output() const noexcept { return last_out_; }
+  const Measurement& last_measurement() const noexcept { return meas_; }
+  Mat3 task_transform() const noexcept;
+  double period() const noexcept { return period_; }
+
+ private:
+  static constexpr std::uint8_t kAllInputs = 0x0F;  // three encoders and the valve status
+
+  void handle_request(const protocol::OperatorCmdMsg& op) noexcept;
+  bool select(ControllerKind kind) noexcept;
+  void count_reject(protocol::Reject r) noexcept;
+
+  MachineParams machine_;
+  Scenario scenario_;
+  double period_;
+  protocol::FrameCodec codec_;
+  ExcavatorModel model_;
+  CycleConfig cycle_cfg_;
+  DifferenceVelocityEstimator difference_;
+  SlidingModeObserver smo_;
+  ExtendedStateObserver eso_;
+  JointPdController joint_pd_;
+  std::optional<ContouringController> contouring_;
+  std::optional<ControlCycle> cycle_run_;
+  ControllerKind kind_ = ControllerKind::kNone;
+  ControllerKind configured_kind_ = ControllerKind::kNone;
+
+  NodeMode mode_ = NodeMode::kReady;
+  bool arm_pending_ = false;
+  std::uint32_t cycle_ = 0;
+  std::uint8_t fresh_ = 0;
+  Measurement meas_;
+  CycleOutput last_out_;
+  ControllerTelemetry telemetry_;
+  NodeCounters counters_;
+  RequestRefusal last_refusal_ = RequestRefusal::kNone;
+  protocol::Frame sync_frame_;
+  Outgoing out_;
+};
+
+}  // namespace exc

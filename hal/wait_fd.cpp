@@ -1,0 +1,30 @@
+#include "wait_fd.hpp"
+
+#include <poll.h>
+#include <time.h>
+
+#include <cerrno>
+#include <cstdint>
+
+#include "rt_clock.hpp"
+
+namespace exc::hal {
+
+bool wait_fd_readable(int fd, std::chrono::nanoseconds timeout) noexcept {
+  const std::int64_t deadline = monotonic_ns() + (timeout.count() > 0 ? timeout.count() : 0);
+  for (;;) {
+    pollfd p{fd, POLLIN, 0};
+    const std::int64_t left = deadline - monotonic_ns();
+    timespec ts{};
+    if (left > 0) {
+      ts.tv_sec = static_cast<time_t>(left / 1'000'000'000);
+      ts.tv_nsec = static_cast<long>(left % 1'000'000'000);
+    }
+    const int r = ::ppoll(&p, 1, &ts, nullptr);
+    if (r > 0) return true;
+    if (r == 0) return false;
+    if (errno != EINTR) return false;
+  }
+}
+
+}  // namespace exc::hal

@@ -1,0 +1,114 @@
+#include "plant_node.hpp"
+
+#include <algorithm>
+
+namespace exc::plant {
+
+PlantNode::PlantNode(Plant& plant, const protocol::Dbc& dbc, const PlantNodeConfig& cfg)
+    : plant_(plant), cfg_(cfg), codec_(dbc) {
+  p_supply_min_ = plant_.supply().pressure();
+  plant_.set_valve_commands({0, 0, 0});
+}
+
+std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexcept {
+  if (f.error()) return std::nullopt;
+  protocol::Decoded d;
+  const protocol::Reject r = codec_.decode(f, d);
+  if (r != protocol::Reject::kNone) {
+    ++counters_.rejected[static_cast<std::size_t>(r)];
+    return std::nullopt;
+  }
+  if (d.kind == protocol::MessageKind::kSync) {
+    ++counters_.syncs;
+    last_sync_time_ = plant_.time();
+    return d.sync.cycle;
+  }
+  if (d.kind == protocol::MessageKind::kValveCmd) {
+    ++counters_.commands;
+    last_command_time_ = plant_.time();
+    tripped_ = false;
+    const auto& s = d.valve_cmd.spool;
+    const Arr3 spool = d.valve_cmd.enable ? Arr3{s[0], s[1], s[2]} : Arr3{0, 0, 0};
+    const double due = last_sync_time_ + cfg_.actuation_offset;
+    if (cfg_.actuation_offset <= 0.0 || due <= plant_.time() + 1e-9) {
+      if (cfg_.actuation_offset > 0.0 && due < plant_.time() - 1e-9) ++counters_.late_commands;
+      actuate(spool);
+    } else if (pending_count_ < pending_.size()) {
+      pending_[(pending_head_ + pending_count_) % pending_.size()] = {due - 1e-9, spool};
+      ++pending_count_;
+    }
+    return std::nullopt;
+  }
+  ++counters_.ignored;
+  return std::nullopt;
+}
+
+void PlantNode::actuate(const Arr3& spool) noexcept {
+  plant_.set_valve_commands(spool);
+  const double dt = std::max(0.0, plant_.time() - last_sync_time_);
+  counters_.sync_to_actuation_sum += dt;
+  counters_.sync_to_actuation_max = std::max(counters_.sync_to_actuation_max, dt);
+  ++counters_.sync_to_actuation_n;
+  ++counters_.sync_to_actuation_hist[std::min<std::size_t>(20, static_cast<std::size_t>(dt / 1e-4 + 1e-6))];
+}
+
+const PlantNode::Outgoing& PlantNode::answer() noexcept {
+  out_.count = 0;
+  const SensorReadout r = plant_.read_sensors();
+  for (int j = 0; j < 3; ++j) {
+    protocol::EncoderMsg e;
+    e.position_counts = r.encoder_counts[static_cast<std::size_t>(j)];
+    if (codec_.encode(j, e, out_.frames[out_.count])) ++out_.count;
+  }
+  protocol::ValveStatusMsg v;
+  v.faults = tripped_ ? 1u : 0u;
+  for (std::size_t i = 0; i < 3; ++i) {
+    v.spool_feedback[i] = std::clamp(plant_.channel(static_cast<int>(i)).state().spool, -1.0, 1.0);
+    v.p_cap_counts[i] = static_cast<std::uint16_t>(r.p_cap_counts[i]);
+    v.p_rod_counts[i] = static_cast<std::uint16_t>(r.p_rod_counts[i]);
+  }
+  if (codec_.encode(v, out_.frames[out_.count])) ++out_.count;
+  return out_;
+}
+
+void PlantNode::step(const TipWrench& wrench) noexcept {
+  while (pending_count_ > 0 && pending_[pending_head_].due <= plant_.time()) {
+    if (!tripped_) actuate(pending_[pending_head_].spool);
+    pending_head_ = (pending_head_ + 1) % pending_.size();
+    --pending_count_;
+  }
+  if (!tripped_ && plant_.time() - last_command_time_ > cfg_.watchdog_timeout) {
+    tripped_ = true;
+    ++counters_.watchdog_trips;
+    plant_.set_valve_commands({0, 0, 0});
+  }
+  plant_.set_tip_wrench(wrench);
+  plant_.step();
+  p_supply_min_ = std::min(p_supply_min_, plant_.supply().pressure());
+}
+
+PlantTruth PlantNode::truth(std::uint32_t cycle) const noexcept {
+  PlantTruth t;
+  t.cycle = cycle;
+  t.t = plant_.time();
+  t.q = plant_.q();
+  t.qd = plant_.qd();
+  t.tip = plant_.tip_pose();
+  t.d_true = plant_.true_disturbance();
+  t.f_cyl = plant_.hydraulic_forces();
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto& st = plant_.channel(static_cast<int>(i)).state();
+    t.spool[i] = st.spool;
+    t.p_cap[i] = st.p_cap;
+    t.p_rod[i] = st.p_rod;
+  }
+  t.p_supply = plant_.supply().pressure();
+  t.p_supply_min = p_supply_min_;
+  const TipWrench w = plant_.tip_wrench();
+  t.wrench = {w.fx, w.fy, w.mz};
+  t.end_stop = plant_.at_end_stop() ? 1 : 0;
+  t.watchdog_tripped = tripped_ ? 1 : 0;
+  return t;
+}
+
+}  // namespace exc::plant

@@ -1,0 +1,97 @@
+#pragma once
+// The simulated machine's bus nodes: three joint encoders and the three-channel valve driver.
+// Frames in (SYNC, VALVE_CMD), frames out (ENC_* and VALVE_STATUS answers to each SYNC). No I/O,
+// no clock: the shell (real time, lockstep or in-process) decides when to step and when to
+// answer. The valve driver's watchdog puts the spools to neutral when no valid command has
+// arrived for `watchdog_timeout` of plant time, whatever the controller does.
+#include <array>
+#include <cstdint>
+#include <optional>
+
+#include "can_frame.hpp"
+#include "frame_codec.hpp"
+#include "plant.hpp"
+
+namespace exc::plant {
+
+struct PlantNodeConfig {
+  double watchdog_timeout = 0.02;  // s without a valid VALVE_CMD -> spools neutral, fault bit 0
+  // Synchronous actuation (as CANopen's synchronous RPDOs): a valve command takes effect at the
+  // plant time of the last SYNC plus this offset, or on arrival if it comes later (counted as
+  // late). The spools then act at the same instant of every period, whatever the transport's
+  // jitter. 0 = on arrival. Whole plant timesteps; at most 64 commands in flight.
+  double actuation_offset = 0.0;
+};
+
+// The machine's true state at one SYNC: what the bench compares the controller against.
+struct PlantTruth {
+  std::uint32_t cycle = 0;
+  double t = 0;  // s, plant time
+  std::array<double, 3> q{}, qd{}, tip{}, d_true{};
+  std::array<double, 3> f_cyl{};              // N, hydraulic force p_cap A_cap - p_rod A_rod
+  std::array<double, 3> spool{};              // actual spool positions
+  std::array<double, 3> p_cap{}, p_rod{};     // Pa
+  double p_supply = 0;                        // Pa, now
+  double p_supply_min = 0;                    // Pa, lowest at any timestep so far
+  std::array<double, 3> wrench{};             // fx, fy (N), mz (N m) at the tip
+  std::uint8_t end_stop = 0;
+  std::uint8_t watchdog_tripped = 0;
+};
+
+struct PlantNodeCounters {
+  std::array<std::uint64_t, static_cast<std::size_t>(protocol::Reject::kCount)> rejected{};
+  std::uint64_t commands = 0;         // valid valve commands applied
+  std::uint64_t syncs = 0;
+  std::uint64_t watchdog_trips = 0;   // transitions into the tripped state
+  std::uint64_t ignored = 0;          // valid frames the plant does not consume
+  std::uint64_t late_commands = 0;    // commands that arrived after their actuation instant
+  // Plant time from the last SYNC to a command taking effect (the machine's view of the loop
+  // delay: answer transport + controller + command transport + actuation offset), s.
+  double sync_to_actuation_sum = 0, sync_to_actuation_max = 0;
+  std::uint64_t sync_to_actuation_n = 0;
+  std::array<std::uint64_t, 21> sync_to_actuation_hist{};  // 0.1 ms bins, last = 2 ms and more
+};
+
+class PlantNode {
+ public:
+  struct Outgoing {
+    std::array<protocol::Frame, 4> frames{};
+    std::size_t count = 0;
+  };
+
+  PlantNode(Plant& plant, const protocol::Dbc& dbc, const PlantNodeConfig& cfg = {});
+
+  // A received frame: valve commands are applied at once; a SYNC is returned (its cycle) for
+  // the shell to act on.
+  std::optional<std::uint32_t> on_frame(const protocol::Frame& f) noexcept;
+  // Samples the sensors now and encodes the answers (three encoders, valve status).
+  const Outgoing& answer() noexcept;
+  // One plant timestep with the given tip wrench, after the watchdog check.
+  void step(const TipWrench& wrench) noexcept;
+  PlantTruth truth(std::uint32_t cycle) const noexcept;
+
+  const PlantNodeCounters& counters() const noexcept { return counters_; }
+  bool watchdog_tripped() const noexcept { return tripped_; }
+  Plant& plant() noexcept { return plant_; }
+
+ private:
+  Plant& plant_;
+  PlantNodeConfig cfg_;
+  protocol::FrameCodec codec_;
+  double last_command_time_ = -1e300;
+  double last_sync_time_ = 0;
+  bool tripped_ = true;  // no valid command yet: neutral
+  void actuate(const Arr3& spool) noexcept;
+  double p_supply_min_ = 0;
+  PlantNodeCounters counters_;
+  Outgoing out_;
+  // Commands received but not yet due (command_delay): a fixed ring, oldest first.
+  struct Pending {
+    double due = 0;
+    Arr3 spool{};
+  };
+  std::array<Pending, 64> pending_{};
+  std::size_t pending_head_ = 0, pending_count_ = 0;
+};
+
+}  // namespace exc::plant

@@ -1,0 +1,17 @@
+# The frame map (config/excavator.dbc), its codec and E2E protection. Shared by firmware, plant
+# and tools; depends on nothing but the standard library.
+add_library(exc_protocol_frame INTERFACE)
+target_include_directories(exc_protocol_frame INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# DBC reader (start-up: allocates, throws), codec with E2E (no allocation after construction),
+# worst-case bus load.
+add_library(exc_protocol STATIC dbc.cpp frame_codec.cpp bus_load.cpp)
+target_include_directories(exc_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(exc_protocol PUBLIC exc_protocol_frame)
+exc_target_defaults(exc_protocol)
+
+# The bus-load tool. Its source lives in tools/busload; the target is defined here so that it
+# builds with the library whether or not the bench tools are enabled.
+add_executable(busload ${CMAKE_SOURCE_DIR}/tools/busload/busload_main.cpp)
+target_link_libraries(busload PRIVATE exc_protocol CLI11::CLI11)
+exc_target_defaults(busload)

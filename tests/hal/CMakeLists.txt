@@ -1,0 +1,37 @@
+# HAL tests (back-ends, bus semantics, clock).
+# Own helper rather than exc_test: the same, plus the executable's name as the test prefix, so
+# `ctest -R 'hal|udp|socketcan|rt_clock'` selects them by name.
+function(hal_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main exc_hal)
+  exc_target_defaults(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${name}.")
+endfunction()
+
+hal_test(test_hal_udp test_hal_udp.cpp)
+hal_test(test_hal_socketcan test_hal_socketcan.cpp)
+hal_test(test_rt_clock test_rt_clock.cpp)
+
+# Three real node processes on the UDP bus, 1 kHz for 10 s, with the hub executable and with an
+# embedded, lossy hub.
+add_executable(udp_bus_node_test udp_bus_node_test.cpp)
+target_link_libraries(udp_bus_node_test PRIVATE exc_hal CLI11::CLI11)
+exc_target_defaults(udp_bus_node_test)
+
+hal_test(test_hal_udp_multiprocess test_hal_udp_multiprocess.cpp)
+add_dependencies(test_hal_udp_multiprocess udp_bus_node_test udp_bus_hub)
+target_compile_definitions(test_hal_udp_multiprocess PRIVATE
+  UDP_BUS_NODE_TEST_PATH="$<TARGET_FILE:udp_bus_node_test>"
+  UDP_BUS_HUB_PATH="$<TARGET_FILE:udp_bus_hub>")
+
+# The hub's command line: --help, bad options refused with a message naming them.
+add_test(NAME udp_bus_hub_help COMMAND udp_bus_hub --help)
+set_tests_properties(udp_bus_hub_help PROPERTIES PASS_REGULAR_EXPRESSION "--drop-probability")
+add_test(NAME udp_bus_hub_rejects_unknown_option COMMAND udp_bus_hub --bogus)
+set_tests_properties(udp_bus_hub_rejects_unknown_option PROPERTIES PASS_REGULAR_EXPRESSION "--bogus")
+add_test(NAME udp_bus_hub_rejects_bad_probability COMMAND udp_bus_hub --drop-probability 2)
+set_tests_properties(udp_bus_hub_rejects_bad_probability PROPERTIES PASS_REGULAR_EXPRESSION "--drop-probability: Value 2 not in range")
+add_test(NAME udp_bus_hub_rejects_bad_listen COMMAND udp_bus_hub --listen 127.0.0:99999)
+set_tests_properties(udp_bus_hub_rejects_bad_listen PROPERTIES PASS_REGULAR_EXPRESSION "--listen: .*not an IPv4 address")
+add_test(NAME udp_bus_hub_rejects_bad_peer COMMAND udp_bus_hub --peer 127.0.0.1:0)
+set_tests_properties(udp_bus_hub_rejects_bad_peer PROPERTIES PASS_REGULAR_EXPRESSION "--peer: .*port '0' is not in 1..65535")

@@ -1,0 +1,33 @@
+# Protocol tests (codec, E2E, DBC agreement, bus load).
+# Registered like exc_test, with the test names prefixed "protocol." so that
+# `ctest -R protocol` selects them.
+add_executable(test_protocol test_protocol.cpp test_bus_load.cpp)
+target_link_libraries(test_protocol PRIVATE exc_protocol GTest::gtest_main)
+exc_target_defaults(test_protocol)
+gtest_discover_tests(test_protocol TEST_PREFIX "protocol." DISCOVERY_TIMEOUT 60)
+
+# Our parser's view of the DBC and frames of our codec, as JSON, for the independent reader.
+add_executable(protocol_dump protocol_dump.cpp)
+target_link_libraries(protocol_dump PRIVATE exc_protocol)
+exc_target_defaults(protocol_dump)
+
+# DBC agreement with canmatrix (Debian python3-canmatrix); skipped (77) when it cannot be imported.
+add_test(NAME protocol_dbc_agrees_with_canmatrix
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc_canmatrix.py
+                 --dump $<TARGET_FILE:protocol_dump> --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
+set_tests_properties(protocol_dbc_agrees_with_canmatrix PROPERTIES SKIP_RETURN_CODE 77)
+
+# The bus-load tool: verdict on the project DBC, and a bad option value named in the error.
+add_test(NAME busload_project_dbc_meets_60_percent COMMAND busload --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
+set_tests_properties(busload_project_dbc_meets_60_percent PROPERTIES
+  PASS_REGULAR_EXPRESSION "verdict: PASS: worst-case load as mapped 48\\.85 % <= target 60\\.00 %; all classic CAN 137\\.91 % would not fit")
+add_test(NAME busload_rejects_bad_bitrate COMMAND busload --bitrate -5)
+set_tests_properties(busload_rejects_bad_bitrate PROPERTIES PASS_REGULAR_EXPRESSION "--bitrate: -5 is not a positive bit rate")
+add_test(NAME busload_rejects_unconvertible_target COMMAND busload --target-percent lots)
+set_tests_properties(busload_rejects_unconvertible_target PROPERTIES PASS_REGULAR_EXPRESSION "--target-percent")
+add_test(NAME busload_names_a_missing_dbc COMMAND busload --dbc /nonexistent.dbc)
+set_tests_properties(busload_names_a_missing_dbc PROPERTIES PASS_REGULAR_EXPRESSION "--dbc: /nonexistent.dbc: cannot read")
+add_test(NAME busload_fails_a_tight_target COMMAND busload --target-percent 40)
+set_tests_properties(busload_fails_a_tight_target PROPERTIES WILL_FAIL TRUE)
+add_test(NAME busload_help COMMAND busload --help)
+set_tests_properties(busload_help PROPERTIES PASS_REGULAR_EXPRESSION "--target-percent")

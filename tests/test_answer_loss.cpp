@@ -1,0 +1,53 @@
+// Lost sensor answers (the plant's whole answer to a SYNC, seeded and reproducible) on the
+// in-process bus: the controller predicts the missing joints and keeps every bound at 1 % loss
+// in both cases and at 3 % in Case 1.
+#include <gtest/gtest.h>
+
+#include "lockstep_runner.hpp"
+#include "machine_params_toml.hpp"
+#include "scenario.hpp"
+
+namespace {
+
+exc::RunSummary run(const char* file, double loss) {
+  const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+  const exc::Scenario sc = exc::load_scenario(std::string(EXC_SOURCE_DIR) + file, m, "proposed");
+  exc::RunOptions o;
+  o.answer_loss = loss;
+  return exc::run_lockstep(m, sc, o);
+}
+
+void expect_inside(const exc::RunSummary& s, const char* what) {
+  EXPECT_EQ(s.bound_violations[0], 0u) << what << ": max |eps_n| " << s.max_abs_eps[0] * 1e3 << " mm";
+  EXPECT_EQ(s.bound_violations[1], 0u) << what;
+  EXPECT_EQ(s.bound_violations[2], 0u) << what;
+  std::printf("%s: max |eps_n| %.3f mm, |eps_t| %.3f mm, |eps_phi| %.4f rad\n", what, s.max_abs_eps[0] * 1e3,
+              s.max_abs_eps[1] * 1e3, s.max_abs_eps[2]);
+}
+
+TEST(AnswerLoss, OnePercentKeepsEveryBoundInBothCases) {
+  expect_inside(run("/scenarios/case1_horizontal.toml", 0.01), "case 1, 1 % lost");
+  expect_inside(run("/scenarios/case2_slope45.toml", 0.01), "case 2, 1 % lost");
+}
+
+TEST(AnswerLoss, ThreePercentKeepsEveryBoundInCase1) {
+  expect_inside(run("/scenarios/case1_horizontal.toml", 0.03), "case 1, 3 % lost");
+}
+
+// The loss is real: the controller flagged the periods it had to predict. Each lost answer costs
+// two periods: the next answer's alive counters have skipped one value, which E2E rejects (the
+// receiver re-synchronises on it), so about 2 x 5 % of 2000 periods.
+TEST(AnswerLoss, LostAnswersAreSeen) {
+  const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+  exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", m, "proposed");
+  sc.duration = 2.0;
+  exc::RunOptions o;
+  o.answer_loss = 0.05;
+  std::uint64_t predicted = 0;
+  o.on_sample = [&](const exc::Sample& s) { predicted += (s.out.flags & exc::kFlagPredictedInput) ? 1 : 0; };
+  exc::run_lockstep(m, sc, o);
+  EXPECT_GT(predicted, 140u);
+  EXPECT_LT(predicted, 240u);
+}
+
+}  // namespace

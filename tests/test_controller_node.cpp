@@ -1,0 +1,259 @@
+// The controller as a bus node, black box: frames in, frames out. Sensor frames are made with an
+// independent codec instance (the sensors' side), the node's answers decoded the same way.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "controller_node.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "machine_params_toml.hpp"
+#include "scenario.hpp"
+
+namespace {
+
+using exc::protocol::Frame;
+using exc::protocol::Reject;
+
+struct Bench {
+  exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
+  exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+  exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", machine);
+  exc::ControllerNode node{machine, dbc, sc, 1e-3};
+  exc::protocol::FrameCodec sensors{dbc};   // the encoder and valve-driver nodes
+  exc::protocol::FrameCodec operator_{dbc};  // the operator panel
+  exc::protocol::FrameCodec reader{dbc};     // decodes what the controller sends
+
+  std::uint32_t counts(double q) const {
+    return static_cast<std::uint32_t>(std::lround((q + std::numbers::pi) / machine.sensors.encoder_resolution()));
+  }
+  Frame encoder(int j, double q) {
+    exc::protocol::EncoderMsg e;
+    e.position_counts = counts(q);
+    Frame f;
+    EXPECT_TRUE(sensors.encode(j, e, f));
+    return f;
+  }
+  Frame valve_status(double p_cap = 5e6, double p_rod = 3e6) {
+    exc::protocol::ValveStatusMsg v;
+    for (std::size_t i = 0; i < 3; ++i) {
+      v.p_cap_counts[i] = static_cast<std::uint16_t>(std::lround(p_cap / machine.sensors.pressure_resolution()));
+      v.p_rod_counts[i] = static_cast<std::uint16_t>(std::lround(p_rod / machine.sensors.pressure_resolution()));
+    }
+    Frame f;
+    EXPECT_TRUE(sensors.encode(v, f));
+    return f;
+  }
+  Frame request(std::uint8_t req, std::uint8_t controller = 0, std::uint8_t contour = 0) {
+    exc::protocol::OperatorCmdMsg m;
+    m.request = req;
+    m.controller_select = controller;
+    m.contour_select = contour;
+    Frame f;
+    EXPECT_TRUE(operator_.encode(m, f));
+    return f;
+  }
+  // One period with every answer; returns the decoded valve command.
+  exc::protocol::ValveCmdMsg period(bool all_inputs = true) {
+    node.begin_cycle();
+    for (int j = 0; j < 3; ++j)
+      if (all_inputs || j != 1) node.on_frame(encoder(j, sc.q_initial[j]));
+    node.on_frame(valve_status());
+    const auto& out = node.end_cycle();
+    exc::protocol::Decoded d;
+    for (std::size_t i = 0; i < out.count; ++i)
+      if (reader.decode(out.frames[i], d) == Reject::kNone && d.kind == exc::protocol::MessageKind::kValveCmd)
+        return d.valve_cmd;
+    ADD_FAILURE() << "no valve command sent";
+    return {};
+  }
+};
+
+TEST(ControllerNode, ReadyUntilArmedThenControlsUntilDisarmed) {
+  Bench b;
+  for (int k = 0; k < 5; ++k) {
+    const auto cmd = b.period();
+    EXPECT_FALSE(cmd.enable);
+    for (double s : cmd.spool) EXPECT_EQ(s, 0.0);
+  }
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kReady);
+  b.node.on_frame(b.request(1));
+  auto cmd = b.period();
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kArmed);
+  EXPECT_TRUE(cmd.enable);
+  EXPECT_EQ(b.node.counters().arms, 1u);
+  b.node.on_frame(b.request(2));
+  cmd = b.period();
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kReady);
+  EXPECT_FALSE(cmd.enable);
+  for (double s : cmd.spool) EXPECT_EQ(s, 0.0);
+}
+
+// A period without every sensor answer still runs: the missing joint moves on at its
+// estimated rate, the others take their new values, and the period is counted and flagged.
+TEST(ControllerNode, IncompletePeriodPredictsTheMissingJoint) {
+  Bench b;
+  b.node.on_frame(b.request(1));
+  for (int k = 0; k < 5; ++k) b.period();
+  const double q1 = b.node.last_measurement().q[1];
+  const double rate = b.node.last_output().qd_hat[1];
+  const std::uint64_t before = b.node.counters().incomplete_cycles;
+  const auto cmd = b.period(/*all_inputs=*/false);  // the arm encoder (joint 1) does not answer
+  EXPECT_EQ(b.node.counters().incomplete_cycles, before + 1);
+  EXPECT_TRUE(cmd.enable);
+  EXPECT_DOUBLE_EQ(b.node.last_measurement().q[1], q1 + rate * 1e-3);
+  EXPECT_TRUE(b.node.telemetry().flags & exc::kFlagPredictedInput);
+  b.period();
+  EXPECT_FALSE(b.node.telemetry().flags & exc::kFlagPredictedInput);
+}
+
+// The SYNC numbers the controller's deadlines: a shell that skipped periods says so.
+TEST(ControllerNode, SyncNumbersTheDeadlineTheShellGives) {
+  Bench b;
+  exc::protocol::Decoded d;
+  ASSERT_EQ(b.reader.decode(b.node.begin_cycle(7), d), Reject::kNone);
+  EXPECT_EQ(d.sync.cycle, 7u);
+  b.node.end_cycle();
+  EXPECT_EQ(b.node.telemetry().t, 7e-3);
+  ASSERT_EQ(b.reader.decode(b.node.begin_cycle(), d), Reject::kNone);
+  EXPECT_EQ(d.sync.cycle, 8u);
+}
+
+TEST(ControllerNode, SyncCarriesTheCycleAndStatusTheMode) {
+  Bench b;
+  for (std::uint32_t k = 0; k < 3; ++k) {
+    exc::protocol::Decoded d;
+    ASSERT_EQ(b.reader.decode(b.node.begin_cycle(), d), Reject::kNone);
+    ASSERT_EQ(d.kind, exc::protocol::MessageKind::kSync);
+    EXPECT_EQ(d.sync.cycle, k);
+    const auto& out = b.node.end_cycle();
+    bool status = false;
+    for (std::size_t i = 0; i < out.count; ++i)
+      if (b.reader.decode(out.frames[i], d) == Reject::kNone && d.kind == exc::protocol::MessageKind::kCtrlStatus) {
+        status = true;
+        EXPECT_EQ(d.ctrl_status.mode, 1);  // ready
+        EXPECT_EQ(d.ctrl_status.cycle, k);
+        EXPECT_EQ(d.ctrl_status.controller_kind, 1);  // proposed (case 1's configured controller)
+      }
+    EXPECT_TRUE(status);
+  }
+}
+
+TEST(ControllerNode, ArmRefusedWithoutEverySensorAnswer) {
+  Bench b;
+  b.node.on_frame(b.request(1));
+  b.period(/*all_inputs=*/false);
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kReady);
+  EXPECT_EQ(b.node.last_refusal(), exc::RequestRefusal::kBadStart);
+  EXPECT_EQ(b.node.counters().incomplete_cycles, 1u);
+}
+
+TEST(ControllerNode, UnknownContourOrImpossibleControllerRefused) {
+  Bench b;
+  b.node.on_frame(b.request(1, 0, 7));
+  EXPECT_EQ(b.node.last_refusal(), exc::RequestRefusal::kUnknownContour);
+  b.node.on_frame(b.request(1, 4));  // joint_pd cannot follow a contour
+  EXPECT_EQ(b.node.last_refusal(), exc::RequestRefusal::kUnknownController);
+  b.period();
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kReady);
+  EXPECT_EQ(b.node.counters().refused_requests, 2u);
+  b.node.on_frame(b.request(1, 3));  // ESOC
+  b.period();
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kArmed);
+  EXPECT_EQ(b.node.active_controller(), exc::ControllerKind::kEsoc);
+}
+
+// Each bad frame is rejected, counted under its reason, and changes nothing the cycle uses.
+TEST(ControllerNode, BadFramesRejectedByReasonNeverActedOn) {
+  Bench b;
+  b.period();
+  const exc::Vec3 q0 = b.node.last_measurement().q;
+  const double moved = q0[0] + 0.2;
+
+  auto offer = [&](Frame f, Reject why) {
+    const auto before = b.node.counters().rejected[static_cast<std::size_t>(why)];
+    b.node.begin_cycle();
+    b.node.on_frame(f);
+    EXPECT_FALSE(b.node.inputs_complete()) << exc::protocol::reject_name(why);
+    EXPECT_EQ(b.node.counters().rejected[static_cast<std::size_t>(why)], before + 1) << exc::protocol::reject_name(why);
+    b.node.end_cycle();
+    EXPECT_EQ(b.node.last_measurement().q[0], q0[0]) << exc::protocol::reject_name(why);
+  };
+
+  Frame unknown = b.encoder(0, moved);
+  unknown.id = 0x555;
+  offer(unknown, Reject::kUnknownId);
+
+  Frame classic = b.encoder(0, moved);
+  classic.flags = 0;
+  offer(classic, Reject::kWrongFormat);
+
+  Frame shortened = b.encoder(0, moved);
+  shortened.len = 4;
+  offer(shortened, Reject::kWrongLength);
+
+  Frame corrupt = b.encoder(0, moved);
+  corrupt.data[3] ^= 0x10;
+  offer(corrupt, Reject::kBadCrc);
+
+  // The four frames above used up counter values the controller never accepted: this one skips,
+  // is rejected and re-synchronises the receiver to its counter.
+  Frame good = b.encoder(0, q0[0]);
+  offer(good, Reject::kSkippedCounter);
+  Frame repeated = good;
+  repeated.data[2] ^= 0x01;  // new content, same counter, CRC made valid again below
+  repeated.data[0] = exc::protocol::e2e_crc(4481, repeated.data.data(), repeated.len);
+  offer(repeated, Reject::kRepeatedCounter);
+
+  b.encoder(0, moved);  // a frame the controller never sees: the next one skips a counter value
+  offer(b.encoder(0, moved), Reject::kSkippedCounter);
+
+  EXPECT_EQ(b.node.counters().rejected_total, 7u);
+}
+
+// Counter 15 is never sent (profile 01 counts 0..14); with a valid CRC only the range check
+// catches it.
+TEST(ControllerNode, AliveCounter15IsOutOfRange) {
+  Bench b;
+  Frame f = b.encoder(0, 0.3);
+  f.data[1] = static_cast<std::uint8_t>((f.data[1] & 0xF0) | 0x0F);
+  f.data[0] = exc::protocol::e2e_crc(4481, f.data.data(), f.len);
+  b.node.begin_cycle();
+  b.node.on_frame(f);
+  EXPECT_EQ(b.node.counters().rejected[static_cast<std::size_t>(Reject::kOutOfRange)], 1u);
+  EXPECT_FALSE(b.node.inputs_complete());
+}
+
+TEST(ControllerNode, EncoderFaultBitKeepsTheLastValue) {
+  Bench b;
+  b.period();
+  const double q0 = b.node.last_measurement().q[2];
+  exc::protocol::EncoderMsg e;
+  e.status = 1;
+  e.position_counts = b.counts(q0 + 0.3);
+  Frame f;
+  ASSERT_TRUE(b.sensors.encode(2, e, f));
+  b.node.begin_cycle();
+  b.node.on_frame(f);
+  b.node.end_cycle();
+  EXPECT_EQ(b.node.last_measurement().q[2], q0);
+}
+
+TEST(ControllerNode, MeasurementIsTheDecodedSensorValue) {
+  Bench b;
+  b.period();
+  for (int j = 0; j < 3; ++j)
+    EXPECT_NEAR(b.node.last_measurement().q[j], b.sc.q_initial[j], b.machine.sensors.encoder_resolution());
+  EXPECT_NEAR(b.node.last_measurement().p_cap[0], 5e6, b.machine.sensors.pressure_resolution());
+  EXPECT_NEAR(b.node.last_measurement().p_rod[2], 3e6, b.machine.sensors.pressure_resolution());
+}
+
+TEST(ControllerNode, DbcScalingMustAgreeWithTheMachineFile) {
+  Bench b;
+  exc::MachineParams other = b.machine;
+  other.sensors.encoder_bits = 16;
+  EXPECT_THROW(exc::ControllerNode(other, b.dbc, b.sc, 1e-3), std::invalid_argument);
+}
+
+}  // namespace

@@ -1,0 +1,258 @@
+// excavator_bench: the hardware-in-the-loop bench on one machine. Starts the bus (the UDP hub
+// when the userspace bus is used), the plant process and the controller process, arms the
+// controller as the operator node, waits for both to finish, stops everything, and writes the
+// same metrics JSON and per-sample CSV as the in-process runner (excavator_sim).
+#include <CLI/CLI.hpp>
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include "bus_cli.hpp"
+#include "child_process.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "record_file.hpp"
+#include "rt_clock.hpp"
+#include "run_metrics.hpp"
+#include "scenario_cli.hpp"
+
+namespace {
+
+std::string self_dir() {
+  std::error_code ec;
+  const auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : p.parent_path().string();
+}
+
+void print_child(const exc::bench::ChildProcess& c) {
+  std::istringstream in(c.output());
+  for (std::string line; std::getline(in, line);) std::cout << "  [" << c.name() << "] " << line << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "The bench: controller and plant as two processes on a CAN bus (kernel vcan0 when it exists, else the\n"
+      "userspace UDP bus, started here), one scenario, then the same metrics JSON and CSV as excavator_sim.\n"
+      "lockstep: the SYNC handshake paces the plant (deterministic, as fast as the plant computes);\n"
+      "realtime: 1 kHz on the wall clock."};
+  exc::ScenarioChoice choice;
+  exc::BusChoice bus;
+  std::string mode = "lockstep", output_dir;
+  std::string hub_listen = "127.0.0.1:29536";
+  bool json = false, quiet = false;
+  int rt_priority = 0;
+  double spin_us = 150.0, actuation_offset_us = 0.0;
+  exc::add_scenario_options(app, choice);
+  app.add_option("--actuation-offset-us", actuation_offset_us,
+                 "Plant: valve commands take effect this long after the SYNC (see excavator_plant)")
+      ->check(CLI::Range(0.0, 5000.0))
+      ->capture_default_str();
+  app.add_option("--spin-us", spin_us, "Real time: the controller's spin before each deadline (see excavator_controller)")
+      ->check(CLI::Range(0.0, 500.0))
+      ->capture_default_str();
+  app.add_option("--rt-priority", rt_priority,
+                 "Real time: SCHED_FIFO priority of the controller (the hub gets it minus 1, the plant minus 2;\n"
+                 "0: normal scheduling)")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
+  exc::add_bus_options(app, bus);
+  app.add_option("--mode", mode, "lockstep or realtime")->check(CLI::IsMember({"lockstep", "realtime"}))->capture_default_str();
+  app.add_option("-o,--output", output_dir, "Folder for <run>.csv and <run>.json (run = scenario[_controller])");
+  app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
+  app.add_flag("-q,--quiet", quiet, "Do not echo the processes' output");
+  CLI11_PARSE(app, argc, argv);
+  if (!exc::scenario_given(choice)) {
+    std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
+    return 2;
+  }
+  std::signal(SIGPIPE, SIG_IGN);
+  try {
+    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
+    const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
+    const std::string bus_text = spec.text;
+    std::cerr << "excavator_bench: bus " << bus_text;
+    if (bus.bus == "auto") std::cerr << " (" << exc::hal::describe_auto_choice() << ")";
+    std::cerr << ", " << mode << ", scenario " << sc.name << "\n";
+
+    const std::string dir = self_dir();
+    char tmpl[] = "/tmp/excavator_bench.XXXXXX";
+    if (!mkdtemp(tmpl)) throw std::runtime_error("cannot make a temporary folder");
+    const std::string tmp = tmpl;
+    const std::string tlm = tmp + "/controller.tlm", tru = tmp + "/plant.truth";
+    const std::string csum = tmp + "/controller.json", psum = tmp + "/plant.json";
+
+    std::unique_ptr<exc::bench::ChildProcess> hub;
+    if (spec.kind == exc::hal::BusSpec::Kind::kUdp) {
+      hub = std::make_unique<exc::bench::ChildProcess>(
+          dir + "/udp_bus_hub", std::vector<std::string>{"--listen", spec.host + ":" + std::to_string(spec.port), "--stats",
+                                                         "--rt-priority", std::to_string(std::max(0, rt_priority - 1))});
+      if (!hub->wait_for_line("listening", 5.0)) {
+        hub->wait_exit(1.0);
+        print_child(*hub);
+        throw std::runtime_error("the UDP bus hub did not start (is another bench running on " + spec.host + ":" +
+                                 std::to_string(spec.port) + "?)");
+      }
+    }
+    std::vector<std::string> common{"--bus", bus_text, "--mode", mode, "--dbc", bus.dbc_path, "--machine", choice.machine_path};
+    if (choice.case_number) {
+      common.push_back("--case");
+      common.push_back(std::to_string(choice.case_number));
+    } else {
+      common.push_back("--scenario");
+      common.push_back(choice.scenario_path);
+    }
+    if (!choice.controller.empty()) {
+      common.push_back("--controller");
+      common.push_back(choice.controller);
+    }
+    common.push_back("--duration");
+    common.push_back(std::to_string(sc.duration));
+    common.push_back("--seed");
+    common.push_back(std::to_string(sc.seed));
+
+    auto plant_args = common;
+    plant_args.insert(plant_args.end(), {"--truth", tru, "--summary-json", psum, "--rt-priority", std::to_string(std::max(0, rt_priority - 2)),
+                                         "--actuation-offset-us", std::to_string(actuation_offset_us)});
+    exc::bench::ChildProcess plant(dir + "/excavator_plant", plant_args);
+    if (!plant.wait_for_line("ready", 20.0)) {
+      plant.wait_exit(2.0);
+      print_child(plant);
+      throw std::runtime_error("the plant did not start");
+    }
+    auto ctrl_args = common;
+    ctrl_args.insert(ctrl_args.end(), {"--telemetry", tlm, "--summary-json", csum, "--rt-priority", std::to_string(rt_priority), "--spin-us",
+                                       std::to_string(spin_us)});
+    exc::bench::ChildProcess controller(dir + "/excavator_controller", ctrl_args);
+    if (!controller.wait_for_line("ready", 20.0)) {
+      controller.wait_exit(2.0);
+      print_child(controller);
+      plant.signal(SIGTERM);
+      throw std::runtime_error("the controller did not start");
+    }
+
+    // The operator node: arm with the configured controller and contour.
+    auto op_port = exc::open_bus_port(spec, {dbc.find("CTRL_STATUS")->id}, "operator");  // sees the mode
+    exc::protocol::FrameCodec codec(dbc);
+    exc::protocol::Frame f;
+    exc::protocol::OperatorCmdMsg arm;
+    arm.request = 1;
+    codec.encode(arm, f);
+    if (op_port->send(f) != exc::hal::SendResult::kOk) throw std::runtime_error("cannot send the arm request");
+    const auto wall0 = std::chrono::steady_clock::now();
+    if (mode == "realtime") {
+      // As an operator would: watch the controller's status; it refuses to arm in a period
+      // without every sensor answer, so ask again until it reports armed.
+      bool armed = false;
+      std::int64_t last_ask = exc::hal::monotonic_ns();
+      const std::int64_t give_up = last_ask + 3'000'000'000;
+      exc::protocol::Decoded d;
+      while (!armed && exc::hal::monotonic_ns() < give_up) {
+        if (op_port->wait_readable(std::chrono::milliseconds(5)))
+          while (op_port->receive(f))
+            if (codec.decode(f, d) == exc::protocol::Reject::kNone && d.kind == exc::protocol::MessageKind::kCtrlStatus &&
+                d.ctrl_status.mode == static_cast<std::uint8_t>(exc::NodeMode::kArmed))
+              armed = true;
+        if (!armed && exc::hal::monotonic_ns() - last_ask > 50'000'000) {
+          codec.encode(arm, f);
+          op_port->send(f);
+          last_ask = exc::hal::monotonic_ns();
+        }
+      }
+      if (!armed) std::cerr << "excavator_bench: warning: the controller did not report armed within 3 s\n";
+    }
+
+    const double budget = 60.0 + sc.duration * 20.0;
+    const bool c_done = controller.wait_exit(budget);
+    if (!c_done) controller.signal(SIGTERM), controller.wait_exit(5.0);
+    if (!plant.wait_exit(mode == "lockstep" ? 5.0 : 2.0)) plant.signal(SIGTERM), plant.wait_exit(5.0);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    while (op_port->receive(f)) {
+    }
+    op_port.reset();
+    if (hub) {
+      hub->signal(SIGTERM);
+      hub->wait_exit(5.0);
+    }
+    if (!quiet) {
+      print_child(controller);
+      print_child(plant);
+      if (hub) print_child(*hub);
+    }
+    if (controller.exit_code() != 0 || plant.exit_code() != 0) {
+      std::cerr << "error: controller exited " << controller.exit_code() << ", plant exited " << plant.exit_code() << "\n";
+      if (quiet) {
+        print_child(controller);
+        print_child(plant);
+      }
+      return 1;
+    }
+
+    const auto tl = exc::read_records<exc::ControllerTelemetry>(tlm, exc::kTelemetryMagic);
+    const auto tr = exc::read_records<exc::plant::PlantTruth>(tru, exc::kTruthMagic);
+    auto slurp = [](const std::string& path) {
+      std::ifstream in(path);
+      std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+      return text.empty() ? std::string("null") : text;
+    };
+    const std::string loop_json = "{\"bus\": \"" + bus_text + "\", \"mode\": \"" + mode +
+                                  "\", \"controller\": " + slurp(csum) + ", \"plant\": " + slurp(psum) + "}";
+    std::filesystem::remove_all(tmp);
+    std::map<std::uint32_t, const exc::plant::PlantTruth*> by_cycle;
+    for (const auto& t : tr) by_cycle[t.cycle] = &t;
+
+    std::ofstream csv;
+    std::string run = sc.name;
+    if (!output_dir.empty()) {
+      std::filesystem::create_directories(output_dir);
+      csv.open(output_dir + "/" + run + ".csv", std::ios::binary);
+      if (!csv) throw std::runtime_error("cannot write " + output_dir + "/" + run + ".csv");
+    }
+    // The controller's frame for its task transform: the same node, built from the same files.
+    const exc::ControllerNode probe(machine, dbc, sc, 1e-3);
+    exc::RunMetrics metrics(sc, probe.task_transform(), output_dir.empty() ? nullptr : &csv);
+    std::uint64_t joined = 0, unmatched = 0, unarmed = 0;
+    for (const auto& c : tl) {
+      if (c.mode != static_cast<std::uint8_t>(exc::NodeMode::kArmed)) {
+        ++unarmed;  // real time: the periods before the arm request arrived
+        continue;
+      }
+      const auto it = by_cycle.find(c.cycle);
+      if (it == by_cycle.end()) {
+        ++unmatched;
+        continue;
+      }
+      metrics.add(c, *it->second);
+      ++joined;
+    }
+    exc::RunSummary s = metrics.finish(1e-3);
+    s.wall_s = wall;
+    std::cerr << "excavator_bench: " << joined << " periods joined (controller telemetry " << tl.size()
+              << ", plant truth " << tr.size() << ", not armed " << unarmed << ", without truth " << unmatched << ")\n";
+    std::string js = exc::summary_json(sc, s);
+    js.pop_back();  // the bench adds how the processes kept time: {"...": ..., "bench": {...}}
+    js += ", \"bench\": " + loop_json + "}";
+    if (!output_dir.empty()) {
+      csv.close();
+      std::ofstream(output_dir + "/" + run + ".json") << js << "\n";
+    }
+    if (json)
+      std::cout << js << "\n";
+    else
+      std::cout << exc::summary_text(sc, s) << (output_dir.empty() ? "" : "  wrote " + output_dir + "/" + run + ".{csv,json}\n");
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+}

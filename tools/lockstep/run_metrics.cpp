@@ -1,0 +1,343 @@
+#include "run_metrics.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "control_cycle.hpp"
+
+namespace exc {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Shortest text that reads back to the same double: exact and byte-for-byte reproducible.
+class CsvRow {
+ public:
+  void num(double v) {
+    sep();
+    char buf[32];
+    auto res = std::to_chars(buf, buf + sizeof buf, v);
+    line_.append(buf, res.ptr);
+  }
+  void num3(const std::array<double, 3>& a) {
+    for (double v : a) num(v);
+  }
+  void vec3(const Vec3& v) {
+    for (int i = 0; i < 3; ++i) num(v[i]);
+  }
+  void integer(std::uint64_t v) {
+    sep();
+    line_ += std::to_string(v);
+  }
+  std::string& finish() {
+    line_ += '\n';
+    return line_;
+  }
+  void clear() {
+    line_.clear();
+    first_ = true;
+  }
+
+ private:
+  void sep() {
+    if (!first_) line_ += ',';
+    first_ = false;
+  }
+  std::string line_;
+  bool first_ = true;
+};
+
+const char* kCsvHeader =
+    "t_s,q1_rad,q2_rad,q3_rad,qd1_rad_s,qd2_rad_s,qd3_rad_s,x_m,y_m,phi_rad,x_ref_m,y_ref_m,phi_ref_rad,"
+    "eps_n_m,eps_t_m,eps_phi_rad,b_n_m,b_t_m,b_phi_rad,eps_n_meas_m,eps_t_meas_m,eps_phi_meas_rad,"
+    "qd1_hat_rad_s,qd2_hat_rad_s,qd3_hat_rad_s,d1_hat_rad_s2,d2_hat_rad_s2,d3_hat_rad_s2,"
+    "d1_rad_s2,d2_rad_s2,d3_rad_s2,u1_N,u2_N,u3_N,f_meas1_N,f_meas2_N,f_meas3_N,f_cyl1_N,f_cyl2_N,f_cyl3_N,"
+    "spool_cmd1,spool_cmd2,spool_cmd3,spool1,spool2,spool3,"
+    "p_cap1_Pa,p_cap2_Pa,p_cap3_Pa,p_rod1_Pa,p_rod2_Pa,p_rod3_Pa,p_supply_Pa,"
+    "fx_tip_N,fy_tip_N,mz_tip_Nm,flags\n";
+
+Vec3 to_vec(const std::array<double, 3>& a) { return Vec3(a[0], a[1], a[2]); }
+
+// Follows one wrench step: the jump of the true d and when d_hat has covered 90 % of it.
+class StepTracker {
+ public:
+  void begin(double t, const Vec3& d_true_before, const Vec3& d_hat_before) {
+    r_ = DisturbanceStepResponse{};
+    r_.t = t;
+    d_before_ = d_true_before;
+    d_hat_before_ = d_hat_before;
+    first_ = true;
+    active_ = true;
+  }
+  bool active() const { return active_; }
+  void sample(double t, const Vec3& d_true, const Vec3& d_hat) {
+    if (first_) {  // the first sample after the step carries the jump
+      first_ = false;
+      const Vec3 jump = d_true - d_before_;
+      const double largest = jump.cwiseAbs().maxCoeff();
+      for (std::size_t j = 0; j < 3; ++j) {
+        r_.jump[j] = jump[static_cast<Eigen::Index>(j)];
+        judged_[j] = largest > 0.0 && std::abs(r_.jump[j]) >= 0.1 * largest;
+        r_.rise_time_90[j] = kNaN;
+      }
+    }
+    for (std::size_t j = 0; j < 3; ++j) {
+      const auto jj = static_cast<Eigen::Index>(j);
+      if (r_.jump[j] == 0.0 || !std::isnan(r_.rise_time_90[j])) continue;
+      if ((d_hat[jj] - d_hat_before_[jj]) / r_.jump[j] >= 0.9) r_.rise_time_90[j] = t - r_.t;
+    }
+  }
+  DisturbanceStepResponse finish() {
+    active_ = false;
+    r_.worst = 0.0;
+    for (std::size_t j = 0; j < 3; ++j) {
+      if (!judged_[j]) continue;
+      if (std::isnan(r_.rise_time_90[j])) {
+        r_.worst = kNaN;
+        break;
+      }
+      r_.worst = std::max(r_.worst, r_.rise_time_90[j]);
+    }
+    return r_;
+  }
+
+ private:
+  DisturbanceStepResponse r_;
+  Vec3 d_before_, d_hat_before_;
+  std::array<bool, 3> judged_{};
+  bool first_ = false, active_ = false;
+};
+
+}  // namespace
+
+struct RunMetrics::Impl {
+  const Scenario& sc;
+  Mat3 T;
+  std::ostream* csv;
+  RunSummary s;
+  std::array<double, 3> sum_sq_eps{};
+  double sum_sq_tip = 0.0, sum_sq_qd = 0.0;
+  std::uint64_t n = 0;
+  StepTracker tracker;
+  std::size_t next_step = 0;
+  CsvRow row;
+};
+
+RunMetrics::RunMetrics(const Scenario& sc, const Mat3& task_transform, std::ostream* csv)
+    : impl_(std::make_unique<Impl>(Impl{sc, task_transform, csv, {}, {}, 0.0, 0.0, 0, {}, 0, {}})) {
+  impl_->s.steady_window_start = sc.duration - sc.settle_window;
+  impl_->s.min_supply_pressure = std::numeric_limits<double>::infinity();
+  if (csv) *csv << kCsvHeader;
+}
+
+RunMetrics::~RunMetrics() = default;
+
+void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
+  Impl& m = *impl_;
+  RunSummary& s = m.s;
+  const double t = c.t;
+  const Vec3 r_ref = to_vec(c.r_ref);
+  const Vec3 eps = m.T * (r_ref - to_vec(p.tip));
+  const Vec3 d_true = to_vec(p.d_true);
+  const Vec3 qd_true = to_vec(p.qd);
+  const Vec3 bound = to_vec(c.bound);
+  const Vec3 qd_hat = to_vec(c.qd_hat);
+  const Vec3 d_hat = to_vec(c.d_hat);
+  const Vec3 spool = to_vec(c.spool);
+  const double tip_err = std::hypot(p.tip[0] - r_ref[0], p.tip[1] - r_ref[1]);
+  s.max_tip_error = std::max(s.max_tip_error, tip_err);
+  m.sum_sq_tip += tip_err * tip_err;
+  const bool steady = t >= s.steady_window_start - 1e-12;
+  if (steady) s.steady_max_tip_error = std::max(s.steady_max_tip_error, tip_err);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double e = std::abs(eps[static_cast<Eigen::Index>(i)]);
+    s.max_abs_eps[i] = std::max(s.max_abs_eps[i], e);
+    m.sum_sq_eps[i] += e * e;
+    if (steady) s.steady_max_abs_eps[i] = std::max(s.steady_max_abs_eps[i], e);
+    if (!(e < bound[static_cast<Eigen::Index>(i)])) ++s.bound_violations[i];
+    if (c.flags & (kFlagBarrierClampedN << i)) ++s.barrier_clamped[i];
+  }
+  m.sum_sq_qd += (qd_hat - qd_true).squaredNorm();
+  s.max_abs_spool = std::max(s.max_abs_spool, spool.cwiseAbs().maxCoeff());
+  for (double v : p.f_cyl) s.max_abs_cylinder_force = std::max(s.max_abs_cylinder_force, std::abs(v));
+  if (c.flags & kFlagSpoolSaturated) ++s.saturated_cycles;
+  if (c.flags & (kFlagNonFiniteInput | kFlagNonFiniteForce)) ++s.refused_cycles;
+  s.end_stop_hit = s.end_stop_hit || p.end_stop;
+  s.min_supply_pressure = std::min(s.min_supply_pressure, p.p_supply_min);
+
+  // Disturbance steps: this sample is the last before the wrench changes (the plant applies
+  // the new wrench from t onwards), the next one carries the jump.
+  const auto& dist = m.sc.disturbance;
+  if (m.tracker.active()) m.tracker.sample(t, d_true, d_hat);
+  if (m.next_step < dist.size() && dist[m.next_step].t <= t + 1e-9) {
+    if (m.tracker.active()) s.steps.push_back(m.tracker.finish());
+    if (dist[m.next_step].t > 0.0) m.tracker.begin(t, d_true, d_hat);
+    ++m.next_step;
+  }
+
+  if (m.csv) {
+    CsvRow& row = m.row;
+    row.clear();
+    row.num(t);
+    row.num3(p.q);
+    row.vec3(qd_true);
+    row.num3(p.tip);
+    row.vec3(r_ref);
+    row.vec3(eps);
+    row.vec3(bound);
+    row.num3(c.eps);
+    row.vec3(qd_hat);
+    row.vec3(d_hat);
+    row.vec3(d_true);
+    row.num3(c.force_desired);
+    row.num3(c.force_measured);
+    row.num3(p.f_cyl);
+    row.vec3(spool);
+    row.num3(p.spool);
+    row.num3(p.p_cap);
+    row.num3(p.p_rod);
+    row.num(p.p_supply);
+    row.num3(p.wrench);
+    row.integer(c.flags);
+    *m.csv << row.finish();
+  }
+  ++m.n;
+}
+
+RunSummary RunMetrics::finish(double period) {
+  Impl& m = *impl_;
+  RunSummary& s = m.s;
+  if (m.tracker.active()) s.steps.push_back(m.tracker.finish());
+  s.cycles = m.n;
+  s.simulated_s = static_cast<double>(m.n) * period;
+  const double n = m.n ? static_cast<double>(m.n) : 1.0;
+  s.rms_tip_error = std::sqrt(m.sum_sq_tip / n);
+  for (std::size_t i = 0; i < 3; ++i) s.rms_eps[i] = std::sqrt(m.sum_sq_eps[i] / n);
+  s.rms_velocity_estimate_error = std::sqrt(m.sum_sq_qd / (3.0 * n));
+  if (!std::isfinite(s.min_supply_pressure)) s.min_supply_pressure = 0.0;
+  return s;
+}
+
+namespace {
+
+class Json {
+ public:
+  Json() { o_.precision(10); }
+  Json& key(const char* k) {
+    o_ << (first_ ? "{" : ", ") << '"' << k << "\": ";
+    first_ = false;
+    return *this;
+  }
+  Json& num(double v) {
+    if (std::isfinite(v))
+      o_ << v;
+    else
+      o_ << "null";  // JSON has no NaN or infinity: null = not reached / not defined
+    return *this;
+  }
+  Json& num(std::uint64_t v) {
+    o_ << v;
+    return *this;
+  }
+  Json& str(const std::string& v) {
+    o_ << '"' << v << '"';
+    return *this;
+  }
+  Json& boolean(bool v) {
+    o_ << (v ? "true" : "false");
+    return *this;
+  }
+  template <class T>
+  Json& list(const T& v) {
+    o_ << '[';
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (i) o_ << ", ";
+      num(v[i]);
+    }
+    o_ << ']';
+    return *this;
+  }
+  Json& raw(const std::string& s) {
+    o_ << s;
+    return *this;
+  }
+  std::string done() { return o_.str() + "}"; }
+
+ private:
+  std::ostringstream o_;
+  bool first_ = true;
+};
+
+}  // namespace
+
+std::string summary_json(const Scenario& sc, const RunSummary& s) {
+  Json j;
+  j.key("scenario").str(sc.name).key("controller").str(sc.controller).key("seed").num(sc.seed);
+  j.key("simulated_s").num(s.simulated_s).key("wall_s").num(s.wall_s).key("cycles").num(s.cycles);
+  j.key("max_abs_eps_n").num(s.max_abs_eps[0]).key("max_abs_eps_t").num(s.max_abs_eps[1]);
+  j.key("max_abs_eps_phi").num(s.max_abs_eps[2]);
+  j.key("rms_eps_n").num(s.rms_eps[0]).key("rms_eps_t").num(s.rms_eps[1]).key("rms_eps_phi").num(s.rms_eps[2]);
+  j.key("steady_max_abs_eps_n").num(s.steady_max_abs_eps[0]).key("steady_max_abs_eps_t").num(s.steady_max_abs_eps[1]);
+  j.key("steady_max_abs_eps_phi").num(s.steady_max_abs_eps[2]);
+  j.key("steady_window_s").list(std::array<double, 2>{s.steady_window_start, s.simulated_s});
+  j.key("bound_violations_n").num(s.bound_violations[0]).key("bound_violations_t").num(s.bound_violations[1]);
+  j.key("bound_violations_phi").num(s.bound_violations[2]);
+  j.key("barrier_clamped_cycles").list(s.barrier_clamped);
+  std::vector<double> worst, step_t;
+  std::ostringstream per;
+  per.precision(10);
+  per << '[';
+  for (std::size_t i = 0; i < s.steps.size(); ++i) {
+    worst.push_back(s.steps[i].worst);
+    step_t.push_back(s.steps[i].t);
+    Json e;
+    e.key("t_s").num(s.steps[i].t).key("jump_rad_s2").list(s.steps[i].jump);
+    e.key("rise_time_90_s").list(s.steps[i].rise_time_90);
+    per << (i ? ", " : "") << e.done();
+  }
+  per << ']';
+  j.key("d_hat_rise_time_90").list(worst).key("d_hat_step_times_s").list(step_t);
+  j.key("d_hat_steps").raw(per.str());
+  j.key("rms_velocity_estimate_error").num(s.rms_velocity_estimate_error);
+  j.key("max_abs_cylinder_force").num(s.max_abs_cylinder_force).key("max_abs_spool").num(s.max_abs_spool);
+  j.key("max_tip_error").num(s.max_tip_error).key("rms_tip_error").num(s.rms_tip_error);
+  j.key("steady_max_tip_error").num(s.steady_max_tip_error);
+  j.key("min_supply_pressure").num(s.min_supply_pressure).key("saturated_cycles").num(s.saturated_cycles);
+  j.key("refused_cycles").num(s.refused_cycles).key("end_stop_hit").boolean(s.end_stop_hit);
+  return j.done();
+}
+
+}  // namespace exc
+
+namespace exc {
+
+std::string summary_text(const Scenario& sc, const RunSummary& s) {
+  std::ostringstream o;
+  o << "run " << sc.name << " (controller " << sc.controller << ", seed " << sc.seed << "): " << s.simulated_s
+    << " s simulated in " << s.wall_s << " s wall (" << s.simulated_s / s.wall_s << "x real time)\n"
+    << "  tip error vs reference: max " << s.max_tip_error * 1e3 << " mm, rms " << s.rms_tip_error * 1e3
+    << " mm, steady window (" << s.steady_window_start << " s to end) max " << s.steady_max_tip_error * 1e3
+    << " mm\n";
+  if (sc.contouring()) {
+    static const char* ch[3] = {"n", "t", "phi"};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const double k = i == 2 ? 1.0 : 1e3;  // mm for n and t, rad for phi
+      o << "  eps_" << ch[i] << ": max " << s.max_abs_eps[i] * k << ", rms " << s.rms_eps[i] * k << ", steady max "
+        << s.steady_max_abs_eps[i] * k << (i == 2 ? " rad" : " mm") << "; bound violations " << s.bound_violations[i]
+        << " samples\n";
+    }
+    o << "  d_hat 90 % rise per step (worst joint):";
+    for (const auto& st : s.steps) o << " " << st.t << " s: " << st.worst * 1e3 << " ms;";
+    o << "\n  velocity estimate rms error " << s.rms_velocity_estimate_error << " rad/s\n";
+  }
+  o << "  max |spool| " << s.max_abs_spool << " (saturated in " << s.saturated_cycles << " cycles), max |cylinder force| "
+    << s.max_abs_cylinder_force << " N, min supply " << s.min_supply_pressure / 1e6 << " MPa\n"
+    << "  end stop hit: " << (s.end_stop_hit ? "yes" : "no") << ", refused cycles: " << s.refused_cycles << "\n";
+  return o.str();
+}
+
+}  // namespace exc

@@ -1,0 +1,70 @@
+#pragma once
+// Run metrics and the per-sample CSV, from what the controller saw (its telemetry) and what the
+// machine did (the plant's truth), one pair per controller period. The in-process runner and
+// the bus bench feed the same object, so their outputs compare byte for byte.
+// Definitions: docs/output_format.md.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "controller_node.hpp"
+#include "plant_node.hpp"
+#include "scenario.hpp"
+
+namespace exc {
+
+// How fast the disturbance estimate followed one tip-wrench step.
+struct DisturbanceStepResponse {
+  double t = 0;                      // s, time of the step
+  std::array<double, 3> jump{};      // rad/s^2, the step of the true d per joint
+  // s from the step until d_hat has moved 90 % of the jump, per joint; NaN if not reached
+  // before the next step (or the end).
+  std::array<double, 3> rise_time_90{};
+  // s, the largest rise time among the joints whose jump is at least 10 % of the step's largest
+  // (smaller jumps drown in the estimate's noise); NaN if one of them was not reached.
+  double worst = 0;
+};
+
+struct RunSummary {
+  double simulated_s = 0, wall_s = 0;
+  std::uint64_t cycles = 0;
+  // Task-frame errors of the true tip (MuJoCo) against the reference, in the controller's frame.
+  std::array<double, 3> max_abs_eps{}, rms_eps{}, steady_max_abs_eps{};
+  std::array<std::uint64_t, 3> bound_violations{};  // samples with |eps_i| >= b_i(t)
+  std::array<std::uint64_t, 3> barrier_clamped{};   // cycles the controller clamped the barrier term
+  double max_tip_error = 0;          // m, |tip - reference| (position) over the run
+  double rms_tip_error = 0;          // m
+  double steady_max_tip_error = 0;   // m, over the steady window
+  double steady_window_start = 0;    // s, the window is [start, end of run]
+  std::vector<DisturbanceStepResponse> steps;
+  double rms_velocity_estimate_error = 0;  // rad/s, over all samples and joints
+  double max_abs_spool = 0;          // normalised
+  double max_abs_cylinder_force = 0; // N
+  double min_supply_pressure = 0;    // Pa
+  std::uint64_t saturated_cycles = 0;
+  std::uint64_t refused_cycles = 0;
+  bool end_stop_hit = false;
+};
+
+class RunMetrics {
+ public:
+  // csv: per-sample rows (header written here), or none.
+  RunMetrics(const Scenario& sc, const Mat3& task_transform, std::ostream* csv);
+  ~RunMetrics();
+  void add(const ControllerTelemetry& c, const plant::PlantTruth& p);
+  RunSummary finish(double period);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The summary as one JSON object, SI units.
+std::string summary_json(const Scenario& scenario, const RunSummary& s);
+// The summary as a few lines of text for people.
+std::string summary_text(const Scenario& scenario, const RunSummary& s);
+
+}  // namespace exc

@@ -1,0 +1,250 @@
+// excavator_plant: the simulated machine on the bus. Joint encoders and the valve driver answer
+// every SYNC; valve commands are applied as they arrive; the valve driver's watchdog puts the
+// spools to neutral when commands stop. 0.1 ms internal step.
+//   lockstep:  the SYNC paces the plant (it steps one period per SYNC, no clock)
+//   real time: plant time follows the wall clock from the first SYNC; the plant wakes on each
+//              frame and computes the 0.1 ms steps up to now, each frame acting at the plant
+//              time of its receive timestamp
+#include <CLI/CLI.hpp>
+
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <fstream>
+#include <memory>
+
+#include "bus_cli.hpp"
+#include "dbc.hpp"
+#include "node_filters.hpp"
+#include "plant.hpp"
+#include "plant_driver.hpp"
+#include "plant_node.hpp"
+#include "record_file.hpp"
+#include "rt_clock.hpp"
+#include "scenario_cli.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "The simulated excavator on a CAN bus: MuJoCo multibody + valve/cylinder hydraulics, three joint-encoder\n"
+      "nodes and the three-channel valve driver. Answers every SYNC with ENC_* and VALVE_STATUS frames."};
+  exc::ScenarioChoice choice;
+  exc::BusChoice bus;
+  std::string mode_name = "realtime", truth_path;
+  double watchdog_ms = 20.0, idle_timeout_s = 30.0, actuation_offset_us = 0.0;
+  bool quiet = false;
+  exc::add_scenario_options(app, choice);
+  exc::add_bus_options(app, bus);
+  app.add_option("--mode", mode_name, "lockstep (one period per SYNC) or realtime (wall clock)")
+      ->check(CLI::IsMember({"realtime", "lockstep"}))
+      ->capture_default_str();
+  app.add_option("--watchdog-ms", watchdog_ms, "Valve driver: spools to neutral after this long without a valid command")
+      ->check(CLI::Range(1.0, 1000.0))
+      ->capture_default_str();
+  app.add_option("--idle-timeout-s", idle_timeout_s, "Give up when no frame arrives for this long")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  int rt_priority = 0;
+  app.add_option("--rt-priority", rt_priority, "Real time: SCHED_FIFO priority 1..99 (0: normal scheduling)")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
+  app.add_option("--actuation-offset-us", actuation_offset_us,
+                 "Valve commands take effect this long after the SYNC (synchronous actuation, whole 0.1 ms\n"
+                 "steps; 0: on arrival, late ones on arrival and counted)")
+      ->check(CLI::Range(0.0, 5000.0))
+      ->capture_default_str();
+  std::string summary_path;
+  app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
+  app.add_option("--truth", truth_path, "Write the true state at every SYNC to this file at exit (for the bench)");
+  app.add_flag("-q,--quiet", quiet, "Only the summary");
+  CLI11_PARSE(app, argc, argv);
+  if (!exc::scenario_given(choice)) {
+    std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
+    return 2;
+  }
+  try {
+    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
+    const auto port = exc::open_bus_port(exc::parse_bus_option(bus.bus), exc::protocol::plant_rx_ids(dbc), "plant");
+
+    constexpr double kPeriod = 1e-3, kStep = 1e-4;
+    exc::plant::PlantConfig pc;
+    pc.mjcf.timestep = kStep;
+    pc.seed = sc.seed;
+    exc::plant::Plant plant(machine, pc);
+    plant.set_joint_state({sc.q_initial[0], sc.q_initial[1], sc.q_initial[2]}, {0, 0, 0});
+    plant.balance_pressures_for_rest();
+    exc::plant::PlantNodeConfig nc;
+    nc.watchdog_timeout = watchdog_ms * 1e-3;
+    nc.actuation_offset = actuation_offset_us * 1e-6;
+    exc::plant::PlantNode node(plant, dbc, nc);
+    exc::SyncedPlant synced(node, sc, std::lround(kPeriod / kStep));
+    const auto n_cycles = static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
+    std::vector<exc::plant::PlantTruth> truth;
+    truth.reserve(n_cycles + 16);
+
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    if (!quiet)
+      std::cout << "excavator_plant: ready on " << port->name() << ", scenario " << sc.name << ", " << mode_name
+                << ", " << n_cycles << " periods" << std::endl;
+
+    const bool lockstep = mode_name == "lockstep";
+    if (!lockstep) {
+      exc::hal::RtConfig rt;
+      rt.lock_memory = false;  // the simulator is not the ECU: only its wake-ups matter here
+      rt.fifo_priority = rt_priority;
+      for (const std::string& w : exc::hal::apply_realtime(rt)) std::cerr << "excavator_plant: " << w << "\n";
+    }
+    std::uint64_t answered = 0, steps = 0, longest_catch_up = 0, late_syncs = 0, tx_failures = 0;
+    double max_step_s = 0;
+    std::string error;
+    exc::protocol::Frame f;
+    auto answer = [&](const exc::plant::PlantNode::Outgoing& a) {
+      for (std::size_t i = 0; i < a.count; ++i)
+        if (port->send(a.frames[i]) != exc::hal::SendResult::kOk) ++tx_failures;
+      if (truth.size() < truth.capacity()) truth.push_back(synced.truth());
+      ++answered;
+    };
+    if (lockstep) {
+      std::int64_t last_frame = exc::hal::monotonic_ns();
+      while (!g_stop && answered < n_cycles) {
+        if (!port->wait_readable(std::chrono::milliseconds(100))) {
+          if (exc::hal::monotonic_ns() - last_frame > static_cast<std::int64_t>(idle_timeout_s * 1e9)) {
+            error = "no frame for " + std::to_string(idle_timeout_s) + " s (is the controller running?)";
+            break;
+          }
+          continue;
+        }
+        last_frame = exc::hal::monotonic_ns();
+        while (port->receive(f) && answered < n_cycles)
+          if (const auto sync = node.on_frame(f)) answer(synced.on_sync(*sync));
+      }
+      steps = plant.time() > 0 ? static_cast<std::uint64_t>(std::llround(plant.time() / kStep)) : 0;
+    } else {
+      // Plant time follows the wall clock from the first SYNC's receive time. The plant wakes on
+      // each frame (or every millisecond) and computes the steps up to now, each frame taking
+      // effect at the plant time of its kernel receive timestamp, whatever the simulator's own
+      // scheduling delays. The sensors sample on the SYNC grid (first SYNC + k periods): the
+      // plant holds at the next grid instant until its SYNC arrives (at most `kSyncWait`), as a
+      // CAN bus delivers SYNC to every node within microseconds; the userspace bus's transit
+      // jitter (about 0.1 ms here) would otherwise be sampling jitter no CAN machine has. A SYNC
+      // later than that is sampled on arrival and counted.
+      const auto step_ns = static_cast<std::int64_t>(std::llround(kStep * 1e9));
+      bool started = false;
+      std::int64_t rt0 = 0, last_sync = exc::hal::monotonic_ns();
+      std::array<exc::protocol::Frame, 256> inbox;
+      const auto per_cycle = static_cast<std::uint64_t>(std::llround(kPeriod / kStep));
+      constexpr std::uint64_t kSyncWait = 5;  // steps (0.5 ms)
+      std::uint64_t next_sync = 1, first_sync = 0;  // SYNC numbers count the controller's deadlines
+      auto handle = [&](const exc::protocol::Frame& fr) {
+        if (const auto sync = node.on_frame(fr)) {
+          if (*sync < first_sync) return;
+          const std::uint64_t grid = (static_cast<std::uint64_t>(*sync) - first_sync) * per_cycle;
+          for (; steps < grid && grid - steps <= per_cycle; ++steps) synced.step();  // early: to its instant
+          if (steps > grid) ++late_syncs;
+          next_sync = static_cast<std::uint64_t>(*sync) + 1 - first_sync;
+          last_sync = exc::hal::monotonic_ns();
+          answer(synced.sample(*sync));  // the clock, not the SYNC, steps the plant
+        }
+      };
+      while (!g_stop && answered < n_cycles) {
+        if (!started) {
+          if (!port->wait_readable(std::chrono::milliseconds(100))) {
+            if (exc::hal::monotonic_ns() - last_sync > static_cast<std::int64_t>(idle_timeout_s * 1e9)) {
+              error = "no SYNC for " + std::to_string(idle_timeout_s) + " s (is the controller running?)";
+              break;
+            }
+            continue;
+          }
+          while (port->receive(f)) {
+            if (const auto first = started ? std::nullopt : node.on_frame(f)) {  // the first SYNC: plant time 0
+              started = true;
+              first_sync = *first;
+              rt0 = f.timestamp_ns ? f.timestamp_ns : exc::hal::realtime_ns();
+              answer(synced.sample(*first));
+              last_sync = exc::hal::monotonic_ns();
+            } else if (started) {
+              handle(f);
+            }
+          }
+          continue;
+        }
+        port->wait_readable(std::chrono::milliseconds(1));
+        const std::int64_t t0 = exc::hal::monotonic_ns();
+        std::size_t n_in = 0;
+        while (n_in < inbox.size() && port->receive(inbox[n_in])) ++n_in;
+        const auto wall = static_cast<std::uint64_t>(std::max<std::int64_t>(0, (exc::hal::realtime_ns() - rt0) / step_ns));
+        const std::uint64_t hold = next_sync * per_cycle;  // wait there for its SYNC, a while
+        const std::uint64_t target = wall > hold + kSyncWait ? wall : std::min(wall, hold);
+        std::size_t i = 0;
+        longest_catch_up = std::max<std::uint64_t>(longest_catch_up, target > steps ? target - steps : 0);
+        for (; steps < target; ++steps) {
+          const std::int64_t plant_wall = rt0 + static_cast<std::int64_t>(steps) * step_ns;
+          for (; i < n_in && inbox[i].timestamp_ns != 0 && inbox[i].timestamp_ns <= plant_wall; ++i) handle(inbox[i]);
+          synced.step();
+        }
+        for (; i < n_in; ++i) handle(inbox[i]);  // arrived after the last step boundary
+        max_step_s = std::max(max_step_s, static_cast<double>(exc::hal::monotonic_ns() - t0) * 1e-9);
+        if (t0 - last_sync > static_cast<std::int64_t>(idle_timeout_s * 1e9)) {
+          error = "no SYNC for " + std::to_string(idle_timeout_s) + " s";
+          break;
+        }
+      }
+    }
+    const auto& c = node.counters();
+    std::printf("excavator_plant: %llu SYNCs answered, %llu steps (%.3f s plant time), valve commands %llu, "
+                "watchdog trips %llu\n",
+                static_cast<unsigned long long>(answered), static_cast<unsigned long long>(steps), plant.time(),
+                static_cast<unsigned long long>(c.commands), static_cast<unsigned long long>(c.watchdog_trips));
+    if (!lockstep)
+      std::printf("  real time: SYNCs later than 0.5 ms after their instant %llu; most steps computed in one wake-up %llu\n"
+                  "  (0.1 ms each), longest wake-up (steps + I/O) %.1f us\n",
+                  static_cast<unsigned long long>(late_syncs), static_cast<unsigned long long>(longest_catch_up),
+                  max_step_s * 1e6);
+    if (c.sync_to_actuation_n) {
+      std::printf("  SYNC to actuation (plant time): mean %.0f us, max %.0f us; per 0.1 ms:",
+                  c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) * 1e6, c.sync_to_actuation_max * 1e6);
+      for (auto n : c.sync_to_actuation_hist) std::printf(" %llu", static_cast<unsigned long long>(n));
+      std::printf("; late commands %llu\n", static_cast<unsigned long long>(c.late_commands));
+    }
+    std::printf("  rejected:");
+    for (std::size_t i = 1; i < c.rejected.size(); ++i)
+      std::printf(" %s %llu", exc::protocol::reject_name(static_cast<exc::protocol::Reject>(i)),
+                  static_cast<unsigned long long>(c.rejected[i]));
+    const auto& ps = port->stats();
+    std::printf("\n  port %s: tx %llu, rx %llu, tx failures %llu, rx drops %llu\n", port->name().c_str(),
+                static_cast<unsigned long long>(ps.tx_frames), static_cast<unsigned long long>(ps.rx_frames),
+                static_cast<unsigned long long>(tx_failures), static_cast<unsigned long long>(ps.rx_drops));
+    if (!truth_path.empty()) exc::write_records(truth_path, exc::kTruthMagic, truth);
+    if (!summary_path.empty()) {
+      std::ofstream out(summary_path);
+      out.precision(9);
+      out << "{\"syncs_answered\": " << answered << ", \"steps\": " << steps
+          << ", \"longest_stall_s\": " << static_cast<double>(longest_catch_up) * kStep << ", \"late_syncs\": " << late_syncs
+          << ", \"valve_commands\": " << c.commands << ", \"watchdog_trips\": " << c.watchdog_trips
+          << ", \"sync_to_actuation_mean_s\": "
+          << (c.sync_to_actuation_n ? c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) : 0.0)
+          << ", \"sync_to_actuation_max_s\": " << c.sync_to_actuation_max << "}\n";
+      if (!out) throw std::runtime_error(summary_path + ": cannot write");
+    }
+    if (!error.empty()) {
+      std::cerr << "error: " << error << "\n";
+      return 1;
+    }
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+}
