@@ -87,7 +87,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "The excavator controller (ECU program): SMO/ESO + TCF contouring controller + force loop at 1 kHz on a CAN bus.\n"
       "Sends SYNC every period, reads the encoder and valve-driver answers, sends the valve command and its status.\n"
-      "Starts disarmed (valves neutral); an operator frame (OPERATOR_CMD, Request = arm) arms it."};
+      "Starts disarmed (valves neutral); an operator frame (OPERATOR_CMD, Request = arm) arms it.\n"
+      "Real time runs until SIGINT/SIGTERM unless --duration is given; lockstep runs the scenario's duration."};
   exc::ScenarioChoice choice;
   exc::BusChoice bus;
   std::string mode_name = "realtime", telemetry_path;
@@ -102,7 +103,7 @@ int main(int argc, char** argv) {
                  "arm request, then for every answer), deterministic")
       ->check(CLI::IsMember({"realtime", "lockstep"}))
       ->capture_default_str();
-  app.add_option("--sample-offset-us", sample_offset_us, "Real time: longest wait for the answers after SYNC (us); a period\nwithout them all keeps the last values")
+  app.add_option("--sample-offset-us", sample_offset_us, "Real time: longest wait for the answers after SYNC (us); a period\nwithout them all predicts the missing joints")
       ->check(CLI::Range(10.0, 900.0))
       ->capture_default_str();
   double spin_us = 0.0;

@@ -1,0 +1,133 @@
+// The controller's real loop shell (run_controller_loop, lockstep) on the real UDP userspace bus
+// allocates nothing over 10 000 periods: every operator new on the loop's thread is counted
+// (the hub and a plant stand-in run on other threads and may do as they like).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <numbers>
+#include <thread>
+
+#include "controller_loop.hpp"
+#include "controller_node.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "machine_params_toml.hpp"
+#include "node_filters.hpp"
+#include "scenario.hpp"
+#include "udp_bus_hub.hpp"
+#include "udp_bus_port.hpp"
+
+namespace {
+thread_local bool t_counting = false;
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  if (t_counting) ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+TEST(LoopNoAllocation, LockstepLoopOnTheUdpBusAllocatesNothingIn10000Periods) {
+  const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+  const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+  const exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", m);
+
+  exc::hal::UdpBusHub hub("127.0.0.1:0");
+  std::atomic<bool> stop_hub{false};
+  std::thread hub_thread([&] {
+    while (!stop_hub) hub.poll_once(std::chrono::milliseconds(5));
+  });
+
+  exc::hal::PortOptions cpo;
+  cpo.rx_ids = exc::protocol::controller_rx_ids(dbc);
+  exc::hal::UdpBusPort cport("127.0.0.1", hub.port(), cpo);
+  exc::hal::PortOptions ppo;
+  ppo.rx_ids = exc::protocol::plant_rx_ids(dbc);
+  exc::hal::UdpBusPort pport("127.0.0.1", hub.port(), ppo);
+
+  // The plant stand-in: answers every SYNC with the three encoders and the valve status.
+  std::atomic<bool> stop_plant{false};
+  std::thread plant([&] {
+    exc::protocol::FrameCodec codec(dbc);
+    exc::protocol::Frame f;
+    exc::protocol::Decoded d;
+    while (!stop_plant) {
+      if (!pport.wait_readable(std::chrono::milliseconds(5))) continue;
+      while (pport.receive(f)) {
+        if (codec.decode(f, d) != exc::protocol::Reject::kNone || d.kind != exc::protocol::MessageKind::kSync) continue;
+        for (int j = 0; j < 3; ++j) {
+          exc::protocol::EncoderMsg e;
+          e.position_counts = static_cast<std::uint32_t>(
+              std::lround((sc.q_initial[j] + std::numbers::pi) / m.sensors.encoder_resolution()) + d.sync.cycle % 3);
+          exc::protocol::Frame out;
+          codec.encode(j, e, out);
+          pport.send(out);
+        }
+        exc::protocol::ValveStatusMsg v;
+        for (std::size_t i = 0; i < 3; ++i) {
+          v.p_cap_counts[i] = 20000;
+          v.p_rod_counts[i] = 12000;
+        }
+        exc::protocol::Frame out;
+        codec.encode(v, out);
+        pport.send(out);
+      }
+    }
+  });
+
+  exc::ControllerNode node(m, dbc, sc, 1e-3);
+  exc::protocol::FrameCodec panel(dbc);
+  exc::protocol::OperatorCmdMsg arm;
+  arm.request = 1;
+  exc::protocol::Frame f;
+  ASSERT_TRUE(panel.encode(arm, f));
+  node.on_frame(f);
+
+  std::vector<exc::ControllerTelemetry> telemetry;
+  telemetry.reserve(10001);
+  exc::LoopConfig lc;
+  lc.mode = exc::TimingMode::kLockstep;
+  lc.cycles = 10001;
+  lc.wait_for_arm = false;  // armed above
+  lc.telemetry = &telemetry;
+  const std::atomic<bool> stop{false};
+  // First period outside the count (the ports' first datagrams), then 10 000 counted.
+  lc.cycles = 1;
+  exc::LoopResult first = exc::run_controller_loop(node, cport, lc, stop);
+  ASSERT_TRUE(first.error.empty()) << first.error;
+  lc.cycles = 10000;
+  g_allocations = 0;
+  t_counting = true;
+  const exc::LoopResult r = exc::run_controller_loop(node, cport, lc, stop);
+  t_counting = false;
+  const long counted = g_allocations.load();
+
+  stop_plant = true;
+  plant.join();
+  stop_hub = true;
+  hub_thread.join();
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_EQ(r.cycles, 10000u);
+  EXPECT_EQ(node.mode(), exc::NodeMode::kArmed);
+  EXPECT_EQ(node.counters().rejected_total, 0u);
+  EXPECT_EQ(telemetry.size(), 10001u);
+  EXPECT_EQ(counted, 0) << "operator new calls on the loop's thread";
+  // The counter sees allocations on this thread.
+  void* (*volatile allocate)(std::size_t) = ::operator new;  // a call, not a new-expression: not elided
+  t_counting = true;
+  void* probe = allocate(16);
+  t_counting = false;
+  ::operator delete(probe);
+  EXPECT_EQ(g_allocations.load(), counted + 1);
+}
+
+}  // namespace
