@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include <sys/stat.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <csignal>
@@ -47,7 +48,7 @@ int main(int argc, char** argv) {
   exc::BusChoice bus;
   std::string mode = "lockstep", output_dir;
   std::string hub_listen = "127.0.0.1:29536";
-  bool json = false, quiet = false;
+  bool json = false, quiet = false, no_pin = false;
   int rt_priority = 0;
   double spin_us = 150.0, actuation_offset_us = 0.0;
   exc::add_scenario_options(app, choice);
@@ -58,6 +59,8 @@ int main(int argc, char** argv) {
   app.add_option("--spin-us", spin_us, "Real time: the controller's spin before each deadline (see excavator_controller)")
       ->check(CLI::Range(0.0, 500.0))
       ->capture_default_str();
+  app.add_flag("--no-pin", no_pin,
+               "Real time: do not pin the controller to the last CPU and the hub, plant and bench to the others");
   app.add_option("--rt-priority", rt_priority,
                  "Real time: SCHED_FIFO priority of the controller (the hub gets it minus 1, the plant minus 2;\n"
                  "0: normal scheduling)")
@@ -88,9 +91,30 @@ int main(int argc, char** argv) {
     char tmpl[] = "/tmp/excavator_bench.XXXXXX";
     if (!mkdtemp(tmpl)) throw std::runtime_error("cannot make a temporary folder");
     const std::string tmp = tmpl;
+    struct RemoveOnExit {  // the processes' record files, whatever way the bench ends
+      std::string dir;
+      ~RemoveOnExit() {
+        std::error_code ec;
+        std::filesystem::remove_all(dir, ec);
+      }
+    } remove_tmp{tmp};
     const std::string tlm = tmp + "/controller.tlm", tru = tmp + "/plant.truth";
     const std::string csum = tmp + "/controller.json", psum = tmp + "/plant.json";
 
+    // Real time: the controller gets a CPU of its own (its spin and its wake-ups then do not
+    // compete with the plant's); the children inherit the bench's affinity at their start.
+    const int cpus = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
+    const bool pin = mode == "realtime" && !no_pin && cpus >= 2;
+    auto pin_to = [&](int first, int last) {
+      if (!pin) return;
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      for (int c = first; c <= last; ++c) CPU_SET(static_cast<std::size_t>(c), &set);
+      if (sched_setaffinity(0, sizeof set, &set) != 0)
+        std::cerr << "excavator_bench: warning: CPU affinity not permitted: processes not pinned\n";
+    };
+    if (pin) std::cerr << "excavator_bench: controller on CPU " << cpus - 1 << ", hub and plant on CPU 0-" << cpus - 2 << "\n";
+    pin_to(0, cpus - 2);
     std::unique_ptr<exc::bench::ChildProcess> hub;
     if (spec.kind == exc::hal::BusSpec::Kind::kUdp) {
       hub = std::make_unique<exc::bench::ChildProcess>(
@@ -129,6 +153,7 @@ int main(int argc, char** argv) {
       print_child(plant);
       throw std::runtime_error("the plant did not start");
     }
+    pin_to(cpus - 1, cpus - 1);
     auto ctrl_args = common;
     ctrl_args.insert(ctrl_args.end(), {"--telemetry", tlm, "--summary-json", csum, "--rt-priority", std::to_string(rt_priority), "--spin-us",
                                        std::to_string(spin_us)});
@@ -148,6 +173,7 @@ int main(int argc, char** argv) {
     arm.request = 1;
     codec.encode(arm, f);
     if (op_port->send(f) != exc::hal::SendResult::kOk) throw std::runtime_error("cannot send the arm request");
+    pin_to(0, cpus - 2);
     const auto wall0 = std::chrono::steady_clock::now();
     if (mode == "realtime") {
       // As an operator would: watch the controller's status; it refuses to arm in a period
@@ -207,7 +233,6 @@ int main(int argc, char** argv) {
     };
     const std::string loop_json = "{\"bus\": \"" + bus_text + "\", \"mode\": \"" + mode +
                                   "\", \"controller\": " + slurp(csum) + ", \"plant\": " + slurp(psum) + "}";
-    std::filesystem::remove_all(tmp);
     std::map<std::uint32_t, const exc::plant::PlantTruth*> by_cycle;
     for (const auto& t : tr) by_cycle[t.cycle] = &t;
 
