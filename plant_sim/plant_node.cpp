@@ -20,7 +20,6 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
   }
   if (d.kind == protocol::MessageKind::kSync) {
     ++counters_.syncs;
-    last_sync_time_ = plant_.time();
     return d.sync.cycle;
   }
   if (d.kind == protocol::MessageKind::kValveCmd) {
@@ -53,6 +52,9 @@ void PlantNode::actuate(const Arr3& spool) noexcept {
 }
 
 const PlantNode::Outgoing& PlantNode::answer() noexcept {
+  // The sampling instant is the SYNC's instant for the machine: a lockstep shell steps the plant
+  // to it only after the SYNC frame has been decoded.
+  last_sync_time_ = plant_.time();
   out_.count = 0;
   const SensorReadout r = plant_.read_sensors();
   for (int j = 0; j < 3; ++j) {

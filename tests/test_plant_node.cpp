@@ -89,6 +89,27 @@ TEST(PlantNode, WatchdogPutsTheSpoolsToNeutralWhenCommandsStop) {
   EXPECT_EQ(r.status_faults() & 1u, 1u);
 }
 
+// Synchronous actuation: a command takes effect the offset after its SYNC's sampling instant.
+TEST(PlantNode, ActuationOffsetDelaysTheCommandFromTheSync) {
+  Rig r;
+  exc::plant::PlantNode node(r.plant, r.dbc, exc::plant::PlantNodeConfig{0.02, 5e-4});
+  // As in lockstep: the SYNC is decoded, the plant steps up to its instant, then samples.
+  exc::protocol::SyncMsg sync;
+  exc::protocol::Frame f;
+  ASSERT_TRUE(r.controller.encode(sync, f));
+  ASSERT_TRUE(node.on_frame(f).has_value());
+  for (int i = 0; i < 10; ++i) node.step({});
+  node.answer();  // the SYNC's instant
+  node.on_frame(r.command(0.5));
+  for (int i = 0; i < 5; ++i) node.step({});
+  EXPECT_EQ(r.plant.channel(0).state().spool, 0.0);  // not yet: 0.5 ms after the sample
+  node.step({});
+  node.step({});
+  EXPECT_GT(r.plant.channel(0).state().spool, 0.0);
+  EXPECT_NEAR(node.counters().sync_to_actuation_max, 5e-4, 1e-4 + 1e-9);
+  EXPECT_EQ(node.counters().late_commands, 0u);
+}
+
 TEST(PlantNode, DisabledOrCorruptCommandsNeverMoveTheSpools) {
   Rig r;
   Frame bad = r.command(0.8);

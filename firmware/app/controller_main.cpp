@@ -128,10 +128,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "No start-up lines, only the summary");
   CLI11_PARSE(app, argc, argv);
-  if (!exc::scenario_given(choice)) {
-    std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
-    return 2;
-  }
+  if (!exc::require_scenario(choice)) return 2;
 
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <iostream>
 #include <string>
 
 #include "machine_params_toml.hpp"
@@ -42,6 +43,13 @@ inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
 }
 
 inline bool scenario_given(const ScenarioChoice& c) { return !c.scenario_path.empty() || c.case_number != 0; }
+
+// False, with the message on stderr, when neither --case nor --scenario was given.
+inline bool require_scenario(const ScenarioChoice& c) {
+  if (scenario_given(c)) return true;
+  std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
+  return false;
+}
 
 inline std::string case_path(int case_number) {
   return std::string(EXC_SOURCE_DIR) +

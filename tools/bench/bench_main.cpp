@@ -72,10 +72,7 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Do not echo the processes' output");
   CLI11_PARSE(app, argc, argv);
-  if (!exc::scenario_given(choice)) {
-    std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
-    return 2;
-  }
+  if (!exc::require_scenario(choice)) return 2;
   std::signal(SIGPIPE, SIG_IGN);
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);

@@ -67,10 +67,7 @@ int main(int argc, char** argv) {
   app.add_option("--truth", truth_path, "Write the true state at every SYNC to this file at exit (for the bench)");
   app.add_flag("-q,--quiet", quiet, "Only the summary");
   CLI11_PARSE(app, argc, argv);
-  if (!exc::scenario_given(choice)) {
-    std::cerr << "error: give a scenario: --case 1|2 or --scenario FILE (see --help)\n";
-    return 2;
-  }
+  if (!exc::require_scenario(choice)) return 2;
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
