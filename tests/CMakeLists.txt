@@ -80,6 +80,26 @@ if(EXC_BUILD_PLANT)
   set_tests_properties(bench_realtime_case1 PROPERTIES RUN_SERIAL TRUE)
 endif()
 
+# Kernel SocketCAN (tools/vm/run.sh: natively where this kernel has CAN, else in a qemu VM with
+# Debian's kernel and vcan). PROCESSORS 2: a VM under TCG keeps both cores busy, so these do not
+# run beside timing-sensitive tests.
+option(EXC_VM_TESTS "Run the SocketCAN tests and the vcan bench through tools/vm/run.sh" ON)
+if(EXC_VM_TESTS)
+  set(vm_run bash ${PROJECT_SOURCE_DIR}/tools/vm/run.sh)
+  add_test(NAME vm_socketcan
+           COMMAND ${vm_run} --env EXC_REQUIRE_VCAN=1 --env GTEST_COLOR=no -- $<TARGET_FILE:test_hal_socketcan>)
+  set_tests_properties(vm_socketcan PROPERTIES PROCESSORS 2 TIMEOUT 600)
+  if(EXC_BUILD_PLANT)
+    add_test(NAME vm_bench_lockstep_vcan_equals_udp
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/vcan_equals_udp.sh ${CMAKE_BINARY_DIR}/bin 29630 1 2)
+    set_tests_properties(vm_bench_lockstep_vcan_equals_udp PROPERTIES PROCESSORS 2 TIMEOUT 1200)
+  endif()
+  foreach(c exit_status timeout boot_failure native_in_vm kernel_unavailable missing_qemu missing_busybox bad_options)
+    add_test(NAME vm_runner_${c} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vm/runner_behaviour.sh ${c})
+    set_tests_properties(vm_runner_${c} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()
+
 # The bus programs refuse bad options before anything moves, naming the option.
 if(EXC_BUILD_PLANT)
   add_test(NAME cli_controller_rejects_bad_bus COMMAND excavator_controller --case 1 --bus foo)

@@ -14,6 +14,7 @@ packages=(
   libbenchmark-dev
   python3 python3-matplotlib python3-numpy   # report figures
   python3-canmatrix      # independent DBC reader: the codec is checked against it
+  qemu-system-x86 busybox-static iproute2   # the VM with Debian's kernel and vcan (tools/vm/run.sh)
 )
 
 missing=()

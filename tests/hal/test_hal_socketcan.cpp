@@ -1,6 +1,7 @@
-// The SocketCAN back-end. Compiles everywhere; the tests that need a kernel with AF_CAN and a
-// vcan0 skip elsewhere (set up: ip link add dev vcan0 type vcan && ip link set up vcan0). The
-// pure parts (frame conversion, error-frame classification, the open error) run everywhere.
+// The SocketCAN back-end. Compiles everywhere; the tests that need a kernel with AF_CAN and the
+// interfaces (vcan0; vcan1, the short-queue one) skip elsewhere, and CI runs them in the VM
+// (tools/vm/run.sh, which makes both; ctest -R vm_). The pure parts (frame conversion,
+// error-frame classification, the open error) run everywhere.
 #include <gtest/gtest.h>
 
 #include <net/if.h>
@@ -14,7 +15,9 @@
 #include <array>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -36,18 +39,26 @@ std::string af_can_problem() {
   return {};
 }
 
-#define REQUIRE_VCAN0()                                                                                          \
+// Skips where the kernel has no CAN or the interface is missing; fails instead when
+// EXC_REQUIRE_VCAN is set (tools/vm/run.sh's CI runs set it), so a broken VM cannot pass by
+// skipping every test.
+bool vcan_required() { return std::getenv("EXC_REQUIRE_VCAN") != nullptr; }
+
+#define REQUIRE_VCAN(ifname)                                                                                     \
   do {                                                                                                          \
     const std::string why = af_can_problem();                                                                   \
     if (!why.empty()) {                                                                                         \
+      if (vcan_required()) FAIL() << "AF_CAN not available (" << why << ") and EXC_REQUIRE_VCAN is set";        \
       GTEST_SKIP() << "AF_CAN not available on this kernel (" << why                                            \
-                   << "); run in the VM (tools/vm) or on a kernel with vcan";                                   \
+                   << "); run in the VM (tools/vm/run.sh) or on a kernel with vcan";                            \
     }                                                                                                           \
-    if (::if_nametoindex("vcan0") == 0) {                                                                       \
-      GTEST_SKIP() << "no vcan0 (" << std::strerror(errno)                                                      \
-                   << "): ip link add dev vcan0 type vcan && ip link set up vcan0";                             \
+    if (::if_nametoindex(ifname) == 0) {                                                                        \
+      if (vcan_required()) FAIL() << "no " << (ifname) << " and EXC_REQUIRE_VCAN is set";                       \
+      GTEST_SKIP() << "no " << (ifname) << " (" << std::strerror(errno)                                         \
+                   << "): tools/vm/run.sh makes it (see its --help)";                                           \
     }                                                                                                           \
   } while (0)
+#define REQUIRE_VCAN0() REQUIRE_VCAN("vcan0")
 
 exc::hal::PortOptions options(std::vector<std::uint32_t> ids = {}) {
   exc::hal::PortOptions o;
@@ -322,6 +333,151 @@ TEST(SocketCan, ErrorFramesAreRequestedFromTheKernel) {
   len = sizeof mask;
   ASSERT_EQ(::getsockopt(q.fd(), SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &mask, &len), 0);
   EXPECT_EQ(mask, 0u);
+}
+
+// A plain raw socket, to write what SocketCanPort refuses to send: error frames, as a CAN
+// controller's driver would report them.
+class RawSocket {
+ public:
+  explicit RawSocket(const char* ifname) {
+    fd_ = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    sockaddr_can a{};
+    a.can_family = AF_CAN;
+    a.can_ifindex = static_cast<int>(::if_nametoindex(ifname));
+    ok_ = fd_ >= 0 && ::bind(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~RawSocket() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  RawSocket(const RawSocket&) = delete;
+  RawSocket& operator=(const RawSocket&) = delete;
+  bool ok() const { return ok_; }
+  bool write(canid_t id, const std::array<std::uint8_t, 8>& data) {
+    can_frame f{};
+    f.can_id = id;
+    f.len = CAN_ERR_DLC;
+    std::memcpy(f.data, data.data(), data.size());
+    return ::write(fd_, &f, sizeof f) == static_cast<ssize_t>(sizeof f);
+  }
+
+ private:
+  int fd_ = -1;
+  bool ok_ = false;
+};
+
+TEST(SocketCan, InjectedBusOffAndControllerErrorFramesAreDeliveredAndCounted) {
+  REQUIRE_VCAN0();
+  exc::hal::SocketCanPort p("vcan0", options({0x55}));  // error frames on: the default
+  exc::hal::PortOptions quiet = options({0x55});
+  quiet.error_frames = false;
+  exc::hal::SocketCanPort q("vcan0", quiet);
+  RawSocket inject("vcan0");
+  ASSERT_TRUE(inject.ok()) << std::strerror(errno);
+  drain(p, 10ms);
+  drain(q, 10ms);
+  // Bus-off; error-passive both ways (error counters in bytes 6 and 7); a data frame; an ACK-slot
+  // bit error in the protocol class.
+  ASSERT_TRUE(inject.write(CAN_ERR_FLAG | CAN_ERR_BUSOFF, {}));
+  ASSERT_TRUE(inject.write(CAN_ERR_FLAG | CAN_ERR_CRTL,
+                           {0, CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE, 0, 0, 0, 0, 130, 128}));
+  ASSERT_TRUE(inject.write(0x55, {1, 2, 3, 4, 5, 6, 7, 8}));
+  ASSERT_TRUE(inject.write(CAN_ERR_FLAG | CAN_ERR_PROT | CAN_ERR_BUSERROR,
+                           {0, 0, CAN_ERR_PROT_BIT, CAN_ERR_PROT_LOC_ACK, 0, 0, 0, 0}));
+
+  const auto got = drain(p);
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_TRUE(got[0].error());
+  EXPECT_EQ(got[0].id, static_cast<std::uint32_t>(CAN_ERR_BUSOFF));
+  EXPECT_TRUE(got[1].error());
+  EXPECT_EQ(got[1].id, static_cast<std::uint32_t>(CAN_ERR_CRTL));
+  EXPECT_EQ(got[1].data[1], CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE);
+  EXPECT_EQ(got[1].data[6], 130);
+  EXPECT_EQ(got[1].data[7], 128);
+  EXPECT_FALSE(got[2].error());
+  EXPECT_EQ(got[2].id, 0x55u);
+  EXPECT_EQ(got[2].data[7], 8);
+  EXPECT_TRUE(got[3].error());
+  EXPECT_EQ(got[3].id, static_cast<std::uint32_t>(CAN_ERR_PROT | CAN_ERR_BUSERROR));
+  std::array<std::uint8_t, 8> d{};
+  std::memcpy(d.data(), got[1].data.data(), d.size());
+  const auto c = exc::hal::classify_error_frame(got[1].id, d);
+  EXPECT_TRUE(c.error_passive);
+  EXPECT_FALSE(c.bus_off);
+
+  const auto& s = p.stats();
+  EXPECT_EQ(s.error_frames, 3u);
+  EXPECT_EQ(s.bus_off, 1u);
+  EXPECT_EQ(s.controller_errors, 1u);
+  EXPECT_EQ(s.protocol_errors, 1u);
+  EXPECT_EQ(s.rx_frames, 1u);
+
+  // With error frames off, only the data frame arrives and nothing is counted as an error.
+  const auto plain = drain(q);
+  ASSERT_EQ(plain.size(), 1u);
+  EXPECT_EQ(plain[0].id, 0x55u);
+  EXPECT_EQ(q.stats().error_frames, 0u);
+  EXPECT_EQ(q.stats().rx_frames, 1u);
+}
+
+int tx_queue_len(const std::string& ifname) {
+  std::ifstream in("/sys/class/net/" + ifname + "/tx_queue_len");
+  int n = 0;
+  return (in >> n) ? n : 0;
+}
+
+// vcan1 (tools/vm/run.sh): txqueuelen 10 and a netem qdisc draining at 1 Mbit/s with a limit of
+// 10 frames, the way a real controller's short queue behaves when software outruns the bus.
+TEST(SocketCan, AFullTransmitQueueRefusesFramesWithoutBlockingAndPassesExactlyTheAcceptedOnes) {
+  REQUIRE_VCAN("vcan1");
+  const int qlen = tx_queue_len("vcan1");
+  ASSERT_GT(qlen, 0);
+  ASSERT_LE(qlen, 100) << "vcan1 is the short-queue interface (tools/vm/run.sh --help)";
+  exc::hal::SocketCanPort rx("vcan1", options({0x60}));
+  exc::hal::SocketCanPort tx("vcan1", options());
+  drain(rx, 10ms);
+
+  constexpr int kBurst = 400;
+  std::vector<int> accepted;
+  int overruns = 0, errors = 0;
+  std::int64_t worst = 0;
+  for (int i = 0; i < kBurst; ++i) {
+    Frame f = frame(0x60, 0, 8);
+    f.data[0] = static_cast<std::uint8_t>(i & 0xFF);
+    f.data[1] = static_cast<std::uint8_t>(i >> 8);
+    const std::int64_t t0 = exc::hal::monotonic_ns();
+    const auto r = tx.send(f);
+    worst = std::max(worst, exc::hal::monotonic_ns() - t0);
+    if (r == exc::hal::SendResult::kOk) {
+      accepted.push_back(i);
+    } else if (r == exc::hal::SendResult::kTxOverrun) {
+      ++overruns;
+    } else {
+      ++errors;
+    }
+  }
+  // Once the queue has drained (10 frames at about 130 us each), sending works again.
+  exc::hal::sleep_until_ns(exc::hal::monotonic_ns() + 50'000'000);
+  Frame last = frame(0x60, 0, 8);
+  last.data[0] = last.data[1] = 0xFF;
+  ASSERT_EQ(tx.send(last), exc::hal::SendResult::kOk);
+  const auto got = drain(rx);
+  std::cout << "txqueuelen " << qlen << ": burst of " << kBurst << " -> " << accepted.size() << " accepted, "
+            << overruns << " refused (kTxOverrun), worst call " << worst / 1000 << " us; received "
+            << got.size() << "\n";
+
+  EXPECT_EQ(errors, 0);
+  EXPECT_GT(overruns, 0) << "the burst never filled the queue";
+  EXPECT_GE(accepted.size(), static_cast<std::size_t>(qlen));
+  EXPECT_EQ(tx.stats().tx_overruns, static_cast<std::uint64_t>(overruns));
+  EXPECT_EQ(tx.stats().tx_frames, accepted.size() + 1);
+  EXPECT_EQ(tx.stats().tx_errors, 0u);
+  EXPECT_LT(worst, 100'000'000) << "a send blocked";  // sanity only: 0.1 s
+  // Refused frames never reach the bus; accepted ones all do, in order.
+  ASSERT_EQ(got.size(), accepted.size() + 1);
+  for (std::size_t i = 0; i < accepted.size(); ++i) {
+    EXPECT_EQ(got[i].data[0] | (got[i].data[1] << 8), accepted[i]) << i;
+  }
+  EXPECT_EQ(got.back().data[0], 0xFF);
 }
 
 }  // namespace
