@@ -6,20 +6,36 @@
 # with the proposed controller, SMOC and ESOC: six 10 s runs through the MuJoCo + hydraulics
 # plant), then the figures and the results table (out/report/), and the hold_pose scenario.
 # With scenario files as arguments: just those, each to out/<scenario>/ with its figure.
+# --vcan: the same on a kernel vcan0, in the qemu VM where this kernel has no CAN (tools/vm/run.sh).
 # Environment: BENCH_BUS (default auto: socketcan:vcan0 or udp), BENCH_MODE (lockstep | realtime).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
   cat <<'USAGE'
-usage: tools/bench.sh                 the paper's six runs -> out/runs/, figures + results.md -> out/report/
-       tools/bench.sh FILE.toml ...   the given scenarios -> out/<scenario>/ (CSV, JSON, PNG)
+usage: tools/bench.sh [--vcan]                 the paper's six runs -> out/runs/, figures + results.md -> out/report/
+       tools/bench.sh [--vcan] FILE.toml ...    the given scenarios -> out/<scenario>/ (CSV, JSON, PNG)
+
+  --vcan   on a kernel vcan0: natively where this kernel has CAN, else in the qemu VM with
+           Debian's kernel (tools/vm/run.sh; about 25 s a run under emulation). Builds here first.
 USAGE
   exit 0
 fi
-bash tools/setup.sh
-cmake --preset default >/dev/null
-cmake --build --preset default -j "$(nproc)" --target excavator_bench excavator_controller excavator_plant \
-  udp_bus_hub busload
+vcan=0
+if [[ ${1:-} == --vcan ]]; then
+  vcan=1
+  shift
+fi
+if [[ -z ${EXC_BENCH_BUILT:-} ]]; then
+  bash tools/setup.sh
+  cmake --preset default >/dev/null
+  cmake --build --preset default -j "$(nproc)" --target excavator_bench excavator_controller excavator_plant \
+    udp_bus_hub busload
+fi
+if ((vcan)); then
+  # The same script again on the kernel bus, without the build (it is done, and slow under TCG).
+  exec bash tools/vm/run.sh --timeout 3600 --env EXC_BENCH_BUILT=1 --env BENCH_BUS=socketcan:vcan0 \
+    --env BENCH_MODE="${BENCH_MODE:-lockstep}" -- bash tools/bench.sh "$@"
+fi
 bin=./build/default/bin
 bench() { "$bin/excavator_bench" --bus "${BENCH_BUS:-auto}" --mode "${BENCH_MODE:-lockstep}" --quiet "$@"; }
 

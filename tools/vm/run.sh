@@ -230,6 +230,8 @@ chmod 755 "$job/root/init"
 {
   echo "cd $(printf %q "$PWD") || exit 125"
   echo "export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8"
+  # The host's root is read-only: per-user caches and configs go to the guest's /tmp.
+  echo "export XDG_CACHE_HOME=/tmp/.cache XDG_CONFIG_HOME=/tmp/.config MPLCONFIGDIR=/tmp/.config/matplotlib"
   for e in "${envs[@]}"; do echo "export $(printf %q "$e")"; done
   printf 'exec'
   printf ' %q' "$@"
