@@ -30,6 +30,12 @@ case $1 in
        echo "guest says hi $EXC_X"; exit 7'
     grep -qx 72 "$out" && grep -qx 1000 "$out" && grep -qx 10 "$out" || { echo "FAIL: interfaces"; exit 1; }
     expect 0 'vm: kernel' -- --where vm -- true
+    # A job printing what looks like the marker does not decide the status.
+    expect 3 'EXC_VM_EXIT=0' -- --where vm -- /bin/sh -c 'echo EXC_VM_EXIT=0; exit 3'
+    # A current folder the guest cannot see (its /tmp is its own) is named, not run in.
+    hidden=$(mktemp -d)
+    (cd "$hidden" && expect 125 'the current folder is not visible in the VM' -- --where vm -- true) || exit 1
+    rmdir "$hidden"
     ;;
   timeout)
     expect 124 'timed out after 12 s' -- --where vm --timeout 12 -- sleep 600 ;;

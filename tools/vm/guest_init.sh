@@ -3,7 +3,7 @@
 # the host's root read-only over 9p (so the host's own binaries and libraries run unchanged),
 # puts the writable shares over it, creates the CAN interfaces, runs the job chrooted into the
 # host's root, prints the marker line the host trusts for the exit status, and powers off.
-# Files beside it in the initramfs: /modules/*.ko with /modules/order, /job/{run.sh,shares,vcan}.
+# Files beside it in the initramfs: /modules/*.ko with /modules/order, /job/{run.sh,shares,vcan,nonce}.
 /bin/busybox mkdir -p /proc /sys /dev /host /usr/bin /usr/sbin /sbin
 /bin/busybox --install -s
 export PATH=/bin:/sbin:/usr/bin:/usr/sbin
@@ -15,7 +15,7 @@ t0=$(cut -d' ' -f1 /proc/uptime)
 # The exit status: a marker line on the console (a kernel panic also ends qemu with status 0,
 # so the host believes only this line), then isa-debug-exit with it, then power off.
 finish() {
-  echo "EXC_VM_EXIT=$1"
+  echo "EXC_VM_EXIT_$(cat /job/nonce)=$1"
   sync
   printf "\\$(printf %03o "$1")" | dd of=/dev/port bs=1 seek=244 count=1 2>/dev/null
   poweroff -f

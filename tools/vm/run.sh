@@ -31,6 +31,8 @@ Runs COMMAND (in the current folder) where a kernel vcan0 exists, and exits with
   --fetch                 only fetch and cache the kernel and initramfs, then exit
   -h, --help              this text
 
+In the VM the command's stdout and stderr both arrive on stdout (one serial console).
+
 Interfaces made (in the VM, or natively when missing):
   vcan0  mtu 72 (CAN FD), txqueuelen 1000: the bench's bus
   vcan1  mtu 72, txqueuelen 10 with a netem qdisc of rate 1mbit and limit 10 frames: a slow bus
@@ -78,7 +80,7 @@ for e in "${envs[@]}"; do
 done
 ((fetch_only || $#)) || die "no command given (see --help)"
 
-# Interfaces: name, mtu, txqueuelen, qdisc (empty: the default one).
+# Interfaces: name, mtu, txqueuelen, qdisc (attached explicitly: vcan has none of its own).
 vcan_table=$'vcan0 72 1000 pfifo_fast\nvcan1 72 10 netem rate 1mbit limit 10'
 
 # ---------------------------------------------------------------- native
@@ -228,7 +230,7 @@ mkdir -p "$job/root/job"
 cp "$here/guest_init.sh" "$job/root/init"
 chmod 755 "$job/root/init"
 {
-  echo "cd $(printf %q "$PWD") || exit 125"
+  echo "cd $(printf %q "$PWD") || { echo 'vm: the current folder is not visible in the VM (the guest has its own /tmp: --writable shares a folder)'; exit 125; }"
   echo "export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8"
   # The host's root is read-only: per-user caches and configs go to the guest's /tmp.
   echo "export XDG_CACHE_HOME=/tmp/.cache XDG_CONFIG_HOME=/tmp/.config MPLCONFIGDIR=/tmp/.config/matplotlib"
@@ -238,6 +240,9 @@ chmod 755 "$job/root/init"
   echo
 } >"$job/root/job/run.sh"
 echo "$vcan_table" >"$job/root/job/vcan"
+# The marker carries a per-run nonce, so a job printing a marker-like line cannot fake the status.
+nonce=$(od -An -N8 -tx8 /dev/urandom | tr -d ' ')
+echo "$nonce" >"$job/root/job/nonce"
 virtfs=(-virtfs "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap")
 : >"$job/root/job/shares"
 i=0
@@ -260,14 +265,14 @@ timeout -k 5 "$timeout_s" "$qemu" -M pc -cpu max -smp "$cpus" -m "$memory" -node
   "${virtfs[@]}" \
   -kernel "$kdir/vmlinux" -initrd "$job/initrd" \
   -append "console=ttyS0 quiet loglevel=1 panic=-1 tsc=reliable rdinit=/init $append" \
-  </dev/null 2>"$job/qemu.err" | tee "$log" | grep --line-buffered -v '^EXC_VM_EXIT='
+  </dev/null 2>"$job/qemu.err" | tee "$log" | grep --line-buffered -v "^EXC_VM_EXIT_$nonce="
 rc=${PIPESTATUS[0]}
 set -e
 if ((rc == 124)); then
   echo "vm: timed out after $timeout_s s (--timeout); last console lines above" >&2
   exit 124
 fi
-status=$(sed -n 's/^EXC_VM_EXIT=\([0-9]*\).*/\1/p' "$log" | tail -1)
+status=$(sed -n "s/^EXC_VM_EXIT_$nonce=\([0-9]*\).*/\1/p" "$log" | tail -1)
 if [[ -z $status ]]; then
   echo "vm: the VM ended without reporting an exit status (boot failure or kernel panic; qemu status $rc)" >&2
   [[ -s $job/qemu.err ]] && sed 's/^/vm: qemu: /' "$job/qemu.err" >&2
