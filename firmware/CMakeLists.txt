@@ -24,10 +24,15 @@ target_include_directories(exc_controller_node PUBLIC node)
 target_link_libraries(exc_controller_node PUBLIC exc_firmware exc_scenario exc_protocol)
 exc_target_defaults(exc_controller_node)
 
+# The black box: a lock-free ring the cycle records frames into (header only).
+add_library(exc_blackbox INTERFACE)
+target_include_directories(exc_blackbox INTERFACE blackbox)
+target_link_libraries(exc_blackbox INTERFACE exc_protocol_frame)
+
 # The ECU program: the node on a CAN port, paced in real time or lockstep.
 add_library(exc_controller_loop STATIC app/controller_loop.cpp)
 target_include_directories(exc_controller_loop PUBLIC app)
-target_link_libraries(exc_controller_loop PUBLIC exc_controller_node exc_hal)
+target_link_libraries(exc_controller_loop PUBLIC exc_controller_node exc_hal exc_blackbox exc_protocol)
 exc_target_defaults(exc_controller_loop)
 
 add_executable(excavator_controller app/controller_main.cpp)

@@ -100,6 +100,40 @@ if(EXC_VM_TESTS)
   endforeach()
 endif()
 
+# Replay: golden logs (tests/golden/manifest.txt) replayed through the controller, bit for bit;
+# bench runs' black boxes replayed; the replay's own checks; the recorder's determinism.
+if(EXC_BUILD_PLANT)
+  exc_test(test_replay replay/test_replay.cpp)
+  target_link_libraries(test_replay PRIVATE exc_replay)
+  file(STRINGS ${PROJECT_SOURCE_DIR}/tests/golden/manifest.txt golden_lines REGEX "^[a-z]")
+  foreach(line IN LISTS golden_lines)
+    string(REPLACE "|" ";" parts "${line}")
+    list(GET parts 0 golden_name)
+    list(GET parts 1 golden_scenario)
+    string(STRIP "${golden_name}" golden_name)
+    string(REPLACE "tests/golden/" "${PROJECT_SOURCE_DIR}/tests/golden/" golden_scenario "${golden_scenario}")
+    separate_arguments(golden_args UNIX_COMMAND "${golden_scenario}")
+    add_test(NAME replay_golden_${golden_name}
+             COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/${golden_name}.log ${golden_args})
+  endforeach()
+  add_test(NAME replay_goldens_match_a_fresh_recording
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tools/replay/regolden.sh --check --bin ${CMAKE_BINARY_DIR}/bin)
+  add_test(NAME replay_bench_lockstep_blackbox
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay/bench_blackbox_replays.sh ${CMAKE_BINARY_DIR}/bin lockstep 29667)
+  add_test(NAME replay_bench_realtime_blackbox
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay/bench_blackbox_replays.sh ${CMAKE_BINARY_DIR}/bin realtime 29668)
+  set_tests_properties(replay_bench_realtime_blackbox PROPERTIES RUN_SERIAL TRUE)
+  add_test(NAME replay_blackbox_writes_off_the_loop_thread
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay/blackbox_writes_off_the_loop_thread.sh ${CMAKE_BINARY_DIR}/bin 29669)
+  # The replay benchmark (tools/benchmarks/replay_speed.sh), once and short, so it cannot rot.
+  add_test(NAME replay_speed_runs_once
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tools/benchmarks/replay_speed.sh --bin ${CMAKE_BINARY_DIR}/bin --seconds 2 --runs 1)
+  add_test(NAME cli_replay_needs_a_scenario COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log)
+  set_tests_properties(cli_replay_needs_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give a scenario")
+  add_test(NAME cli_replay_names_a_missing_log COMMAND excavator_replay /nonexistent.log --case 1)
+  set_tests_properties(cli_replay_names_a_missing_log PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent.log")
+endif()
+
 # The bus programs refuse bad options before anything moves, naming the option.
 if(EXC_BUILD_PLANT)
   add_test(NAME cli_controller_rejects_bad_bus COMMAND excavator_controller --case 1 --bus foo)
@@ -117,5 +151,11 @@ if(EXC_BUILD_PLANT)
   exc_test(test_answer_loss test_answer_loss.cpp)
   target_link_libraries(test_answer_loss PRIVATE exc_lockstep)
 endif()
+exc_test(test_blackbox test_blackbox.cpp)
+target_link_libraries(test_blackbox PRIVATE exc_controller_loop Threads::Threads)
+
 exc_test(test_loop_no_allocation test_loop_no_allocation.cpp)
 target_link_libraries(test_loop_no_allocation PRIVATE exc_controller_loop exc_hal exc_machine_params Threads::Threads)
+add_subdirectory(canlog)
+add_subdirectory(interop)
+add_subdirectory(fuzz)

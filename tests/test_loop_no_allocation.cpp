@@ -1,6 +1,7 @@
 // The controller's real loop shell (run_controller_loop, lockstep) on the real UDP userspace bus
 // allocates nothing over 10 000 periods: every operator new on the loop's thread is counted
-// (the hub and a plant stand-in run on other threads and may do as they like).
+// (the hub, a plant stand-in and the black-box drain run on other threads and may do as they
+// like). With the black box recording, the same, and its log holds every frame.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,12 +11,16 @@
 #include <numbers>
 #include <thread>
 
+#include "blackbox_drain.hpp"
+#include "blackbox_ring.hpp"
+#include "candump_log.hpp"
 #include "controller_loop.hpp"
 #include "controller_node.hpp"
 #include "dbc.hpp"
 #include "frame_codec.hpp"
 #include "machine_params_toml.hpp"
 #include "node_filters.hpp"
+#include "recording_port.hpp"
 #include "scenario.hpp"
 #include "udp_bus_hub.hpp"
 #include "udp_bus_port.hpp"
@@ -36,7 +41,7 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 
-TEST(LoopNoAllocation, LockstepLoopOnTheUdpBusAllocatesNothingIn10000Periods) {
+void run_counted(bool blackbox) {
   const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
   const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
   const exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", m);
@@ -101,15 +106,29 @@ TEST(LoopNoAllocation, LockstepLoopOnTheUdpBusAllocatesNothingIn10000Periods) {
   lc.telemetry = &telemetry;
   const std::atomic<bool> stop{false};
   // First period outside the count (the ports' first datagrams), then 10 000 counted.
+  std::unique_ptr<exc::ControllerBlackBox> ring;
+  std::unique_ptr<exc::BlackBoxDrain<exc::ControllerBlackBox>> drain;
+  std::unique_ptr<exc::RecordingPort<exc::ControllerBlackBox>> recorder;
+  const std::string log_path = ::testing::TempDir() + "loop_blackbox.log";
+  if (blackbox) {
+    ring = std::make_unique<exc::ControllerBlackBox>();
+    drain = std::make_unique<exc::BlackBoxDrain<exc::ControllerBlackBox>>(*ring, log_path, "udp0",
+                                                                          std::chrono::milliseconds(2));
+    recorder = std::make_unique<exc::RecordingPort<exc::ControllerBlackBox>>(cport, *ring);
+    drain->start();
+  }
+  exc::hal::CanPort& loop_port = recorder ? static_cast<exc::hal::CanPort&>(*recorder) : cport;
   lc.cycles = 1;
-  exc::LoopResult first = exc::run_controller_loop(node, cport, lc, stop);
+  exc::LoopResult first = exc::run_controller_loop(node, loop_port, lc, stop);
   ASSERT_TRUE(first.error.empty()) << first.error;
   lc.cycles = 10000;
   g_allocations = 0;
   t_counting = true;
-  const exc::LoopResult r = exc::run_controller_loop(node, cport, lc, stop);
+  const exc::LoopResult r = exc::run_controller_loop(node, loop_port, lc, stop);
   t_counting = false;
   const long counted = g_allocations.load();
+  exc::BlackBoxCounts box;
+  if (drain) box = drain->stop();
 
   stop_plant = true;
   plant.join();
@@ -121,6 +140,14 @@ TEST(LoopNoAllocation, LockstepLoopOnTheUdpBusAllocatesNothingIn10000Periods) {
   EXPECT_EQ(node.counters().rejected_total, 0u);
   EXPECT_EQ(telemetry.size(), 10001u);
   EXPECT_EQ(counted, 0) << "operator new calls on the loop's thread";
+  if (blackbox) {
+    // 10 001 periods: SYNC, 4 answers, VALVE_CMD, CTRL_STATUS each, CTRL_REJECTS every 100th.
+    const std::uint64_t expected = 10001u * 7u + 101u;
+    EXPECT_EQ(box.recorded, expected);
+    EXPECT_EQ(box.written, expected);
+    EXPECT_EQ(box.dropped, 0u);
+    EXPECT_EQ(exc::protocol::read_candump_file(log_path).size(), expected);
+  }
   // The counter sees allocations on this thread.
   void* (*volatile allocate)(std::size_t) = ::operator new;  // a call, not a new-expression: not elided
   t_counting = true;
@@ -128,6 +155,12 @@ TEST(LoopNoAllocation, LockstepLoopOnTheUdpBusAllocatesNothingIn10000Periods) {
   t_counting = false;
   ::operator delete(probe);
   EXPECT_EQ(g_allocations.load(), counted + 1);
+}
+
+TEST(LoopNoAllocation, LockstepLoopOnTheUdpBusAllocatesNothingIn10000Periods) { run_counted(false); }
+
+TEST(LoopNoAllocation, WithTheBlackBoxRecordingTheLoopStillAllocatesNothingAndTheLogIsComplete) {
+  run_counted(true);
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 # Bench tools. The lockstep runner is a library (the tests drive it) plus a command.
 add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/lockstep_runner.cpp)
 target_include_directories(exc_lockstep PUBLIC lockstep)
-target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params)
+target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params exc_controller_loop)
 exc_target_defaults(exc_lockstep)
 
 add_executable(excavator_sim lockstep/main.cpp)
@@ -25,3 +25,13 @@ add_executable(excavator_bench bench/bench_main.cpp bench/child_process.cpp)
 target_include_directories(excavator_bench PRIVATE bench)
 target_link_libraries(excavator_bench PRIVATE exc_lockstep exc_hal CLI11::CLI11)
 exc_target_defaults(excavator_bench)
+
+# Offline replay of a controller black-box log (bit-for-bit comparison of its outputs).
+add_library(exc_replay STATIC replay/log_replay.cpp)
+target_include_directories(exc_replay PUBLIC replay)
+target_link_libraries(exc_replay PUBLIC exc_controller_node exc_protocol exc_machine_params)
+exc_target_defaults(exc_replay)
+add_executable(excavator_replay replay/replay_main.cpp)
+target_link_libraries(excavator_replay PRIVATE exc_replay exc_canlog CLI11::CLI11)
+exc_target_defaults(excavator_replay)
+add_subdirectory(canlog)

@@ -15,6 +15,9 @@ packages=(
   python3 python3-matplotlib python3-numpy   # report figures
   python3-canmatrix      # independent DBC reader: the codec is checked against it
   qemu-system-x86 busybox-static iproute2   # the VM with Debian's kernel and vcan (tools/vm/run.sh)
+  python3-can can-utils tshark   # interop: our candump logs and pcaps read by python-can, log2asc, tshark
+  clang-14 libclang-rt-14-dev    # libFuzzer build of the log parser (tools/fuzz.sh)
+  strace                         # the black box's writes happen off the loop thread (a test)
 )
 
 missing=()

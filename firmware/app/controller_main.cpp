@@ -11,12 +11,15 @@
 #include <memory>
 #include <sstream>
 
+#include "blackbox_drain.hpp"
+#include "blackbox_ring.hpp"
 #include "bus_cli.hpp"
 #include "controller_loop.hpp"
 #include "controller_node.hpp"
 #include "dbc.hpp"
 #include "node_filters.hpp"
 #include "record_file.hpp"
+#include "recording_port.hpp"
 #include "rt_clock.hpp"
 #include "scenario_cli.hpp"
 
@@ -91,7 +94,7 @@ int main(int argc, char** argv) {
       "Real time runs until SIGINT/SIGTERM unless --duration is given; lockstep runs the scenario's duration."};
   exc::ScenarioChoice choice;
   exc::BusChoice bus;
-  std::string mode_name = "realtime", telemetry_path;
+  std::string mode_name = "realtime", telemetry_path, blackbox_path;
   double sample_offset_us = 600.0, lockstep_timeout_s = 5.0;
   int rt_priority = 0, cpu = -1;
   bool no_mlock = false, quiet = false;
@@ -118,6 +121,9 @@ int main(int argc, char** argv) {
   std::string summary_path;
   app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
   app.add_option("--telemetry", telemetry_path, "Write one record per period to this file at exit (for the bench)");
+  app.add_option("--blackbox", blackbox_path,
+                 "Black box: every frame received and sent, in candump -L format, to this file (written by a\n"
+                 "thread of its own; frames the writer could not keep up with are counted and reported)");
   app.add_option("--rt-priority", rt_priority, "SCHED_FIFO priority 1..99 (0: normal scheduling)")
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
@@ -171,11 +177,37 @@ int main(int argc, char** argv) {
                 << sc.controller << ", " << mode_name << ", "
                 << (lc.cycles ? std::to_string(lc.cycles) + " periods" : std::string("until stopped")) << std::endl;
     }
-    const exc::LoopResult r = exc::run_controller_loop(node, *port, lc, g_stop);
+    // The black box: ring and file made before the loop starts, drained by its own thread.
+    std::unique_ptr<exc::ControllerBlackBox> ring;
+    std::unique_ptr<exc::BlackBoxDrain<exc::ControllerBlackBox>> drain;
+    std::unique_ptr<exc::RecordingPort<exc::ControllerBlackBox>> recorder;
+    if (!blackbox_path.empty()) {
+      ring = std::make_unique<exc::ControllerBlackBox>();
+      drain = std::make_unique<exc::BlackBoxDrain<exc::ControllerBlackBox>>(*ring, blackbox_path,
+                                                                            exc::log_interface_name(port->name()));
+      recorder = std::make_unique<exc::RecordingPort<exc::ControllerBlackBox>>(*port, *ring);
+      drain->start();
+    }
+    exc::hal::CanPort& loop_port = recorder ? static_cast<exc::hal::CanPort&>(*recorder) : *port;
+    const exc::LoopResult r = exc::run_controller_loop(node, loop_port, lc, g_stop);
+    exc::BlackBoxCounts box;
+    if (drain) box = drain->stop();
     print_summary(node, r, *port, lc.mode);
+    if (drain) {
+      std::printf("  black box %s: %llu frames recorded, %llu written, %llu dropped (drain too slow), %llu refused\n",
+                  blackbox_path.c_str(), static_cast<unsigned long long>(box.recorded),
+                  static_cast<unsigned long long>(box.written), static_cast<unsigned long long>(box.dropped),
+                  static_cast<unsigned long long>(box.refused));
+    }
     if (!summary_path.empty()) {
+      std::string json = summary_json(node, r, *port);
+      if (drain) {
+        json.pop_back();  // the closing brace
+        json += ", \"blackbox_recorded\": " + std::to_string(box.recorded) + ", \"blackbox_written\": " +
+                std::to_string(box.written) + ", \"blackbox_dropped\": " + std::to_string(box.dropped) + "}";
+      }
       std::ofstream out(summary_path);
-      out << summary_json(node, r, *port) << "\n";
+      out << json << "\n";
       if (!out) throw std::runtime_error(summary_path + ": cannot write");
     }
     if (!telemetry_path.empty()) exc::write_records(telemetry_path, exc::kTelemetryMagic, telemetry);

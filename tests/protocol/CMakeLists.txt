@@ -6,6 +6,12 @@ target_link_libraries(test_protocol PRIVATE exc_protocol GTest::gtest_main)
 exc_target_defaults(test_protocol)
 gtest_discover_tests(test_protocol TEST_PREFIX "protocol." DISCOVERY_TIMEOUT 60)
 
+# candump -L logs and pcap files: exact lines, round trips, every refusal, no allocation.
+add_executable(test_candump_log test_candump_log.cpp)
+target_link_libraries(test_candump_log PRIVATE exc_protocol GTest::gtest_main)
+exc_target_defaults(test_candump_log)
+gtest_discover_tests(test_candump_log TEST_PREFIX "candump." DISCOVERY_TIMEOUT 60)
+
 # Our parser's view of the DBC and frames of our codec, as JSON, for the independent reader.
 add_executable(protocol_dump protocol_dump.cpp)
 target_link_libraries(protocol_dump PRIVATE exc_protocol)

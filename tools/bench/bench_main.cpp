@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
       "realtime: 1 kHz on the wall clock."};
   exc::ScenarioChoice choice;
   exc::BusChoice bus;
-  std::string mode = "lockstep", output_dir;
+  std::string mode = "lockstep", output_dir, blackbox_path;
   std::string hub_listen = "127.0.0.1:29536";
   bool json = false, quiet = false, no_pin = false;
   int rt_priority = 0;
@@ -69,6 +69,8 @@ int main(int argc, char** argv) {
   exc::add_bus_options(app, bus);
   app.add_option("--mode", mode, "lockstep or realtime")->check(CLI::IsMember({"lockstep", "realtime"}))->capture_default_str();
   app.add_option("-o,--output", output_dir, "Folder for <run>.csv and <run>.json (run = scenario[_controller])");
+  app.add_option("--blackbox", blackbox_path,
+                 "The controller's black box (every frame it received and sent, candump -L) to this file");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Do not echo the processes' output");
   CLI11_PARSE(app, argc, argv);
@@ -154,6 +156,7 @@ int main(int argc, char** argv) {
     auto ctrl_args = common;
     ctrl_args.insert(ctrl_args.end(), {"--telemetry", tlm, "--summary-json", csum, "--rt-priority", std::to_string(rt_priority), "--spin-us",
                                        std::to_string(spin_us)});
+    if (!blackbox_path.empty()) ctrl_args.insert(ctrl_args.end(), {"--blackbox", blackbox_path});
     exc::bench::ChildProcess controller(dir + "/excavator_controller", ctrl_args);
     if (!controller.wait_for_line("ready", 20.0)) {
       controller.wait_exit(2.0);

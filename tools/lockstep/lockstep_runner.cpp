@@ -7,8 +7,12 @@
 #include <cmath>
 #include <random>
 #include <limits>
+#include <memory>
+#include <stdexcept>
 #include <sstream>
 
+#include "blackbox_drain.hpp"
+#include "blackbox_ring.hpp"
 #include "controller_node.hpp"
 #include "dbc.hpp"
 #include "frame_codec.hpp"
@@ -17,8 +21,14 @@
 #include "plant.hpp"
 #include "plant_driver.hpp"
 #include "plant_node.hpp"
+#include "recording_port.hpp"
 
 namespace exc {
+
+namespace {
+// Drained every period on the same thread: a period's frames (at most a few dozen) always fit.
+constexpr std::size_t kLockstepBlackBoxCapacity = 1024;
+}  // namespace
 
 RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -33,11 +43,31 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   SyncedPlant synced(plant_node, sc, std::lround(opt.period / opt.plant_step));
   ControllerNode controller(machine, dbc, sc, opt.period);
 
-  // The same frames as on a bus, carried in memory: controller, plant and operator nodes.
+  // The same frames as on a bus, carried in memory: controller, plant and operator nodes (and a
+  // fault injector).
   hal::MemoryBus bus;
-  hal::CanPort& cport = bus.add_port("controller", protocol::controller_rx_ids(dbc));
+  hal::CanPort& cport_bus = bus.add_port("controller", protocol::controller_rx_ids(dbc));
   hal::CanPort& pport = bus.add_port("plant", protocol::plant_rx_ids(dbc));
   hal::CanPort& oport = bus.add_port("operator");
+  hal::CanPort& iport = bus.add_port("injector");
+
+  // The black box sits on the controller's port, as in the controller program.
+  std::int64_t sim_now_ns = 0;
+  std::unique_ptr<BlackBoxRing<kLockstepBlackBoxCapacity>> ring;
+  std::unique_ptr<BlackBoxDrain<BlackBoxRing<kLockstepBlackBoxCapacity>>> drain;
+  std::unique_ptr<RecordingPort<BlackBoxRing<kLockstepBlackBoxCapacity>>> recorder;
+  if (!opt.blackbox_path.empty()) {
+    ring = std::make_unique<BlackBoxRing<kLockstepBlackBoxCapacity>>();
+    drain = std::make_unique<BlackBoxDrain<BlackBoxRing<kLockstepBlackBoxCapacity>>>(
+        *ring, opt.blackbox_path, log_interface_name(cport_bus.name()));
+    recorder = std::make_unique<RecordingPort<BlackBoxRing<kLockstepBlackBoxCapacity>>>(cport_bus, *ring, &sim_now_ns);
+  }
+  hal::CanPort& cport = recorder ? static_cast<hal::CanPort&>(*recorder) : cport_bus;
+  const auto id_of = [&](const char* name) { return dbc.find(name)->id; };
+  const std::array<std::uint32_t, 3> enc_ids{id_of("ENC_BOOM"), id_of("ENC_ARM"), id_of("ENC_BUCKET")};
+  const auto period_ns = static_cast<std::int64_t>(std::llround(opt.period * 1e9));
+  const std::int64_t burst_cycle =
+      opt.bad_frame_burst_at_s >= 0 ? std::llround(opt.bad_frame_burst_at_s / opt.period) : -1;
   protocol::FrameCodec operator_codec(dbc);
   protocol::Frame f;
   protocol::OperatorCmdMsg arm;
@@ -50,12 +80,36 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   std::uniform_real_distribution<double> loss(0.0, 1.0);
   const auto n_cycles = static_cast<std::uint64_t>(std::llround(sc.duration / opt.period));
   for (std::uint64_t k = 0; k < n_cycles; ++k) {
+    sim_now_ns = static_cast<std::int64_t>(k) * period_ns;
+    const double t = static_cast<double>(k) * opt.period;
     cport.send(controller.begin_cycle());
     while (pport.receive(f)) {
       if (const auto sync = plant_node.on_frame(f)) {
         const auto& answers = synced.on_sync(*sync);
         if (opt.answer_loss > 0.0 && loss(rng) < opt.answer_loss) continue;
-        for (std::size_t i = 0; i < answers.count; ++i) pport.send(answers.frames[i]);
+        const bool dropout = opt.dropout_joint >= 0 && t >= opt.dropout_from_s && t < opt.dropout_to_s;
+        for (std::size_t i = 0; i < answers.count; ++i) {
+          if (dropout && answers.frames[i].id == enc_ids[static_cast<std::size_t>(opt.dropout_joint)]) continue;
+          pport.send(answers.frames[i]);
+        }
+        if (static_cast<std::int64_t>(k) == burst_cycle) {
+          for (std::size_t i = 0; i < answers.count; ++i) {
+            const protocol::Frame& a = answers.frames[i];
+            if (a.id == enc_ids[0]) {
+              protocol::Frame bad_crc = a;
+              bad_crc.data[0] ^= 0x01;
+              for (int r = 0; r < 5; ++r) iport.send(bad_crc), iport.send(a);  // corrupt CRC; repeated counter
+            } else if (a.id == enc_ids[1]) {
+              protocol::Frame short_frame = a;
+              short_frame.len = 4;
+              for (int r = 0; r < 5; ++r) iport.send(short_frame);
+            } else if (a.id == enc_ids[2]) {
+              protocol::Frame classic = a;
+              classic.flags = 0;
+              for (int r = 0; r < 5; ++r) iport.send(classic);
+            }
+          }
+        }
       }
     }
     while (cport.receive(f)) controller.on_frame(f);
@@ -72,7 +126,14 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
                  Vec3(truth.d_true[0], truth.d_true[1], truth.d_true[2])};
       opt.on_sample(smp);
     }
+    if (drain) drain->pump();
     if (opt.progress && (k + 1) % 1000 == 0) opt.progress(static_cast<double>(k + 1) * opt.period);
+  }
+  if (drain) {
+    const BlackBoxCounts box = drain->stop();
+    if (box.dropped || box.refused)
+      throw std::runtime_error(opt.blackbox_path + ": black box incomplete (" + std::to_string(box.dropped) +
+                               " dropped, " + std::to_string(box.refused) + " refused)");
   }
   RunSummary s = metrics.finish(opt.period);
   s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

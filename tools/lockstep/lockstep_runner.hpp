@@ -36,6 +36,16 @@ struct RunOptions {
   // Fault injection, light: the plant's whole answer to a SYNC (three encoders and the valve
   // status) is lost with this probability (seeded by the scenario's seed, reproducible).
   double answer_loss = 0.0;
+  // One encoder's answers (joint 0 boom, 1 arm, 2 bucket) are lost in [from, to) s.
+  int dropout_joint = -1;
+  double dropout_from_s = 0.0, dropout_to_s = 0.0;
+  // A bad-frame burst at this time (s; < 0: none): from a third node, after the period's real
+  // answers, five times each: ENC_BOOM with a corrupt CRC, ENC_ARM cut to 4 bytes, ENC_BUCKET as
+  // a classic frame, ENC_BOOM repeated (same alive counter). Rejected and counted by reason.
+  double bad_frame_burst_at_s = -1.0;
+  // The controller's black box to this candump -L file (empty: none), stamped with simulated time,
+  // so the same run writes the same bytes.
+  std::string blackbox_path;
 };
 
 RunSummary run_lockstep(const MachineParams& machine, const Scenario& scenario, const RunOptions& opt);

@@ -1,6 +1,7 @@
 // excavator_sim: the in-process lockstep simulation (firmware cycle + plant in one process).
 #include <CLI/CLI.hpp>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -31,10 +32,40 @@ int main(int argc, char** argv) {
   app.add_option("--answer-loss", answer_loss,
                  "Lose the plant's whole answer to a SYNC with this probability (seeded, reproducible)")
       ->check(CLI::Range(0.0, 1.0));
+  std::string dropout, blackbox_path;
+  app.add_option("--encoder-dropout", dropout,
+                 "Lose one encoder's answers in a time window: JOINT:FROM:TO (JOINT boom|arm|bucket, s),\n"
+                 "e.g. arm:0.5:0.52");
+  double burst_at = -1.0;
+  app.add_option("--bad-frame-burst", burst_at,
+                 "At this time (s) a third node sends 20 bad encoder frames (corrupt CRC, short, classic\n"
+                 "instead of FD, repeated counter) after the period's real answers")
+      ->check(CLI::Range(0.0, 1e6));
+  app.add_option("--blackbox", blackbox_path,
+                 "The controller's black box (every frame it received and sent, candump -L, simulated time)");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "No progress on stderr");
   CLI11_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
+  int dropout_joint = -1;
+  double dropout_from = 0, dropout_to = 0;
+  if (!dropout.empty()) {
+    const auto c1 = dropout.find(':'), c2 = dropout.find(':', c1 == std::string::npos ? c1 : c1 + 1);
+    const std::string joint = dropout.substr(0, c1);
+    dropout_joint = joint == "boom" ? 0 : joint == "arm" ? 1 : joint == "bucket" ? 2 : -1;
+    char* end1 = nullptr;
+    char* end2 = nullptr;
+    if (c1 != std::string::npos && c2 != std::string::npos) {
+      dropout_from = std::strtod(dropout.c_str() + c1 + 1, &end1);
+      dropout_to = std::strtod(dropout.c_str() + c2 + 1, &end2);
+    }
+    if (dropout_joint < 0 || c2 == std::string::npos || end1 != dropout.c_str() + c2 || !end2 || *end2 != '\0' ||
+        !(dropout_from >= 0) || !(dropout_to > dropout_from)) {
+      std::cerr << "--encoder-dropout: '" << dropout
+                << "' is not JOINT:FROM:TO with JOINT boom, arm or bucket and 0 <= FROM < TO (s)\n";
+      return 2;
+    }
+  }
 
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
@@ -44,6 +75,11 @@ int main(int argc, char** argv) {
     exc::RunOptions opt;
     opt.plant_node.actuation_offset = actuation_offset_us * 1e-6;
     opt.answer_loss = answer_loss;
+    opt.dropout_joint = dropout_joint;
+    opt.dropout_from_s = dropout_from;
+    opt.dropout_to_s = dropout_to;
+    opt.bad_frame_burst_at_s = burst_at;
+    opt.blackbox_path = blackbox_path;
     if (!output_dir.empty()) {
       std::filesystem::create_directories(output_dir);
       const std::string path = output_dir + "/" + sc.name + ".csv";

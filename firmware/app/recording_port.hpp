@@ -1,0 +1,64 @@
+#pragma once
+// A CanPort that records into the black box every frame its user takes from it and hands to it,
+// then passes the call through: the loop shells run on it unchanged (ros2_control style: the
+// recorder is hardware-side, the controller does not know). Frames handed over are recorded
+// whatever the port answers (the log says what the controller sent; the port's refusals are in
+// its own counters). Timestamps come from CLOCK_REALTIME, or from a simulated clock the caller
+// advances (the in-process runner: logs that are the same bytes every run); never earlier than
+// the frame before, so a log is monotonic even where a received frame carries an older stamp.
+#include <algorithm>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "blackbox_ring.hpp"
+#include "can_port.hpp"
+#include "rt_clock.hpp"
+
+namespace exc {
+
+template <class Ring>
+class RecordingPort final : public hal::CanPort {
+ public:
+  // sim_now_ns: null for the wall clock, else read at every frame.
+  RecordingPort(hal::CanPort& inner, Ring& ring, const std::int64_t* sim_now_ns = nullptr)
+      : inner_(inner), ring_(ring), sim_now_ns_(sim_now_ns) {}
+
+  hal::SendResult send(const protocol::Frame& frame) noexcept override {
+    record(frame, FrameDirection::kSent);
+    return inner_.send(frame);
+  }
+  bool receive(protocol::Frame& out) noexcept override {
+    if (!inner_.receive(out)) return false;
+    record(out, FrameDirection::kReceived);
+    return true;
+  }
+  bool wait_readable(std::chrono::nanoseconds timeout) noexcept override { return inner_.wait_readable(timeout); }
+  const hal::PortStats& stats() const noexcept override { return inner_.stats(); }
+  const std::string& name() const noexcept override { return inner_.name(); }
+
+ private:
+  void record(const protocol::Frame& f, FrameDirection d) noexcept {
+    scratch_ = f;
+    const std::int64_t now = sim_now_ns_ ? *sim_now_ns_ : hal::realtime_ns();
+    last_ns_ = std::max(last_ns_, now);
+    scratch_.timestamp_ns = last_ns_;
+    ring_.push(scratch_, d);
+  }
+
+  hal::CanPort& inner_;
+  Ring& ring_;
+  const std::int64_t* sim_now_ns_;
+  std::int64_t last_ns_ = 0;
+  protocol::Frame scratch_;
+};
+
+// The log's interface column for a port: the SocketCAN interface ("socketcan:vcan0" -> "vcan0"),
+// "udp0" for the userspace bus, "mem0" for the in-memory one.
+inline std::string log_interface_name(std::string_view port_name) {
+  if (port_name.rfind("socketcan:", 0) == 0) return std::string(port_name.substr(10));
+  if (port_name.rfind("udp", 0) == 0) return "udp0";
+  return "mem0";
+}
+
+}  // namespace exc

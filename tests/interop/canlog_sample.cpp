@@ -1,0 +1,297 @@
+// canlog_sample: our candump -L and pcap code, driven from the interop tests.
+//   canlog_sample write <log> <pcap>      a fixed set of frames of every kind, as a log and a pcap
+//   canlog_sample dump [--any-order] <log>  each frame the reader returns, one JSON object a line
+//                                         (--any-order: require_monotonic off)
+//   canlog_sample encode-log <dbc> <log>  frames of our codec at realistic values (a short run)
+//   canlog_sample decode <dbc> <log>      each frame of a log decoded by our codec, as JSON lines
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "candump_log.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "pcap_writer.hpp"
+
+namespace {
+
+using namespace exc::protocol;
+
+// The same deterministic frames every time: each kind and length, then pseudo-random ones.
+std::vector<std::pair<Frame, const char*>> sample_frames() {
+  std::vector<std::pair<Frame, const char*>> out;
+  std::int64_t ts = 1436509052249713000;
+  std::uint32_t lcg = 12345;
+  auto rnd = [&] {
+    lcg = lcg * 1664525u + 1013904223u;
+    return lcg >> 8;
+  };
+  auto add = [&](std::uint32_t id, std::uint8_t flags, std::uint8_t len, const char* iface = "vcan0") {
+    Frame f;
+    f.id = id;
+    f.flags = flags;
+    f.len = len;
+    if (!(flags & kFrameRtr))
+      for (unsigned i = 0; i < len; ++i) f.data[i] = static_cast<std::uint8_t>(rnd());
+    ts += 1000 * static_cast<std::int64_t>(1 + rnd() % 2000);  // strictly increasing, whole us
+    f.timestamp_ns = ts;
+    out.emplace_back(f, iface);
+  };
+  for (std::uint8_t len = 0; len <= 8; ++len) {
+    add(0x000, 0, len);
+    add(0x123, 0, len);
+    add(0x7FF, 0, len, "vcan1");
+    add(0x00000001, kFrameExtended, len);
+    add(0x1ABCDEF0, kFrameExtended, len);
+    add(0x1FFFFFFF, kFrameExtended, len, "vcan1");
+    add(0x321, kFrameRtr, len);
+    add(0x18DAF110, kFrameRtr | kFrameExtended, len);
+  }
+  for (unsigned len = 0; len <= 64; ++len) {
+    if (!valid_fd_length(len)) continue;
+    for (unsigned extra = 0; extra < 4; ++extra) {
+      const std::uint8_t fl = static_cast<std::uint8_t>(kFrameFd | ((extra & 1) ? kFrameBrs : 0) | ((extra & 2) ? kFrameEsi : 0));
+      add(0x181, fl, static_cast<std::uint8_t>(len));
+      add(0x0CF00400, static_cast<std::uint8_t>(fl | kFrameExtended), static_cast<std::uint8_t>(len));
+    }
+  }
+  // Error frames: each CAN_ERR_* class (linux/can/error.h), 8 data bytes.
+  for (std::uint32_t cls = 1; cls <= 0x200; cls <<= 1) add(cls, kFrameError, 8);
+  add(0x1E, kFrameError, 8);        // lost arbitration, controller, protocol, transceiver: every data byte used
+  add(0x1FFFFFFF, kFrameError, 8);  // every class bit, reserved ones included
+  for (int i = 0; i < 60; ++i) {
+    switch (rnd() % 4) {
+      case 0: add(rnd() & 0x7FF, 0, static_cast<std::uint8_t>(rnd() % 9)); break;
+      case 1: add(rnd() & 0x1FFFFFFF, kFrameExtended, static_cast<std::uint8_t>(rnd() % 9)); break;
+      case 2: add(rnd() & 0x7FF, kFrameFd | kFrameBrs, static_cast<std::uint8_t>(rnd() % 9)); break;
+      default: add(rnd() & 0x1FFFFFFF, kFrameFd | kFrameExtended, 64); break;
+    }
+  }
+  return out;
+}
+
+int cmd_write(const std::string& log, const std::string& pcap) {
+  const auto frames = sample_frames();
+  CandumpWriter w(log);
+  PcapWriter p(pcap);
+  for (const auto& [f, iface] : frames) {
+    if (!w.write(f, iface) || !p.write(f)) {
+      std::fprintf(stderr, "canlog_sample: a sample frame was refused (id %x)\n", f.id);
+      return 1;
+    }
+  }
+  w.flush();
+  p.flush();
+  std::printf("%zu frames\n", frames.size());
+  return 0;
+}
+
+std::string hex(const Frame& f) {
+  std::string s;
+  char b[3];
+  for (unsigned i = 0; i < f.len && !(f.flags & kFrameRtr); ++i) {
+    std::snprintf(b, sizeof b, "%02x", f.data[i]);
+    s += b;
+  }
+  return s;
+}
+
+const char* tf(bool b) { return b ? "true" : "false"; }
+
+// Interface names are printable ASCII without blanks, but may hold '"' or '\\'.
+std::string json_escape(std::string_view s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o;
+}
+
+int cmd_dump(const std::string& log, bool any_order) {
+  LogReadOptions o;
+  o.require_monotonic = !any_order;
+  CandumpReader r(log, o);
+  LogRecord rec;
+  while (r.next(rec)) {
+    const Frame& f = rec.frame;
+    std::printf(
+        "{\"timestamp_us\": %lld, \"interface\": \"%s\", \"id\": %u, \"extended\": %s, \"rtr\": %s, \"fd\": %s, "
+        "\"brs\": %s, \"esi\": %s, \"error\": %s, \"len\": %u, \"data\": \"%s\"}\n",
+        static_cast<long long>(f.timestamp_ns / 1000), json_escape(rec.interface_name()).c_str(), f.id, tf(f.flags & kFrameExtended),
+        tf(f.flags & kFrameRtr), tf(f.fd()), tf(f.flags & kFrameBrs), tf(f.flags & kFrameEsi), tf(f.error()), f.len,
+        hex(f).c_str());
+  }
+  return 0;
+}
+
+// A short run at 1 kHz: the controller's SYNC, encoder and valve answers, commands and status,
+// with values a working machine has (joint angles within +-1.2 rad, pressures 2-18 MPa).
+int cmd_encode_log(const std::string& dbc_path, const std::string& log) {
+  const Dbc dbc = load_dbc(dbc_path);
+  FrameCodec codec(dbc);
+  CandumpWriter w(log);
+  std::int64_t t = 1718000000000000000;  // 2024-06-10
+  std::size_t n = 0;
+  auto put = [&](bool ok, Frame& f, std::int64_t offset_us) {
+    if (!ok) throw std::runtime_error("encode refused a sample value");
+    f.timestamp_ns = t + offset_us * 1000;
+    if (!w.write(f, "vcan0")) throw std::runtime_error("the writer refused a codec frame");
+    ++n;
+  };
+  Frame f;
+  OperatorCmdMsg op;
+  op.request = 1;
+  op.controller_select = 1;
+  op.contour_select = 2;
+  put(codec.encode(op, f), f, 0);
+  constexpr double kPi = std::numbers::pi;
+  for (int k = 0; k < 300; ++k) {
+    t += 1'000'000;
+    const double s = 1e-3 * k;
+    SyncMsg sync;
+    sync.cycle = 100000u + static_cast<std::uint32_t>(k);
+    put(codec.encode(sync, f), f, 0);
+    for (int j = 0; j < 3; ++j) {
+      EncoderMsg e;
+      const double q = 0.9 * std::sin(2 * kPi * 0.7 * s + j) * (j == 2 ? 1.3 : 1.0);
+      e.status = (k == 150 && j == 1) ? 1 : 0;
+      e.position_counts = static_cast<std::uint32_t>(std::lround((q + kPi) / 4.7936899621426287e-05));
+      put(codec.encode(j, e, f), f, 40 + 10 * j);
+    }
+    ValveStatusMsg vs;
+    for (int j = 0; j < 3; ++j) {
+      vs.spool_feedback[static_cast<std::size_t>(j)] = 0.6 * std::sin(2 * kPi * 1.3 * s + 0.5 * j);
+      const double pc = 10e6 + 8e6 * std::sin(2 * kPi * 0.9 * s + j);
+      const double pr = 6e6 + 4e6 * std::cos(2 * kPi * 1.1 * s + j);
+      vs.p_cap_counts[static_cast<std::size_t>(j)] = static_cast<std::uint16_t>(std::lround(pc / 381.47554741741054));
+      vs.p_rod_counts[static_cast<std::size_t>(j)] = static_cast<std::uint16_t>(std::lround(pr / 381.47554741741054));
+    }
+    vs.faults = k > 280 ? 4 : 0;
+    put(codec.encode(vs, f), f, 80);
+    ValveCmdMsg vc;
+    vc.enable = k > 5;
+    for (int j = 0; j < 3; ++j) vc.spool[static_cast<std::size_t>(j)] = std::clamp(1.2 * std::sin(2 * kPi * 1.3 * s + 0.5 * j + 0.2), -1.0, 1.0);
+    put(codec.encode(vc, f), f, 300);
+    CtrlStatusMsg cs;
+    cs.mode = k < 5 ? 1 : 2;
+    cs.controller_kind = 1;
+    cs.contour = 2;
+    cs.faults = k > 250 ? 0x0010 : 0;
+    cs.cycle = sync.cycle;
+    cs.exec_time_s = 120e-6 + 30e-6 * std::sin(0.37 * k);
+    cs.wake_latency_s = 15e-6 + 10e-6 * std::cos(0.91 * k);
+    cs.max_exec_time_s = 0.0072;  // saturates to the DBC max
+    cs.overruns = static_cast<std::uint16_t>(k / 100);
+    cs.rejected_total = static_cast<std::uint16_t>(k / 50);
+    put(codec.encode(cs, f), f, 350);
+    if (k % 50 == 49) {
+      CtrlRejectsMsg cr;
+      for (std::size_t i = 0; i < cr.counts.size(); ++i) cr.counts[i] = static_cast<std::uint16_t>(k * (i + 1) % 65536);
+      put(codec.encode(cr, f), f, 400);
+    }
+  }
+  w.flush();
+  std::printf("%zu frames\n", n);
+  return 0;
+}
+
+const char* message_name(MessageKind k) {
+  static constexpr const char* names[] = {"OPERATOR_CMD", "SYNC",      "ENC_BOOM",    "ENC_ARM",     "ENC_BUCKET",
+                                          "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS"};
+  return k == MessageKind::kCount ? "" : names[static_cast<std::size_t>(k)];
+}
+
+// Our decoded message as DBC signal names and physical values.
+std::string values_json(const Decoded& d) {
+  std::string s;
+  char b[96];
+  auto v = [&](const char* name, double x) {
+    std::snprintf(b, sizeof b, "%s\"%s\": %.17g", s.empty() ? "" : ", ", name, x);
+    s += b;
+  };
+  auto tri = [&](const char* prefix, const std::array<double, 3>& a) {
+    for (int j = 0; j < 3; ++j) v((std::string(prefix) + std::to_string(j + 1)).c_str(), a[static_cast<std::size_t>(j)]);
+  };
+  switch (d.kind) {
+    case MessageKind::kOperatorCmd:
+      v("Request", d.op.request), v("ControllerSelect", d.op.controller_select), v("ContourSelect", d.op.contour_select);
+      break;
+    case MessageKind::kSync: v("Cycle", d.sync.cycle); break;
+    case MessageKind::kEncBoom:
+    case MessageKind::kEncArm:
+    case MessageKind::kEncBucket: v("Status", d.enc.status), v("Position", d.enc.position_rad); break;
+    case MessageKind::kValveStatus:
+      v("Faults", d.valve_status.faults);
+      tri("SpoolFeedback", d.valve_status.spool_feedback);
+      tri("PressureCap", d.valve_status.p_cap_pa);
+      tri("PressureRod", d.valve_status.p_rod_pa);
+      break;
+    case MessageKind::kValveCmd:
+      v("Enable", d.valve_cmd.enable ? 1 : 0);
+      tri("Spool", d.valve_cmd.spool);
+      break;
+    case MessageKind::kCtrlStatus: {
+      const CtrlStatusMsg& c = d.ctrl_status;
+      v("Mode", c.mode), v("ControllerKind", c.controller_kind), v("Contour", c.contour), v("Faults", c.faults);
+      v("Cycle", c.cycle), v("ExecTime", c.exec_time_s), v("WakeLatency", c.wake_latency_s);
+      v("Overruns", c.overruns), v("RejectedTotal", c.rejected_total), v("MaxExecTime", c.max_exec_time_s);
+      break;
+    }
+    case MessageKind::kCtrlRejects: {
+      static constexpr const char* order[] = {"UnknownId",       "WrongFormat",    "WrongLength", "BadCrc",
+                                              "RepeatedCounter", "SkippedCounter", "OutOfRange"};
+      for (std::size_t i = 0; i < 7; ++i) v(order[i], d.ctrl_rejects.counts[i]);
+      break;
+    }
+    case MessageKind::kCount: break;
+  }
+  return s;
+}
+
+int cmd_decode(const std::string& dbc_path, const std::string& log) {
+  const Dbc dbc = load_dbc(dbc_path);
+  FrameCodec codec(dbc);
+  CandumpReader r(log);
+  LogRecord rec;
+  while (r.next(rec)) {
+    const Frame& f = rec.frame;
+    Decoded d;
+    const Reject rj = codec.decode(f, d);
+    std::printf("{\"timestamp_us\": %lld, \"id\": %u, \"extended\": %s, \"fd\": %s, \"error\": %s, \"data\": \"%s\", "
+                "\"message\": \"%s\", \"reject\": \"%s\", \"values\": {%s}}\n",
+                static_cast<long long>(f.timestamp_ns / 1000), f.id, tf(f.flags & kFrameExtended), tf(f.fd()),
+                tf(f.error()), hex(f).c_str(), message_name(d.kind), rj == Reject::kNone ? "" : reject_name(rj),
+                rj == Reject::kNone ? values_json(d).c_str() : "");
+  }
+  return 0;
+}
+
+int usage() {
+  std::fprintf(stderr,
+               "usage: canlog_sample write LOG PCAP | dump [--any-order] LOG | encode-log DBC LOG | decode DBC LOG\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> a(argv + 1, argv + argc);
+  try {
+    if (a.size() == 3 && a[0] == "write") return cmd_write(a[1], a[2]);
+    if (a.size() == 2 && a[0] == "dump") return cmd_dump(a[1], false);
+    if (a.size() == 3 && a[0] == "dump" && a[1] == "--any-order") return cmd_dump(a[2], true);
+    if (a.size() == 3 && a[0] == "encode-log") return cmd_encode_log(a[1], a[2]);
+    if (a.size() == 3 && a[0] == "decode") return cmd_decode(a[1], a[2]);
+    return usage();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "canlog_sample: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,267 @@
+#include "log_decode.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string_view>
+#include <vector>
+
+#include "frame_codec.hpp"
+
+namespace exc::canlog {
+namespace {
+
+using protocol::Frame;
+using protocol::MessageDef;
+using protocol::SignalDef;
+
+std::string hex_bytes(const Frame& f) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  std::string s;
+  s.reserve(2u * f.len);
+  for (std::size_t i = 0; i < f.len && i < f.data.size(); ++i) {
+    s += kHex[f.data[i] >> 4];
+    s += kHex[f.data[i] & 0xF];
+  }
+  return s;
+}
+
+std::string id_text(const Frame& f) {
+  char buf[16];
+  const bool wide = (f.flags & protocol::kFrameExtended) != 0;
+  std::snprintf(buf, sizeof buf, wide ? "0x%08X" : "0x%03X", static_cast<unsigned>(f.id));
+  return buf;
+}
+
+// "FD+BRS", "FD", "" (classic); ext and RTR are said separately.
+std::string fd_text(std::uint8_t flags) {
+  if (!(flags & protocol::kFrameFd)) return {};
+  std::string s = "FD";
+  if (flags & protocol::kFrameBrs) s += "+BRS";
+  if (flags & protocol::kFrameEsi) s += "+ESI";
+  return s;
+}
+
+// Every flag, for a difference line: "classic", "FD+BRS", "FD ext", "classic RTR", "error".
+std::string flags_text(std::uint8_t flags) {
+  if (flags & protocol::kFrameError) return "error";
+  std::string s = (flags & protocol::kFrameFd) ? fd_text(flags) : "classic";
+  if (flags & protocol::kFrameExtended) s += " ext";
+  if (flags & protocol::kFrameRtr) s += " RTR";
+  return s;
+}
+
+bool is_crc(const SignalDef& s) { return s.name == "CRC" && s.start_bit == 0 && s.length == 8; }
+bool is_counter(const SignalDef& s) { return s.name == "AliveCounter"; }
+
+// The DBC's own signals first, then the E2E header (CRC, AliveCounter): what a reader looks for first.
+std::vector<const SignalDef*> display_order(const MessageDef& m) {
+  std::vector<const SignalDef*> out;
+  for (const auto& s : m.signals)
+    if (!is_crc(s) && !is_counter(s)) out.push_back(&s);
+  for (const auto& s : m.signals)
+    if (is_crc(s)) out.push_back(&s);
+  for (const auto& s : m.signals)
+    if (is_counter(s)) out.push_back(&s);
+  return out;
+}
+
+bool fits(const SignalDef& s, const Frame& f) {
+  return s.length >= 1 && s.length <= 64 && static_cast<unsigned>(s.start_bit) + s.length <= 8u * f.len;
+}
+
+// Raw value as a double (exact up to 2^53, which covers every signal of the frame map) and as
+// an integer for the "(raw N)" text.
+struct Raw {
+  bool is_signed = false;
+  std::int64_t s = 0;
+  std::uint64_t u = 0;
+  double value() const { return is_signed ? static_cast<double>(s) : static_cast<double>(u); }
+  bool operator==(const Raw& o) const { return is_signed ? s == o.s : u == o.u; }
+  std::string text() const { return is_signed ? std::to_string(s) : std::to_string(u); }
+};
+
+Raw raw_of(const SignalDef& sig, const Frame& f) {
+  Raw r;
+  r.is_signed = sig.is_signed;
+  if (sig.is_signed)
+    r.s = protocol::get_raw_signed(f.data.data(), sig.start_bit, sig.length);
+  else
+    r.u = protocol::get_raw_unsigned(f.data.data(), sig.start_bit, sig.length);
+  return r;
+}
+
+// As many decimals as tell one raw step from the next (half a step resolved), trailing zeros
+// dropped: 0.25001 for a spool of 1/32767, 12345678 for a pressure of 381 Pa per count.
+std::string physical_text(const SignalDef& sig, const Raw& raw) {
+  const double v = raw.value() * sig.factor + sig.offset;
+  char buf[64];
+  const bool integral = std::floor(sig.factor) == sig.factor && std::floor(sig.offset) == sig.offset;
+  if (integral && std::fabs(v) < 9.0e15) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+  } else {
+    const double half_step = std::fabs(sig.factor) / 2;
+    int decimals = half_step > 0 ? static_cast<int>(std::ceil(-std::log10(half_step))) : 6;
+    decimals = std::clamp(decimals, 0, 15);
+    std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+    std::string_view t(buf);
+    if (t.find('.') != std::string_view::npos) {
+      std::size_t end = t.size();
+      while (end > 0 && t[end - 1] == '0') --end;
+      if (end > 0 && t[end - 1] == '.') --end;
+      buf[end] = '\0';
+    }
+  }
+  std::string s = buf;
+  if (s == "-0") s = "0";
+  if (!sig.unit.empty()) s += " " + sig.unit;
+  return s;
+}
+
+std::string crc_text(std::uint64_t v) {
+  char buf[8];
+  std::snprintf(buf, sizeof buf, "0x%02X", static_cast<unsigned>(v & 0xFF));
+  return buf;
+}
+
+const char* const kErrorClassNames[] = {"tx-timeout", "lost-arbitration", "controller", "protocol", "transceiver",
+                                        "no-ack",     "bus-off",          "bus-error",  "restarted", "counters"};
+// linux/can/error.h data[1] for CAN_ERR_CRTL.
+const char* const kControllerNames[] = {"rx-overflow", "tx-overflow", "rx-warning", "tx-warning",
+                                        "rx-passive",  "tx-passive",  "active"};
+
+std::string describe_error_frame(const Frame& f) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%03X", static_cast<unsigned>(f.id));
+  std::string s = std::string("error frame ") + buf;
+  std::string classes;
+  for (unsigned b = 0; b < std::size(kErrorClassNames); ++b)
+    if (f.id & (1u << b)) classes += (classes.empty() ? "" : "+") + std::string(kErrorClassNames[b]);
+  if ((f.id & 0x4u) && f.len > 1 && f.data[1] != 0) {
+    std::string detail;
+    for (unsigned b = 0; b < std::size(kControllerNames); ++b)
+      if (f.data[1] & (1u << b)) detail += (detail.empty() ? "" : ",") + std::string(kControllerNames[b]);
+    if (!detail.empty()) classes += "(" + detail + ")";
+  }
+  if (!classes.empty()) s += " " + classes;
+  s += " [" + std::to_string(f.len) + "]";
+  if (f.len) s += " " + hex_bytes(f);
+  return s;
+}
+
+// The message of the DBC a data frame claims to be, or nullptr.
+const MessageDef* message_of(const protocol::Dbc& dbc, const Frame& f) {
+  if (f.error()) return nullptr;
+  return dbc.find_id(f.id, (f.flags & protocol::kFrameExtended) != 0);
+}
+
+std::string head(const Frame& f, const MessageDef* m) {
+  std::string s = m ? m->name + " " : std::string();
+  s += id_text(f);
+  if (f.flags & protocol::kFrameExtended) s += " ext";
+  const std::string fd = fd_text(f.flags);
+  if (!fd.empty()) s += " " + fd;
+  if (f.flags & protocol::kFrameRtr) s += " RTR";
+  s += " [" + std::to_string(f.len) + "]";
+  return s;
+}
+
+}  // namespace
+
+std::string describe_frame(const protocol::Dbc& dbc, const Frame& f) {
+  if (f.error()) return describe_error_frame(f);
+  const MessageDef* m = message_of(dbc, f);
+  std::string s = head(f, m);
+  if (f.flags & protocol::kFrameRtr) return s;
+  if (!m) {
+    if (f.len) s += " " + hex_bytes(f);
+    return s;
+  }
+  const bool fd_ok = f.fd() == m->fd && (!m->fd || ((f.flags & protocol::kFrameBrs) != 0) == m->brs);
+  if (!fd_ok || f.len != m->size) {
+    std::string want = m->fd ? (m->brs ? "FD+BRS" : "FD") : "classic";
+    s += " (DBC: " + std::to_string(m->size) + " bytes " + want + ")";
+  }
+  std::size_t absent = 0;
+  for (const SignalDef* sig : display_order(*m)) {
+    if (!fits(*sig, f)) {
+      ++absent;
+      continue;
+    }
+    const Raw r = raw_of(*sig, f);
+    s += " " + sig->name + "=";
+    if (is_crc(*sig)) {
+      s += crc_text(r.u);
+      if (m->e2e_data_id != 0 && f.len >= 1) {
+        const std::uint8_t want = protocol::e2e_crc(m->e2e_data_id, f.data.data(), f.len);
+        if (want != f.data[0]) s += " (bad, expected " + crc_text(want) + ")";
+      }
+    } else {
+      s += physical_text(*sig, r);
+      const double v = r.value() * sig->factor + sig->offset;
+      const double tol = std::fabs(sig->factor) / 2;  // the codec's own rounding margin
+      if (sig->min < sig->max && (v < sig->min - tol || v > sig->max + tol)) s += " (out of range)";
+    }
+  }
+  if (absent) s += " (" + std::to_string(absent) + " signal" + (absent > 1 ? "s" : "") + " beyond the data)";
+  return s;
+}
+
+bool same_frame(const Frame& a, const Frame& b) noexcept {
+  if (a.id != b.id || a.flags != b.flags || a.len != b.len) return false;
+  const std::size_t n = std::min<std::size_t>(a.len, a.data.size());
+  return std::equal(a.data.begin(), a.data.begin() + static_cast<std::ptrdiff_t>(n), b.data.begin());
+}
+
+std::string describe_difference(const protocol::Dbc& dbc, const Frame& a, const Frame& b) {
+  if (same_frame(a, b)) return {};
+  const bool ext_a = (a.flags & protocol::kFrameExtended) != 0, ext_b = (b.flags & protocol::kFrameExtended) != 0;
+  if (a.id != b.id || ext_a != ext_b || a.error() != b.error()) {
+    return "  a: " + describe_frame(dbc, a) + "\n  b: " + describe_frame(dbc, b) + "\n";
+  }
+  std::string out;
+  const MessageDef* m = message_of(dbc, a);
+  const bool rtr = (a.flags | b.flags) & protocol::kFrameRtr;
+  if (m && !rtr) {
+    std::vector<bool> covered(8u * std::max(a.len, b.len), false);
+    for (const SignalDef* sig : display_order(*m)) {
+      for (unsigned i = 0; i < sig->length; ++i)
+        if (sig->start_bit + i < covered.size()) covered[sig->start_bit + i] = true;
+      const bool in_a = fits(*sig, a), in_b = fits(*sig, b);
+      if (!in_a && !in_b) continue;
+      const Raw ra = in_a ? raw_of(*sig, a) : Raw{}, rb = in_b ? raw_of(*sig, b) : Raw{};
+      if (in_a && in_b && ra == rb) continue;
+      auto text = [&](bool in, const Raw& r) {
+        if (!in) return std::string("(absent)");
+        if (is_crc(*sig)) return crc_text(r.u);
+        return physical_text(*sig, r) + " (raw " + r.text() + ")";
+      };
+      out += "  " + sig->name + ": " + text(in_a, ra) + " -> " + text(in_b, rb) + "\n";
+    }
+    bool other = false;
+    for (std::size_t bit = 0; bit < covered.size(); ++bit) {
+      if (covered[bit]) continue;
+      const std::size_t byte = bit / 8;
+      const unsigned va = byte < a.len ? (a.data[byte] >> (bit % 8)) & 1u : 2u;
+      const unsigned vb = byte < b.len ? (b.data[byte] >> (bit % 8)) & 1u : 2u;
+      if (va != vb) other = true;
+    }
+    if (other) out += "  bits outside the signals: data " + hex_bytes(a) + " -> " + hex_bytes(b) + "\n";
+  } else {
+    const std::size_t n = std::min(a.len, b.len);
+    const bool data_differs = a.len != b.len || !std::equal(a.data.begin(), a.data.begin() + static_cast<std::ptrdiff_t>(n), b.data.begin());
+    if (data_differs && !rtr) out += "  data: " + hex_bytes(a) + " -> " + hex_bytes(b) + "\n";
+  }
+  if (a.flags != b.flags) out += "  flags: " + flags_text(a.flags) + " -> " + flags_text(b.flags) + "\n";
+  if (a.len != b.len) out += "  length: " + std::to_string(a.len) + " -> " + std::to_string(b.len) + "\n";
+  if (out.empty()) out = "  a: " + describe_frame(dbc, a) + "\n  b: " + describe_frame(dbc, b) + "\n";
+  return out;
+}
+
+std::string message_name(const protocol::Dbc& dbc, const Frame& f) {
+  if (f.error()) return "error frame";
+  if (const MessageDef* m = message_of(dbc, f)) return m->name;
+  return id_text(f) + ((f.flags & protocol::kFrameExtended) ? " ext" : "");
+}
+
+}  // namespace exc::canlog

@@ -1,0 +1,164 @@
+#include "log_replay.hpp"
+
+#include <array>
+#include <memory>
+#include <stdexcept>
+#include <vector>
+
+#include "controller_node.hpp"
+
+namespace exc {
+
+namespace {
+
+// A signal's physical value straight from the payload (no E2E check: these are our own frames,
+// already compared bit for bit).
+double physical(const protocol::MessageDef& m, const char* signal, const protocol::Frame& f) {
+  const protocol::SignalDef* s = m.find(signal);
+  if (!s) throw std::runtime_error(m.name + " has no signal " + signal + " in the DBC");
+  const double raw = s->is_signed ? static_cast<double>(protocol::get_raw_signed(f.data.data(), s->start_bit, s->length))
+                                  : static_cast<double>(protocol::get_raw_unsigned(f.data.data(), s->start_bit, s->length));
+  return raw * s->factor + s->offset;
+}
+
+bool same(const protocol::Frame& a, const protocol::Frame& b) noexcept {
+  if (a.id != b.id || a.flags != b.flags || a.len != b.len) return false;
+  for (std::size_t i = 0; i < a.len; ++i)
+    if (a.data[i] != b.data[i]) return false;
+  return true;
+}
+
+}  // namespace
+
+ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const Scenario& scenario,
+                        const std::string& log_path, const ReplayOptions& options) {
+  const protocol::MessageDef* sync_def = dbc.find("SYNC");
+  const protocol::MessageDef* status_def = dbc.find("CTRL_STATUS");
+  const protocol::MessageDef* valve_def = dbc.find("VALVE_CMD");
+  if (!sync_def || !status_def || !valve_def) throw std::runtime_error(dbc.source + ": no SYNC, CTRL_STATUS or VALVE_CMD");
+  std::vector<std::uint32_t> controller_ids;
+  for (const auto& m : dbc.messages)
+    if (m.sender == "CONTROLLER") controller_ids.push_back(m.id);
+  const auto is_controller_frame = [&](const protocol::Frame& f) {
+    if (f.error() || (f.flags & protocol::kFrameExtended)) return false;
+    for (std::uint32_t id : controller_ids)
+      if (id == f.id) return true;
+    return false;
+  };
+
+  ControllerNode node(machine, dbc, scenario, 1e-3, options.e2e);
+  protocol::CandumpReader reader(log_path, options.read);
+  std::unique_ptr<protocol::CandumpWriter> writer;
+  if (!options.output_path.empty()) writer = std::make_unique<protocol::CandumpWriter>(options.output_path);
+
+  ReplayResult r;
+  std::uint32_t period = 0;  // index of the period being replayed (its SYNC's)
+  struct Pending {
+    protocol::LogRecord rec;
+    std::size_t line = 0;
+  };
+  Pending cur, ahead;
+  bool have_ahead = false;
+  const auto next = [&](Pending& p) {
+    if (have_ahead) {
+      p = ahead;
+      have_ahead = false;
+      return true;
+    }
+    if (!reader.next(p.rec)) return false;
+    p.line = reader.stats().lines;
+    ++r.records;
+    return true;
+  };
+  const auto mismatch = [&](const Pending* logged, const protocol::Frame* replayed) {
+    ++r.mismatches;
+    if (r.has_first) return;
+    r.has_first = true;
+    r.first.cycle = period;
+    if (logged) {
+      r.first.line = logged->line;
+      r.first.logged = logged->rec.frame;
+    } else {
+      r.first.missing_logged = true;
+    }
+    if (replayed)
+      r.first.replayed = *replayed;
+    else
+      r.first.missing_replayed = true;
+  };
+  const auto write = [&](const protocol::Frame& f, const protocol::LogRecord& as_logged) {
+    if (!writer) return;
+    protocol::Frame g = f;
+    g.timestamp_ns = as_logged.frame.timestamp_ns;
+    writer->write(g, as_logged.interface_name());
+  };
+
+  bool in_period = false;
+  std::vector<Pending> run;
+  run.reserve(8);
+  while (next(cur)) {
+    const protocol::Frame& f = cur.rec.frame;
+    if (!is_controller_frame(f)) {
+      node.on_frame(f);
+      ++r.inputs;
+      write(f, cur.rec);
+      continue;
+    }
+    if (f.id == sync_def->id) {
+      if (in_period && r.structure_error.empty())
+        r.structure_error = "line " + std::to_string(cur.line) + ": SYNC before the previous period's outputs";
+      const auto index = static_cast<std::uint32_t>(physical(*sync_def, "Cycle", f));
+      period = index;
+      const protocol::Frame& produced = node.begin_cycle(index);
+      ++r.periods;
+      ++r.outputs;
+      if (!same(produced, f)) mismatch(&cur, &produced);
+      write(produced, cur.rec);
+      in_period = true;
+      continue;
+    }
+    // The period's outputs: this frame and the controller frames right after it (not SYNC).
+    run.clear();
+    run.push_back(cur);
+    Pending p;
+    while (next(p)) {
+      if (is_controller_frame(p.rec.frame) && p.rec.frame.id != sync_def->id) {
+        run.push_back(p);
+      } else {
+        ahead = p;
+        have_ahead = true;
+        break;
+      }
+    }
+    if (!in_period && r.structure_error.empty())
+      r.structure_error = "line " + std::to_string(cur.line) + ": controller outputs without a SYNC before them";
+    LoopTiming timing;
+    for (const Pending& q : run) {
+      if (q.rec.frame.id != status_def->id) continue;
+      timing.exec_time_s = physical(*status_def, "ExecTime", q.rec.frame);
+      timing.max_exec_time_s = physical(*status_def, "MaxExecTime", q.rec.frame);
+      timing.wake_latency_s = physical(*status_def, "WakeLatency", q.rec.frame);
+      timing.overruns = static_cast<std::uint64_t>(physical(*status_def, "Overruns", q.rec.frame));
+    }
+    const auto& out = node.end_cycle(timing);
+    in_period = false;
+    const std::size_t n = std::max(out.count, run.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const Pending* logged = i < run.size() ? &run[i] : nullptr;
+      const protocol::Frame* replayed = i < out.count ? &out.frames[i] : nullptr;
+      if (logged && replayed) {
+        ++r.outputs;
+        if (replayed->id == valve_def->id) ++r.valve_commands;
+        if (!same(*replayed, logged->rec.frame)) mismatch(logged, replayed);
+      } else {
+        mismatch(logged, replayed);
+      }
+      if (replayed) write(*replayed, logged ? logged->rec : run.back().rec);
+    }
+  }
+  if (in_period && r.structure_error.empty()) r.structure_error = "the log ends inside a period (no outputs after the last SYNC)";
+  if (writer) writer->flush();
+  return r;
+}
+
+}  // namespace exc

@@ -1,0 +1,54 @@
+#pragma once
+// Deterministic offline replay of a controller black-box log (candump -L): the log's frames are
+// fed to a ControllerNode in their recorded order, with the log's cycle structure as the clock
+// (no bus, no sleeping). The controller's own frames in the log mark the structure: its SYNC
+// (which carries the period index) opens a period, the run of its other frames (VALVE_CMD,
+// CTRL_STATUS, CTRL_REJECTS) closes it; every other frame is an input. The replayed node's
+// outputs are compared with the logged ones frame by frame, bit for bit; the loop timing a
+// real-time run put in CTRL_STATUS (execution time, wake-up latency, overruns) is taken from the
+// logged frame, the only thing the node is given that is not a frame.
+#include <cstdint>
+#include <string>
+
+#include "can_frame.hpp"
+#include "candump_log.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "machine_params.hpp"
+#include "scenario.hpp"
+
+namespace exc {
+
+struct ReplayOptions {
+  protocol::E2eConfig e2e;            // the controller's E2E settings (as it ran)
+  protocol::LogReadOptions read;      // log parsing (strict by default)
+  std::string output_path;            // write the log with the replayed outputs (empty: none)
+};
+
+struct ReplayMismatch {
+  std::size_t line = 0;  // 1-based line of the logged frame in the input log
+  std::uint32_t cycle = 0;
+  protocol::Frame logged, replayed;
+  bool missing_logged = false;    // the node produced a frame the log does not have
+  bool missing_replayed = false;  // the log has a frame the node did not produce
+};
+
+struct ReplayResult {
+  std::uint64_t records = 0;        // frames read
+  std::uint64_t inputs = 0;         // frames fed to on_frame
+  std::uint64_t periods = 0;        // SYNC frames (periods opened)
+  std::uint64_t outputs = 0;        // controller frames compared (SYNC included)
+  std::uint64_t valve_commands = 0; // of which VALVE_CMD
+  std::uint64_t mismatches = 0;     // output frames that differ (or are missing on one side)
+  bool has_first = false;
+  ReplayMismatch first;             // the first difference
+  std::string structure_error;      // outputs outside a period, a period never closed, ...
+  bool equal() const noexcept { return mismatches == 0 && structure_error.empty() && periods > 0; }
+};
+
+// Throws protocol::LogFileError for an unreadable or malformed log, std::runtime_error for an
+// output file that cannot be written.
+ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const Scenario& scenario,
+                        const std::string& log_path, const ReplayOptions& options = {});
+
+}  // namespace exc

@@ -1,0 +1,88 @@
+// excavator_replay: replays a controller black-box log (candump -L) through the controller
+// offline, with the log's periods as the clock, and compares every frame the controller sent
+// with what it sends now, bit for bit (tools/replay/log_replay.hpp).
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <iostream>
+
+#include "dbc.hpp"
+#include "log_decode.hpp"
+#include "log_replay.hpp"
+#include "machine_params_toml.hpp"
+#include "scenario_cli.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Replays a controller black-box log (candump -L, as excavator_controller --blackbox, excavator_bench\n"
+      "--blackbox or excavator_sim --blackbox write it) through the controller, offline: the logged inputs in\n"
+      "their order, the logged periods as the clock. Compares every frame the controller sent (SYNC,\n"
+      "VALVE_CMD, CTRL_STATUS, CTRL_REJECTS) with the replayed one, bit for bit, and shows the first\n"
+      "difference decoded through the DBC. Give the scenario the controller ran (--case/--scenario,\n"
+      "--controller). Exit status: 0 all equal, 1 a difference, 2 bad input."};
+  exc::ScenarioChoice choice;
+  std::string log_path, output_path;
+  std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
+  int max_delta_counter = 1;
+  bool skip_bad = false, quiet = false, json = false;
+  app.add_option("log", log_path, "The black-box log")->required();
+  exc::add_scenario_options(app, choice);
+  app.add_option("--dbc", dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
+  app.add_option("--max-delta-counter", max_delta_counter, "E2E: the controller's largest accepted alive-counter step")
+      ->check(CLI::Range(1, 14))
+      ->capture_default_str();
+  app.add_option("-o,--output", output_path,
+                 "Write the log with the replayed outputs in place of the logged ones (re-recording goldens)");
+  app.add_flag("--skip-bad-lines", skip_bad, "Skip and count malformed log lines instead of stopping at the first");
+  app.add_flag("--json", json, "Print the result as one JSON object on stdout");
+  app.add_flag("-q,--quiet", quiet, "Only the verdict line");
+  CLI11_PARSE(app, argc, argv);
+  if (!exc::require_scenario(choice)) return 2;
+
+  try {
+    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(dbc_path);
+    exc::ReplayOptions opt;
+    opt.e2e.max_delta_counter = static_cast<std::uint8_t>(max_delta_counter);
+    opt.read.skip_bad_lines = skip_bad;
+    opt.output_path = output_path;
+    const auto t0 = std::chrono::steady_clock::now();
+    const exc::ReplayResult r = exc::replay_log(machine, dbc, sc, log_path, opt);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (json) {
+      std::cout << "{\"records\": " << r.records << ", \"inputs\": " << r.inputs << ", \"periods\": " << r.periods
+                << ", \"outputs\": " << r.outputs << ", \"valve_commands\": " << r.valve_commands
+                << ", \"mismatches\": " << r.mismatches << ", \"first_mismatch_line\": " << (r.has_first ? r.first.line : 0)
+                << ", \"structure_error\": \"" << r.structure_error << "\", \"equal\": " << (r.equal() ? "true" : "false")
+                << ", \"wall_s\": " << wall << "}\n";
+    }
+    std::cerr << "excavator_replay: " << log_path << ": " << r.records << " frames (" << r.inputs << " inputs), "
+              << r.periods << " periods, " << r.outputs << " controller frames compared (" << r.valve_commands
+              << " valve commands) in " << wall << " s: ";
+    if (r.equal()) {
+      std::cerr << "all equal, bit for bit\n";
+      return 0;
+    }
+    if (r.periods == 0) std::cerr << "no period in the log (no SYNC from the controller)\n";
+    if (!r.structure_error.empty()) std::cerr << "structure: " << r.structure_error << "\n";
+    if (r.mismatches) {
+      std::cerr << r.mismatches << " differ; the first at line " << r.first.line << " (period " << r.first.cycle << ")\n";
+      if (!quiet) {
+        std::cerr << "  logged:   "
+                  << (r.first.missing_logged ? std::string("(nothing: the log ends the period here)")
+                                             : exc::canlog::describe_frame(dbc, r.first.logged))
+                  << "\n  replayed: "
+                  << (r.first.missing_replayed ? std::string("(nothing: the controller sent no such frame)")
+                                               : exc::canlog::describe_frame(dbc, r.first.replayed))
+                  << "\n";
+        if (!r.first.missing_logged && !r.first.missing_replayed)
+          std::cerr << exc::canlog::describe_difference(dbc, r.first.logged, r.first.replayed);
+      }
+    }
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+}
