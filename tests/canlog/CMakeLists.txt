@@ -81,6 +81,11 @@ if(EXC_BUILD_PLANT)
   # The lockstep bench recorded from its own hub (port 29642).
   add_test(NAME canlog_record_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/record_bench.sh ${canlog_bin} 29642)
   set_tests_properties(canlog_record_play_udp canlog_record_bench PROPERTIES TIMEOUT 300)
+  # canplay drives a real-time plant from a golden's controller frames (hub port 29643).
+  add_test(NAME canlog_canplay_drives_the_plant
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/canplay_drives_the_plant.sh ${canlog_bin} 29643
+                   ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log)
+  set_tests_properties(canlog_canplay_drives_the_plant PROPERTIES TIMEOUT 120)
 
   # canrecord against can-utils' candump on a kernel vcan0 (the VM where this kernel has no CAN).
   if(EXC_VM_TESTS)
