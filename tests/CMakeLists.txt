@@ -128,6 +128,13 @@ if(EXC_BUILD_PLANT)
   # The replay benchmark (tools/benchmarks/replay_speed.sh), once and short, so it cannot rot.
   add_test(NAME replay_speed_runs_once
            COMMAND bash ${PROJECT_SOURCE_DIR}/tools/benchmarks/replay_speed.sh --bin ${CMAKE_BINARY_DIR}/bin --seconds 2 --runs 1)
+  add_test(NAME cli_controller_names_an_unwritable_blackbox
+           COMMAND excavator_controller --case 1 --bus udp:127.0.0.1:29698 --mode lockstep --blackbox /nonexistent/dir/bb.log)
+  set_tests_properties(cli_controller_names_an_unwritable_blackbox PROPERTIES
+                       PASS_REGULAR_EXPRESSION "/nonexistent/dir/bb.log: cannot create the black-box log")
+  add_test(NAME cli_sim_rejects_a_bad_encoder_dropout COMMAND excavator_sim --case 1 --encoder-dropout elbow:1:2)
+  set_tests_properties(cli_sim_rejects_a_bad_encoder_dropout PROPERTIES
+                       PASS_REGULAR_EXPRESSION "--encoder-dropout: 'elbow:1:2' is not JOINT:FROM:TO")
   add_test(NAME cli_replay_needs_a_scenario COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log)
   set_tests_properties(cli_replay_needs_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give a scenario")
   add_test(NAME cli_replay_names_a_missing_log COMMAND excavator_replay /nonexistent.log --case 1)

@@ -4,6 +4,9 @@
 // stdio. All file I/O and formatting happen here, none in the cycle. stop() takes what is left
 // and closes the file; the counts say what was recorded, written and dropped (ring full).
 // Single-threaded users (the in-process runner) call pump() themselves instead of start().
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -48,6 +51,8 @@ class BlackBoxDrain {
   void start() {
     running_.store(true);
     thread_ = std::thread([this] {
+      // The lowest CFS weight short of idle: where it shares the loop's CPU it yields to it.
+      ::setpriority(PRIO_PROCESS, static_cast<id_t>(::gettid()), 10);
       while (running_.load(std::memory_order_relaxed)) {
         pump();
         std::this_thread::sleep_for(interval_);

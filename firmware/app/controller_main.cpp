@@ -164,6 +164,19 @@ int main(int argc, char** argv) {
       lc.telemetry = &telemetry;
     }
 
+    // The black box: ring and file made before the loop starts, drained by its own thread,
+    // started before the real-time settings so that it keeps normal scheduling and every CPU
+    // (SCHED_FIFO and affinity below apply to this thread only; mlockall covers the ring).
+    std::unique_ptr<exc::ControllerBlackBox> ring;
+    std::unique_ptr<exc::BlackBoxDrain<exc::ControllerBlackBox>> drain;
+    std::unique_ptr<exc::RecordingPort<exc::ControllerBlackBox>> recorder;
+    if (!blackbox_path.empty()) {
+      ring = std::make_unique<exc::ControllerBlackBox>();
+      drain = std::make_unique<exc::BlackBoxDrain<exc::ControllerBlackBox>>(*ring, blackbox_path,
+                                                                            exc::log_interface_name(port->name()));
+      recorder = std::make_unique<exc::RecordingPort<exc::ControllerBlackBox>>(*port, *ring);
+      drain->start();
+    }
     exc::hal::RtConfig rt;
     rt.lock_memory = !no_mlock;
     rt.fifo_priority = rt_priority;
@@ -176,17 +189,6 @@ int main(int argc, char** argv) {
       std::cout << "excavator_controller: ready on " << port->name() << ", scenario " << sc.name << ", controller "
                 << sc.controller << ", " << mode_name << ", "
                 << (lc.cycles ? std::to_string(lc.cycles) + " periods" : std::string("until stopped")) << std::endl;
-    }
-    // The black box: ring and file made before the loop starts, drained by its own thread.
-    std::unique_ptr<exc::ControllerBlackBox> ring;
-    std::unique_ptr<exc::BlackBoxDrain<exc::ControllerBlackBox>> drain;
-    std::unique_ptr<exc::RecordingPort<exc::ControllerBlackBox>> recorder;
-    if (!blackbox_path.empty()) {
-      ring = std::make_unique<exc::ControllerBlackBox>();
-      drain = std::make_unique<exc::BlackBoxDrain<exc::ControllerBlackBox>>(*ring, blackbox_path,
-                                                                            exc::log_interface_name(port->name()));
-      recorder = std::make_unique<exc::RecordingPort<exc::ControllerBlackBox>>(*port, *ring);
-      drain->start();
     }
     exc::hal::CanPort& loop_port = recorder ? static_cast<exc::hal::CanPort&>(*recorder) : *port;
     const exc::LoopResult r = exc::run_controller_loop(node, loop_port, lc, g_stop);
