@@ -11,6 +11,8 @@ command -v strace >/dev/null || { echo "strace not found: install strace (bash t
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 mkdir "$out/trace"
+# Under the ASan preset: LeakSanitizer cannot run under ptrace; leaks are checked by every other test.
+export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"
 strace -ff -ttt -qq -e trace=openat,write,close,clone,clone3 -o "$out/trace/t" \
   "$bin/excavator_bench" --case 1 --controller proposed --mode lockstep --bus "udp:127.0.0.1:$port" --duration 2 \
   --blackbox "$out/bb.log" -o "$out" --quiet >"$out/bench.txt" 2>&1 || { cat "$out/bench.txt"; exit 1; }
