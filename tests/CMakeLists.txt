@@ -158,6 +158,9 @@ if(EXC_BUILD_PLANT)
   exc_test(test_answer_loss test_answer_loss.cpp)
   target_link_libraries(test_answer_loss PRIVATE exc_lockstep)
 endif()
+exc_test(test_latency_histogram test_latency_histogram.cpp)
+target_link_libraries(test_latency_histogram PRIVATE exc_controller_loop)
+
 exc_test(test_blackbox test_blackbox.cpp)
 target_link_libraries(test_blackbox PRIVATE exc_controller_loop Threads::Threads)
 

@@ -10,8 +10,14 @@ namespace exc {
 
 void LatencyHistogram::add(double seconds) noexcept {
   if (!(seconds >= 0.0)) seconds = 0.0;
-  const double b = seconds / kBinWidth;
-  const std::size_t i = b >= static_cast<double>(kBins) ? kBins : static_cast<std::size_t>(b);
+  constexpr double fine_top = static_cast<double>(kFineBins) * kFineWidth;
+  std::size_t i = kBins;  // overflow
+  if (seconds < fine_top) {
+    i = std::min(static_cast<std::size_t>(seconds / kFineWidth), kFineBins - 1);
+  } else {
+    const double c = (seconds - fine_top) / kCoarseWidth;
+    if (c < static_cast<double>(kCoarseBins)) i = kFineBins + static_cast<std::size_t>(c);
+  }
   ++bins_[i];
   ++n_;
   max_ = std::max(max_, seconds);
@@ -19,11 +25,16 @@ void LatencyHistogram::add(double seconds) noexcept {
 
 double LatencyHistogram::quantile(double q) const noexcept {
   if (n_ == 0) return 0.0;
-  const auto target = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n_)));
+  const auto target = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n_))));
   std::uint64_t acc = 0;
-  for (std::size_t i = 0; i <= kBins; ++i) {
+  for (std::size_t i = 0; i < kBins; ++i) {
     acc += bins_[i];
-    if (acc >= target && acc > 0) return i == kBins ? max_ : static_cast<double>(i + 1) * kBinWidth;
+    if (acc >= target) {
+      const double edge = i < kFineBins ? static_cast<double>(i + 1) * kFineWidth
+                                        : static_cast<double>(kFineBins) * kFineWidth +
+                                              static_cast<double>(i - kFineBins + 1) * kCoarseWidth;
+      return std::min(edge, max_);
+    }
   }
   return max_;
 }

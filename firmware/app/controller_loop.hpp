@@ -33,16 +33,23 @@ struct LoopConfig {
 };
 
 // Fixed-size histogram (no heap): 0.1 us bins up to 1 ms, one overflow bin (its quantile is the max).
+// Two tiers, fixed size: 0.1 us bins below 1 ms (a real-time period's execution and wake-up
+// latency), 10 us bins from 1 ms to 100 ms (lockstep handshakes, stalls, emulation); beyond
+// that one overflow bin, reported by the maximum.
 class LatencyHistogram {
  public:
-  static constexpr std::size_t kBins = 10000;
-  static constexpr double kBinWidth = 1e-7;  // s
+  static constexpr std::size_t kFineBins = 10000;
+  static constexpr double kFineWidth = 1e-7;  // s
+  static constexpr std::size_t kCoarseBins = 9900;
+  static constexpr double kCoarseWidth = 1e-5;  // s, from kFineBins * kFineWidth = 1 ms
   void add(double seconds) noexcept;
-  double quantile(double q) const noexcept;  // s, upper edge of the bin holding the quantile
+  // s: the upper edge of the bin holding the quantile (never above the maximum seen).
+  double quantile(double q) const noexcept;
   double max() const noexcept { return max_; }
   std::uint64_t count() const noexcept { return n_; }
 
  private:
+  static constexpr std::size_t kBins = kFineBins + kCoarseBins;  // + 1 overflow
   std::array<std::uint32_t, kBins + 1> bins_{};
   std::uint64_t n_ = 0;
   double max_ = 0;
