@@ -52,8 +52,15 @@ UdpBusPort::UdpBusPort(const std::string& hub_host, std::uint16_t hub_port, cons
   if (fd_ < 0) throw fail("cannot open a UDP socket", errno);
   set_buffer(fd_, SO_RCVBUFFORCE, SO_RCVBUF, kReceiveBufferBytes);
   const int on = 1;
-  if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on) < 0) throw fail("SO_RXQ_OVFL", errno);
-  if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) < 0) throw fail("SO_TIMESTAMPNS", errno);
+  // qemu-user (the ECU build's tests) emulates neither option (ENOPROTOOPT). Without
+  // SO_RXQ_OVFL the hub's sequence gaps alone count the loss; without SO_TIMESTAMPNS a frame is
+  // stamped when it is read.
+  if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on) < 0 && errno != ENOPROTOOPT)
+    throw fail("SO_RXQ_OVFL", errno);
+  if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) < 0) {
+    if (errno != ENOPROTOOPT) throw fail("SO_TIMESTAMPNS", errno);
+    kernel_stamps_ = false;
+  }
 
   // A hub on loopback: stay on loopback, nothing reachable from outside.
   sockaddr_in local{};
@@ -143,7 +150,7 @@ bool UdpBusPort::read_datagram() noexcept {
   if (n < 0) return false;  // EAGAIN, or ECONNREFUSED (no hub yet): nothing to read
 
   const ReceiveAncillary anc = read_ancillary(msg, kernel_drops_);
-  const std::int64_t stamp = anc.timestamp_ns;
+  const std::int64_t stamp = kernel_stamps_ ? anc.timestamp_ns : realtime_ns();
   const std::uint32_t socket_drops = anc.new_drops;  // datagrams our own socket dropped since the last one we read
 
   const std::span<const std::uint8_t> datagram(rx_.get(), static_cast<std::size_t>(n));

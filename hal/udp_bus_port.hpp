@@ -79,6 +79,7 @@ class UdpBusPort final : public CanPort {
   PortStats stats_;
   std::uint8_t tx_seq_ = 0;
   std::uint8_t rx_expected_seq_ = 0;  // the hub numbers each new link from 0
+  bool kernel_stamps_ = true;  // SO_TIMESTAMPNS accepted
   std::uint32_t kernel_drops_ = 0;
   std::int64_t last_tx_ns_ = 0;  // last datagram sent (join, keep-alive or frame)
   std::array<std::uint8_t, cannelloni::kHeaderSize + cannelloni::kMaxFrameSize> tx_{};

@@ -100,22 +100,31 @@ if(EXC_VM_TESTS)
   endforeach()
 endif()
 
-# Replay: golden logs (tests/golden/manifest.txt) replayed through the controller, bit for bit;
-# bench runs' black boxes replayed; the replay's own checks; the recorder's determinism.
+# Replay: golden logs (tests/golden/manifest.txt) replayed through the controller, bit for bit
+# (also in the ECU build, under qemu-user); the replay's own checks; with the plant: bench runs'
+# black boxes replayed, the recorder's determinism.
+exc_test(test_replay replay/test_replay.cpp)
+target_link_libraries(test_replay PRIVATE exc_replay)
+file(STRINGS ${PROJECT_SOURCE_DIR}/tests/golden/manifest.txt golden_lines REGEX "^[a-z]")
+foreach(line IN LISTS golden_lines)
+  string(REPLACE "|" ";" parts "${line}")
+  list(GET parts 0 golden_name)
+  list(GET parts 1 golden_scenario)
+  string(STRIP "${golden_name}" golden_name)
+  string(REPLACE "tests/golden/" "${PROJECT_SOURCE_DIR}/tests/golden/" golden_scenario "${golden_scenario}")
+  separate_arguments(golden_args UNIX_COMMAND "${golden_scenario}")
+  add_test(NAME replay_golden_${golden_name}
+           COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/${golden_name}.log ${golden_args})
+endforeach()
+add_test(NAME cli_replay_needs_a_scenario COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log)
+set_tests_properties(cli_replay_needs_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give a scenario")
+add_test(NAME cli_replay_names_a_missing_log COMMAND excavator_replay /nonexistent.log --case 1)
+set_tests_properties(cli_replay_names_a_missing_log PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent.log")
+add_test(NAME cli_controller_names_an_unwritable_blackbox
+         COMMAND excavator_controller --case 1 --bus udp:127.0.0.1:29698 --mode lockstep --blackbox /nonexistent/dir/bb.log)
+set_tests_properties(cli_controller_names_an_unwritable_blackbox PROPERTIES
+                     PASS_REGULAR_EXPRESSION "/nonexistent/dir/bb.log: cannot create the black-box log")
 if(EXC_BUILD_PLANT)
-  exc_test(test_replay replay/test_replay.cpp)
-  target_link_libraries(test_replay PRIVATE exc_replay)
-  file(STRINGS ${PROJECT_SOURCE_DIR}/tests/golden/manifest.txt golden_lines REGEX "^[a-z]")
-  foreach(line IN LISTS golden_lines)
-    string(REPLACE "|" ";" parts "${line}")
-    list(GET parts 0 golden_name)
-    list(GET parts 1 golden_scenario)
-    string(STRIP "${golden_name}" golden_name)
-    string(REPLACE "tests/golden/" "${PROJECT_SOURCE_DIR}/tests/golden/" golden_scenario "${golden_scenario}")
-    separate_arguments(golden_args UNIX_COMMAND "${golden_scenario}")
-    add_test(NAME replay_golden_${golden_name}
-             COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/${golden_name}.log ${golden_args})
-  endforeach()
   add_test(NAME replay_goldens_match_a_fresh_recording
            COMMAND bash ${PROJECT_SOURCE_DIR}/tools/replay/regolden.sh --check --bin ${CMAKE_BINARY_DIR}/bin)
   add_test(NAME replay_bench_lockstep_blackbox
@@ -128,17 +137,9 @@ if(EXC_BUILD_PLANT)
   # The replay benchmark (tools/benchmarks/replay_speed.sh), once and short, so it cannot rot.
   add_test(NAME replay_speed_runs_once
            COMMAND bash ${PROJECT_SOURCE_DIR}/tools/benchmarks/replay_speed.sh --bin ${CMAKE_BINARY_DIR}/bin --seconds 2 --runs 1)
-  add_test(NAME cli_controller_names_an_unwritable_blackbox
-           COMMAND excavator_controller --case 1 --bus udp:127.0.0.1:29698 --mode lockstep --blackbox /nonexistent/dir/bb.log)
-  set_tests_properties(cli_controller_names_an_unwritable_blackbox PROPERTIES
-                       PASS_REGULAR_EXPRESSION "/nonexistent/dir/bb.log: cannot create the black-box log")
   add_test(NAME cli_sim_rejects_a_bad_encoder_dropout COMMAND excavator_sim --case 1 --encoder-dropout elbow:1:2)
   set_tests_properties(cli_sim_rejects_a_bad_encoder_dropout PROPERTIES
                        PASS_REGULAR_EXPRESSION "--encoder-dropout: 'elbow:1:2' is not JOINT:FROM:TO")
-  add_test(NAME cli_replay_needs_a_scenario COMMAND excavator_replay ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log)
-  set_tests_properties(cli_replay_needs_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give a scenario")
-  add_test(NAME cli_replay_names_a_missing_log COMMAND excavator_replay /nonexistent.log --case 1)
-  set_tests_properties(cli_replay_names_a_missing_log PROPERTIES PASS_REGULAR_EXPRESSION "/nonexistent.log")
 endif()
 
 # The bus programs refuse bad options before anything moves, naming the option.
@@ -167,5 +168,8 @@ target_link_libraries(test_blackbox PRIVATE exc_controller_loop Threads::Threads
 exc_test(test_loop_no_allocation test_loop_no_allocation.cpp)
 target_link_libraries(test_loop_no_allocation PRIVATE exc_controller_loop exc_hal exc_machine_params Threads::Threads)
 add_subdirectory(canlog)
-add_subdirectory(interop)
-add_subdirectory(fuzz)
+if(NOT CMAKE_CROSSCOMPILING)  # host tools (python, clang, sanitizers) driving host binaries
+  add_subdirectory(interop)
+  add_subdirectory(fuzz)
+endif()
+add_subdirectory(packaging)

@@ -1,31 +1,35 @@
-# Bench tools. The lockstep runner is a library (the tests drive it) plus a command.
-add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/lockstep_runner.cpp)
-target_include_directories(exc_lockstep PUBLIC lockstep)
-target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params exc_controller_loop)
-exc_target_defaults(exc_lockstep)
+# Bench tools (need the plant: MuJoCo). The lockstep runner is a library (the tests drive it)
+# plus a command.
+if(EXC_BUILD_PLANT)
+  add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/lockstep_runner.cpp)
+  target_include_directories(exc_lockstep PUBLIC lockstep)
+  target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params exc_controller_loop)
+  exc_target_defaults(exc_lockstep)
 
-add_executable(excavator_sim lockstep/main.cpp)
-target_link_libraries(excavator_sim PRIVATE exc_lockstep CLI11::CLI11)
-exc_target_defaults(excavator_sim)
+  add_executable(excavator_sim lockstep/main.cpp)
+  target_link_libraries(excavator_sim PRIVATE exc_lockstep CLI11::CLI11)
+  exc_target_defaults(excavator_sim)
 
-# Firmware micro-benchmarks (Google Benchmark). CI builds them and runs each once (no timing asserted).
-add_executable(bench_firmware benchmarks/bench_firmware.cpp)
-target_link_libraries(bench_firmware PRIVATE exc_firmware exc_machine_params benchmark::benchmark)
-exc_target_defaults(bench_firmware)
-if(EXC_BUILD_TESTS)
-  add_test(NAME bench_firmware_runs_once COMMAND bench_firmware --benchmark_min_time=0.001)
+  # Firmware micro-benchmarks (Google Benchmark). CI builds them and runs each once (no timing asserted).
+  add_executable(bench_firmware benchmarks/bench_firmware.cpp)
+  target_link_libraries(bench_firmware PRIVATE exc_firmware exc_machine_params benchmark::benchmark)
+  exc_target_defaults(bench_firmware)
+  if(EXC_BUILD_TESTS)
+    add_test(NAME bench_firmware_runs_once COMMAND bench_firmware --benchmark_min_time=0.001)
+  endif()
+
+  # The two-process bench: the plant on the bus, and the bench command that runs plant + controller.
+  add_executable(excavator_plant nodes/plant_main.cpp)
+  target_link_libraries(excavator_plant PRIVATE exc_lockstep exc_hal CLI11::CLI11)
+  exc_target_defaults(excavator_plant)
+
+  add_executable(excavator_bench bench/bench_main.cpp bench/child_process.cpp)
+  target_include_directories(excavator_bench PRIVATE bench)
+  target_link_libraries(excavator_bench PRIVATE exc_lockstep exc_hal CLI11::CLI11)
+  exc_target_defaults(excavator_bench)
 endif()
 
-# The two-process bench: the plant on the bus, and the bench command that runs plant + controller.
-add_executable(excavator_plant nodes/plant_main.cpp)
-target_link_libraries(excavator_plant PRIVATE exc_lockstep exc_hal CLI11::CLI11)
-exc_target_defaults(excavator_plant)
-
-add_executable(excavator_bench bench/bench_main.cpp bench/child_process.cpp)
-target_include_directories(excavator_bench PRIVATE bench)
-target_link_libraries(excavator_bench PRIVATE exc_lockstep exc_hal CLI11::CLI11)
-exc_target_defaults(excavator_bench)
-
+# Log and replay tools: no plant, so they build for the ECU too.
 # Offline replay of a controller black-box log (bit-for-bit comparison of its outputs).
 add_library(exc_replay STATIC replay/log_replay.cpp)
 target_include_directories(exc_replay PUBLIC replay)

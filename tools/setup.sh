@@ -18,6 +18,8 @@ packages=(
   python3-can can-utils tshark   # interop: our candump logs and pcaps read by python-can, log2asc, tshark
   clang-14 libclang-rt-14-dev    # libFuzzer build of the log parser (tools/fuzz.sh)
   strace                         # the black box's writes happen off the loop thread (a test)
+  dpkg-dev systemd               # the package_ tests: dpkg-shlibdeps for cpack's .deb, systemd-analyze verify
+  g++-aarch64-linux-gnu qemu-user-static   # the aarch64 ECU build and its tests under emulation
 )
 
 missing=()

@@ -12,17 +12,19 @@ hal_test(test_hal_udp test_hal_udp.cpp)
 hal_test(test_hal_socketcan test_hal_socketcan.cpp)
 hal_test(test_rt_clock test_rt_clock.cpp)
 
-# Three real node processes on the UDP bus, 1 kHz for 10 s, with the hub executable and with an
-# embedded, lossy hub.
-add_executable(udp_bus_node_test udp_bus_node_test.cpp)
-target_link_libraries(udp_bus_node_test PRIVATE exc_hal CLI11::CLI11)
-exc_target_defaults(udp_bus_node_test)
+if(NOT CMAKE_CROSSCOMPILING)  # forks and execs the node programs: needs binfmt under emulation
+  # Three real node processes on the UDP bus, 1 kHz for 10 s, with the hub executable and with an
+  # embedded, lossy hub.
+  add_executable(udp_bus_node_test udp_bus_node_test.cpp)
+  target_link_libraries(udp_bus_node_test PRIVATE exc_hal CLI11::CLI11)
+  exc_target_defaults(udp_bus_node_test)
 
-hal_test(test_hal_udp_multiprocess test_hal_udp_multiprocess.cpp)
-add_dependencies(test_hal_udp_multiprocess udp_bus_node_test udp_bus_hub)
-target_compile_definitions(test_hal_udp_multiprocess PRIVATE
-  UDP_BUS_NODE_TEST_PATH="$<TARGET_FILE:udp_bus_node_test>"
-  UDP_BUS_HUB_PATH="$<TARGET_FILE:udp_bus_hub>")
+  hal_test(test_hal_udp_multiprocess test_hal_udp_multiprocess.cpp)
+  add_dependencies(test_hal_udp_multiprocess udp_bus_node_test udp_bus_hub)
+  target_compile_definitions(test_hal_udp_multiprocess PRIVATE
+    UDP_BUS_NODE_TEST_PATH="$<TARGET_FILE:udp_bus_node_test>"
+    UDP_BUS_HUB_PATH="$<TARGET_FILE:udp_bus_hub>")
+endif()
 
 # The hub's command line: --help, bad options refused with a message naming them.
 add_test(NAME udp_bus_hub_help COMMAND udp_bus_hub --help)

@@ -17,11 +17,13 @@ add_executable(protocol_dump protocol_dump.cpp)
 target_link_libraries(protocol_dump PRIVATE exc_protocol)
 exc_target_defaults(protocol_dump)
 
-# DBC agreement with canmatrix (Debian python3-canmatrix); skipped (77) when it cannot be imported.
-add_test(NAME protocol_dbc_agrees_with_canmatrix
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc_canmatrix.py
-                 --dump $<TARGET_FILE:protocol_dump> --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
-set_tests_properties(protocol_dbc_agrees_with_canmatrix PROPERTIES SKIP_RETURN_CODE 77)
+if(NOT CMAKE_CROSSCOMPILING)  # python on this machine runs protocol_dump
+  # DBC agreement with canmatrix (Debian python3-canmatrix); skipped (77) when it cannot be imported.
+  add_test(NAME protocol_dbc_agrees_with_canmatrix
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc_canmatrix.py
+                   --dump $<TARGET_FILE:protocol_dump> --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
+  set_tests_properties(protocol_dbc_agrees_with_canmatrix PROPERTIES SKIP_RETURN_CODE 77)
+endif()
 
 # The bus-load tool: verdict on the project DBC, and a bad option value named in the error.
 add_test(NAME busload_project_dbc_meets_60_percent COMMAND busload --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# cmake --install into a staging root: every file the unit and the package need is there, the
+# programs run, and an install that would write outside the staging root is refused.
+source "$(dirname "$0")/common.sh"
+root=$tmp/root
+stage "$root"
+for f in "${expected_files[@]}"; do
+  [[ -f $root/$f ]] || fail "missing /$f"
+  echo "ok /$f"
+done
+[[ -x $root/usr/bin/excavator_controller ]] || fail "excavator_controller not executable"
+# Nothing of the bench: an ECU build has no plant (and no canplay: it sends frames).
+for f in excavator_plant excavator_bench excavator_sim canplay; do
+  [[ ! -e $root/usr/bin/$f ]] || fail "/usr/bin/$f installed; it is not an ECU program"
+done
+# shellcheck disable=SC2086 # the emulator is a command and its options (empty natively)
+${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --help | grep -q -- "--rt-priority" || fail "installed controller --help"
+# The installed paths the unit passes are accepted by the installed controller (it refuses
+# them, e.g. a missing --scenario file, before opening the bus).
+out=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --machine "$root/etc/excavator/machine.toml" \
+      --dbc "$root/usr/share/excavator/excavator.dbc" \
+      --scenario "$root/usr/share/excavator/scenarios/case1_horizontal.toml" --bus socketcan:nosuch0 2>&1) && fail "opened nosuch0?"
+grep -q "nosuch0" <<<"$out" || fail "controller did not get as far as the bus: $out"
+echo "ok installed controller loads the installed machine file, DBC and scenario (stops at the bus: $out)"
+# --prefix elsewhere without a matching layout would write /etc and /lib of this machine: refused.
+if cmake --install "$build" --prefix "$tmp/elsewhere" >"$tmp/refused.log" 2>&1; then fail "--prefix $tmp/elsewhere accepted"; fi
+grep -q "DESTDIR=<root>" "$tmp/refused.log" || { cat "$tmp/refused.log"; fail "refusal message"; }
+echo "ok --prefix other than /usr refused"
+echo "PASS"
