@@ -38,6 +38,14 @@ struct PortOptions {
 // "bus 'foo': expected socketcan:<if>, udp[:<host>:<port>] or auto".
 BusSpec parse_bus_spec(std::string_view text);
 
+// The interface column a candump -L log gives a port's frames (its name()): the SocketCAN
+// interface ("socketcan:vcan0" -> "vcan0"), "udp0" for the userspace bus, "mem0" in memory.
+inline std::string log_interface_name(std::string_view port_name) {
+  if (port_name.rfind("socketcan:", 0) == 0) return std::string(port_name.substr(10));
+  if (port_name.rfind("udp", 0) == 0) return "udp0";
+  return "mem0";
+}
+
 // One line saying what "auto" resolves to on this machine and why.
 std::string describe_auto_choice();
 

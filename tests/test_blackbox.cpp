@@ -174,9 +174,9 @@ TEST(RecordingPort, RecordsBothDirectionsWithMonotonicStampsAndPassesFramesThrou
   EXPECT_EQ(number_of(e.frame), 2u);
   EXPECT_EQ(e.frame.timestamp_ns, 5000);
   EXPECT_FALSE(ring->pop(e));
-  EXPECT_EQ(exc::log_interface_name("socketcan:vcan0"), "vcan0");
-  EXPECT_EQ(exc::log_interface_name("udp:127.0.0.1:29536"), "udp0");
-  EXPECT_EQ(exc::log_interface_name(a.name()), "mem0");
+  EXPECT_EQ(exc::hal::log_interface_name("socketcan:vcan0"), "vcan0");
+  EXPECT_EQ(exc::hal::log_interface_name("udp:127.0.0.1:29536"), "udp0");
+  EXPECT_EQ(exc::hal::log_interface_name(a.name()), "mem0");
 }
 
 }  // namespace

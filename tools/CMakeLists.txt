@@ -33,7 +33,7 @@ endif()
 # Offline replay of a controller black-box log (bit-for-bit comparison of its outputs).
 add_library(exc_replay STATIC replay/log_replay.cpp)
 target_include_directories(exc_replay PUBLIC replay)
-target_link_libraries(exc_replay PUBLIC exc_controller_node exc_protocol exc_machine_params)
+target_link_libraries(exc_replay PUBLIC exc_controller_node exc_protocol exc_machine_params exc_canlog)
 exc_target_defaults(exc_replay)
 add_executable(excavator_replay replay/replay_main.cpp)
 target_link_libraries(excavator_replay PRIVATE exc_replay exc_canlog CLI11::CLI11)

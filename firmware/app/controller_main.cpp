@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
     if (!blackbox_path.empty()) {
       ring = std::make_unique<exc::ControllerBlackBox>();
       drain = std::make_unique<exc::BlackBoxDrain<exc::ControllerBlackBox>>(*ring, blackbox_path,
-                                                                            exc::log_interface_name(port->name()));
+                                                                            exc::hal::log_interface_name(port->name()));
       recorder = std::make_unique<exc::RecordingPort<exc::ControllerBlackBox>>(*port, *ring);
       drain->start();
     }

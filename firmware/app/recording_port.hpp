@@ -9,9 +9,9 @@
 #include <algorithm>
 #include <cstdint>
 #include <string>
-#include <string_view>
 
 #include "blackbox_ring.hpp"
+#include "bus_spec.hpp"
 #include "can_port.hpp"
 #include "rt_clock.hpp"
 
@@ -52,13 +52,5 @@ class RecordingPort final : public hal::CanPort {
   std::int64_t last_ns_ = 0;
   protocol::Frame scratch_;
 };
-
-// The log's interface column for a port: the SocketCAN interface ("socketcan:vcan0" -> "vcan0"),
-// "udp0" for the userspace bus, "mem0" for the in-memory one.
-inline std::string log_interface_name(std::string_view port_name) {
-  if (port_name.rfind("socketcan:", 0) == 0) return std::string(port_name.substr(10));
-  if (port_name.rfind("udp", 0) == 0) return "udp0";
-  return "mem0";
-}
 
 }  // namespace exc

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "candump_log.hpp"
+#include "bus_spec.hpp"
 #include "can_port.hpp"
 #include "cli_util.hpp"
 #include "pcap_writer.hpp"
@@ -68,10 +69,8 @@ int main(int argc, char** argv) {
   std::string ifname;
   try {
     const exc::hal::BusSpec spec = exc::canlog::parse_bus(bus_text, "--bus");
-    ifname = interface_name.empty()
-                 ? (spec.kind == exc::hal::BusSpec::Kind::kSocketCan ? spec.interface : std::string("udp0"))
-                 : interface_name;
     port = exc::canlog::open_all_frames(spec, "canrecord", "--bus");
+    ifname = interface_name.empty() ? exc::hal::log_interface_name(port->name()) : interface_name;
     if (!output.empty()) log = std::make_unique<exc::protocol::CandumpWriter>(output);
     if (!pcap.empty()) cap = std::make_unique<exc::protocol::PcapWriter>(pcap);
     std::cerr << "canrecord: recording " << port->name();

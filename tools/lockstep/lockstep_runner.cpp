@@ -59,7 +59,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   if (!opt.blackbox_path.empty()) {
     ring = std::make_unique<BlackBoxRing<kLockstepBlackBoxCapacity>>();
     drain = std::make_unique<BlackBoxDrain<BlackBoxRing<kLockstepBlackBoxCapacity>>>(
-        *ring, opt.blackbox_path, log_interface_name(cport_bus.name()));
+        *ring, opt.blackbox_path, hal::log_interface_name(cport_bus.name()));
     recorder = std::make_unique<RecordingPort<BlackBoxRing<kLockstepBlackBoxCapacity>>>(cport_bus, *ring, &sim_now_ns);
   }
   hal::CanPort& cport = recorder ? static_cast<hal::CanPort&>(*recorder) : cport_bus;

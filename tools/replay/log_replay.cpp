@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "controller_node.hpp"
+#include "log_decode.hpp"
 
 namespace exc {
 
@@ -19,13 +20,6 @@ double physical(const protocol::MessageDef& m, const char* signal, const protoco
   const double raw = s->is_signed ? static_cast<double>(protocol::get_raw_signed(f.data.data(), s->start_bit, s->length))
                                   : static_cast<double>(protocol::get_raw_unsigned(f.data.data(), s->start_bit, s->length));
   return raw * s->factor + s->offset;
-}
-
-bool same(const protocol::Frame& a, const protocol::Frame& b) noexcept {
-  if (a.id != b.id || a.flags != b.flags || a.len != b.len) return false;
-  for (std::size_t i = 0; i < a.len; ++i)
-    if (a.data[i] != b.data[i]) return false;
-  return true;
 }
 
 }  // namespace
@@ -112,7 +106,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
       const protocol::Frame& produced = node.begin_cycle(index);
       ++r.periods;
       ++r.outputs;
-      if (!same(produced, f)) mismatch(&cur, &produced);
+      if (!canlog::same_frame(produced, f)) mismatch(&cur, &produced);
       write(produced, cur.rec);
       in_period = true;
       continue;
@@ -149,7 +143,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
       if (logged && replayed) {
         ++r.outputs;
         if (replayed->id == valve_def->id) ++r.valve_commands;
-        if (!same(*replayed, logged->rec.frame)) mismatch(logged, replayed);
+        if (!canlog::same_frame(*replayed, logged->rec.frame)) mismatch(logged, replayed);
       } else {
         mismatch(logged, replayed);
       }
