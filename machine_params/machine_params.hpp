@@ -74,6 +74,7 @@ struct LimitParams {
   double joint_margin = 0;               // rad
   std::array<double, kJoints> joint_speed_limit{};  // rad/s
   std::array<double, 2> tip_box_x{}, tip_box_y{};   // m
+  double max_path_curvature = 10.0;  // 1/m, the sharpest corner a path contour may have
 };
 
 // How the simulated machine deviates from the datasheet. Only plant_sim/ may read this.

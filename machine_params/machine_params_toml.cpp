@@ -134,6 +134,7 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
     p.limits.joint_speed_limit = l.numbers<3>("joint_speed_limit_deg_s", 1.0, 1000.0, kDeg);
     p.limits.tip_box_x = l.numbers<2>("tip_box_x_m", -10.0, 10.0);
     p.limits.tip_box_y = l.numbers<2>("tip_box_y_m", -10.0, 10.0);
+    p.limits.max_path_curvature = l.number("max_path_curvature_1_m", 0.01, 1000.0);
     l.finish();
     if (p.limits.tip_box_x[0] >= p.limits.tip_box_x[1]) problems.push_back("limits.tip_box_x_m: min must be < max");
     if (p.limits.tip_box_y[0] >= p.limits.tip_box_y[1]) problems.push_back("limits.tip_box_y_m: min must be < max");

@@ -141,6 +141,46 @@ std::vector<double> TomlReader::numbers_dynamic(std::string_view key, std::size_
   return out;
 }
 
+std::vector<std::array<double, 2>> TomlReader::points2(std::string_view key, std::size_t min_count,
+                                                     std::size_t max_count, double min, double max) {
+  std::vector<std::array<double, 2>> out;
+  const toml::node* node = get(key);
+  if (!node) return out;
+  auto arr = node->as_array();
+  if (!arr || arr->size() < min_count || arr->size() > max_count) {
+    problems_->push_back(full(key) + ": expected an array of " + std::to_string(min_count) + " to " +
+                         std::to_string(max_count) + " [x, y] pairs");
+    return out;
+  }
+  bool ok = true;
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const std::string name = full(key) + "[" + std::to_string(i) + "]";
+    auto pair = arr->get(i)->as_array();
+    if (!pair || pair->size() != 2) {
+      problems_->push_back(name + ": expected an [x, y] pair, got " + type_name(*arr->get(i)));
+      ok = false;
+      continue;
+    }
+    std::array<double, 2> p{};
+    for (std::size_t k = 0; k < 2; ++k) {
+      auto v = as_number(*pair->get(k));
+      const std::string cname = name + "[" + std::to_string(k) + "]";
+      if (!v) {
+        problems_->push_back(cname + ": expected a number, got " + type_name(*pair->get(k)));
+        ok = false;
+      } else if (!std::isfinite(*v) || *v < min || *v > max) {
+        problems_->push_back(cname + " = " + fmt(*v) + " is out of range [" + fmt(min) + ", " + fmt(max) + "]");
+        ok = false;
+      } else {
+        p[k] = *v;
+      }
+    }
+    out.push_back(p);
+  }
+  if (!ok) out.clear();
+  return out;
+}
+
 TomlReader TomlReader::table(std::string_view key) {
   const toml::node* n = get(key);
   const toml::table* t = n ? n->as_table() : nullptr;

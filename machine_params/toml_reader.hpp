@@ -30,6 +30,9 @@ class TomlReader {
     for (std::size_t i = 0; i < N && i < v.size(); ++i) out[i] = v[i];
     return out;
   }
+  // An array of [x, y] pairs, between min_count and max_count of them, each coordinate in [min, max].
+  std::vector<std::array<double, 2>> points2(std::string_view key, std::size_t min_count, std::size_t max_count,
+                                             double min, double max);
   // A required sub-table; a reader over nothing when absent (the absence is reported).
   TomlReader table(std::string_view key);
   // An optional array of tables, e.g. [[disturbance]].

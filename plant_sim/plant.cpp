@@ -86,6 +86,11 @@ Arr3 Plant::tip_pose() const {
   const double* x = d_->site_xpos + 3 * tip_site_;
   return {x[0], x[1], d_->qpos[0] + d_->qpos[1] + d_->qpos[2]};
 }
+Arr3 Plant::tip_velocity() const {
+  mjtNum v[6];  // rotational, then translational, world frame
+  mj_objectVelocity(m_, d_, mjOBJ_SITE, tip_site_, v, 0);
+  return {v[3], v[4], d_->qvel[0] + d_->qvel[1] + d_->qvel[2]};
+}
 Arr3 Plant::cylinder_lengths() const { return {d_->ten_length[0], d_->ten_length[1], d_->ten_length[2]}; }
 Arr3 Plant::cylinder_rates() const { return {d_->ten_velocity[0], d_->ten_velocity[1], d_->ten_velocity[2]}; }
 Arr3 Plant::moment_arms() const {

@@ -58,6 +58,7 @@ class Plant {
   Arr3 q() const;
   Arr3 qd() const;
   Arr3 tip_pose() const;            // x, y (m) from MuJoCo's tip site, phi = q1 + q2 + q3 (rad)
+  Arr3 tip_velocity() const;        // x', y' (m/s) of MuJoCo's tip site, phi' (rad/s)
   Arr3 cylinder_lengths() const;    // m, pin to pin (MuJoCo tendon lengths)
   Arr3 cylinder_rates() const;      // m/s
   Arr3 moment_arms() const;         // dl_i/dq_i (m), MuJoCo tendon Jacobian diagonal

@@ -56,6 +56,12 @@ if(EXC_BUILD_PLANT)
   set_tests_properties(cli_refuses_joint_pd_on_a_contour PROPERTIES PASS_REGULAR_EXPRESSION "cannot run reference.kind = line_contour")
   add_test(NAME cli_case_json COMMAND excavator_sim --case 2 --controller esoc --duration 0.5 --json --quiet)
   set_tests_properties(cli_case_json PROPERTIES PASS_REGULAR_EXPRESSION "\"scenario\": \"case2_esoc\".*\"bound_violations_phi\": ")
+  add_test(NAME cli_task_frame_needs_a_contouring_controller
+           COMMAND excavator_sim --scenario ${PROJECT_SOURCE_DIR}/scenarios/hold_pose.toml --task-frame switched)
+  set_tests_properties(cli_task_frame_needs_a_contouring_controller PROPERTIES PASS_REGULAR_EXPRESSION
+                       "--task-frame: controller 'joint_pd' has no task frame")
+  add_test(NAME cli_rejects_unknown_task_frame COMMAND excavator_sim --case 1 --task-frame rotating)
+  set_tests_properties(cli_rejects_unknown_task_frame PROPERTIES PASS_REGULAR_EXPRESSION "--task-frame: rotating not in")
 endif()
 
 add_subdirectory(protocol)
@@ -76,6 +82,13 @@ if(EXC_BUILD_PLANT)
     add_test(NAME bench_lockstep_bus_equals_inprocess_case${c}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin ${c} 2961${c})
   endforeach()
+  # A path contour with soil, in both task frames (the option must reach the controller process).
+  add_test(NAME bench_lockstep_bus_equals_inprocess_trench_pass
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin
+                   ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml 29614)
+  add_test(NAME bench_lockstep_bus_equals_inprocess_trench_pass_switched
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin
+                   ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml 29615 --task-frame switched)
   add_test(NAME bench_realtime_case1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin 29620)
   set_tests_properties(bench_realtime_case1 PROPERTIES RUN_SERIAL TRUE)
 endif()
@@ -173,3 +186,11 @@ if(NOT CMAKE_CROSSCOMPILING)  # host tools (python, clang, sanitizers) driving h
   add_subdirectory(fuzz)
 endif()
 add_subdirectory(packaging)
+
+exc_test(test_path_contour test_path_contour.cpp)
+target_link_libraries(test_path_contour PRIVATE exc_firmware exc_machine_params)
+
+if(EXC_BUILD_PLANT)
+  exc_test(test_trench_pass test_trench_pass.cpp)
+  target_link_libraries(test_trench_pass PRIVATE exc_lockstep)
+endif()

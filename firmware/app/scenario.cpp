@@ -7,6 +7,8 @@
 #include <numbers>
 #include <sstream>
 
+#include <Eigen/LU>
+
 #include "contouring_presets.hpp"
 #include "excavator_model.hpp"
 #include "machine_params_toml.hpp"
@@ -23,6 +25,10 @@ DisturbanceStep Scenario::wrench_at(double t) const {
   return w;
 }
 
+Mat3 Scenario::evaluation_frame(double t) const {
+  return task_transform(follows_contour() ? contour.at(t).theta : 0.0);
+}
+
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -31,6 +37,27 @@ std::string fmt(double v) {
   std::ostringstream s;
   s << v;
   return s.str();
+}
+
+std::string path_problem(const PathBuildResult& r, std::size_t max_waypoints) {
+  const std::string i = std::to_string(r.index);
+  switch (r.error) {
+    case PathBuildError::kNone: return {};
+    case PathBuildError::kTooFewWaypoints: return "waypoints_m: a path needs at least 2 waypoints";
+    case PathBuildError::kTooManyWaypoints:
+      return "waypoints_m: at most " + std::to_string(max_waypoints) + " waypoints (the firmware's fixed capacity)";
+    case PathBuildError::kNonFinite: return "waypoints_m[" + i + "]: not a finite number";
+    case PathBuildError::kBadRadius: return "corner_radius_m must be > 0 and transition_m >= 0";
+    case PathBuildError::kZeroLeg: return "waypoints_m[" + i + "] and [" + std::to_string(r.index + 1) + "] coincide";
+    case PathBuildError::kStraightCorner:
+      return "waypoints_m[" + i + "]: the corner turns less than its two transitions (2 transition_m / corner_radius_m rad) "
+             "or not at all; remove the waypoint or shorten transition_m";
+    case PathBuildError::kReversingCorner: return "waypoints_m[" + i + "]: the corner turns by 175 deg or more";
+    case PathBuildError::kLegTooShort:
+      return "the leg from waypoints_m[" + i + "] to [" + std::to_string(r.index + 1) +
+             "] is shorter than its corners' tangent lengths: lengthen it or reduce corner_radius_m / transition_m";
+  }
+  return "invalid path";
 }
 
 BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, double max, double k) {
@@ -95,7 +122,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   }
   {
     auto r = top.table("reference");
-    const std::string kind = r.string("kind", {"hold", "joint_move", "line_contour"});
+    const std::string kind = r.string("kind", {"hold", "joint_move", "line_contour", "path_contour"});
     sc.q_target = sc.q_initial;
     if (kind == "hold") sc.reference = ReferenceKind::kHold;
     if (kind == "joint_move") {
@@ -109,23 +136,54 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     if (kind == "line_contour") {
       sc.reference = ReferenceKind::kLineContour;
       const auto p = r.numbers<2>("start_m", -10.0, 10.0);
-      sc.contour.start = Vec2(p[0], p[1]);
-      sc.contour.theta = r.number("slope_deg", -90.0, 90.0, kDeg);
-      sc.contour.travel = r.number("travel_m", -10.0, 10.0);
-      sc.contour.t0 = r.number("start_s", 0.0, 3600.0);
-      sc.contour.duration = r.number("move_time_s", 0.01, 3600.0);
-      sc.contour.phi = r.number("bucket_angle_deg", -360.0, 360.0, kDeg);
+      LineContour& c = sc.contour.line;
+      c.start = Vec2(p[0], p[1]);
+      c.theta = r.number("slope_deg", -90.0, 90.0, kDeg);
+      c.travel = r.number("travel_m", -10.0, 10.0);
+      c.t0 = r.number("start_s", 0.0, 3600.0);
+      c.duration = r.number("move_time_s", 0.01, 3600.0);
+      c.phi = r.number("bucket_angle_deg", -360.0, 360.0, kDeg);
+      sc.contour.kind = ContourKind::kLine;
+    }
+    if (kind == "path_contour") {
+      sc.reference = ReferenceKind::kPathContour;
+      PathContour& c = sc.contour.path;
+      const auto pts = r.points2("waypoints_m", 2, PathGeometry::kMaxWaypoints, -10.0, 10.0);
+      const double radius = r.number("corner_radius_m", 1e-3, 100.0);
+      const double transition = r.number("transition_m", 0.0, 100.0);
+      c.profile.speed = r.number("speed_m_s", 1e-3, 2.0);
+      c.profile.ramp = r.number("ramp_s", 0.01, 3600.0);
+      c.profile.t0 = r.number("start_s", 0.0, 3600.0);
+      c.phi = r.number("bucket_angle_deg", -360.0, 360.0, kDeg);
+      sc.contour.kind = ContourKind::kPath;
+      if (problems.empty()) {
+        std::vector<Vec2> w;
+        for (const auto& q : pts) w.emplace_back(q[0], q[1]);
+        const PathBuildResult b = c.geometry.build(w.data(), w.size(), radius, transition);
+        if (!b.ok()) problems.push_back("reference." + path_problem(b, PathGeometry::kMaxWaypoints));
+        if (b.ok() && 1.0 / radius > machine.limits.max_path_curvature)
+          problems.push_back("reference.corner_radius_m = " + fmt(radius) + " is below the machine's limit 1 / " +
+                             "limits.max_path_curvature_1_m = " + fmt(1.0 / machine.limits.max_path_curvature) + " m");
+        c.profile.length = c.geometry.length();
+        if (b.ok() && !c.profile.valid())
+          problems.push_back("reference: the path (" + fmt(c.geometry.length()) + " m) is shorter than speed_m_s x ramp_s = " +
+                             fmt(c.profile.speed * c.profile.ramp) + " m: the ramps do not fit");
+      }
     }
     if ((kind == "hold" || kind == "joint_move") && !have_initial)
       problems.push_back("initial.q_deg: required for a '" + kind + "' reference");
     r.finish();
   }
-  if (sc.reference == ReferenceKind::kLineContour && problems.empty()) {
-    // Every point of the contour must be reachable inside the joints' ranges and the tip box.
-    constexpr int kSamples = 200;
+  if (sc.follows_contour() && problems.empty()) {
+    // Every point of the contour must be reachable inside the joints' ranges and the tip box,
+    // and a path's joint rates within the machine's speed limits.
+    const bool path = sc.reference == ReferenceKind::kPathContour;
+    const int kSamples = path ? 2000 : 200;
+    const double t0 = sc.contour.motion_start(), t1 = sc.contour.motion_end();
     for (int k = 0; k <= kSamples; ++k) {
-      const double t = sc.contour.t0 + sc.contour.duration * k / kSamples;
-      const Vec3 r = sc.contour.at(t).r;
+      const double t = t0 + (t1 - t0) * k / kSamples;
+      const ContourSample ref = sc.contour.at(t);
+      const Vec3 r = ref.r;
       const std::string where = "reference: contour point (" + fmt(r.x()) + ", " + fmt(r.y()) + ") m";
       if (r.x() < machine.limits.tip_box_x[0] || r.x() > machine.limits.tip_box_x[1] ||
           r.y() < machine.limits.tip_box_y[0] || r.y() > machine.limits.tip_box_y[1]) {
@@ -141,6 +199,17 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
       if (!p.empty()) {
         problems.push_back(where + ": " + p);
         break;
+      }
+      if (path) {
+        const Vec3 qd = model.jacobian(*q).inverse() * ref.r_dot;
+        int over = -1;
+        for (int i = 0; i < 3; ++i)
+          if (std::abs(qd[i]) > machine.limits.joint_speed_limit[static_cast<std::size_t>(i)]) over = i;
+        if (over >= 0) {
+          problems.push_back(where + ": the " + std::string(kJointNames[static_cast<std::size_t>(over)]) + " would turn at " +
+                             fmt(std::abs(qd[over]) / kDeg) + " deg/s, over limits.joint_speed_limit_deg_s: lower speed_m_s");
+          break;
+        }
       }
       if (k == 0 && !have_initial) sc.q_initial = *q;
     }
@@ -169,11 +238,15 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
                             ? ObserverForceInput::kMeasured
                             : ObserverForceInput::kCommanded;
     sc.velocity_filter = r.number_or("velocity_filter_ms", 5.0, 0.0, 100.0, 1e-3);
+    sc.task_frame = r.string_or("task_frame", "moving", {"moving", "switched"}) == "moving" ? TaskFrameMode::kMoving
+                                                                                           : TaskFrameMode::kSwitched;
     r.finish();
-    if (sc.contouring() && sc.reference != ReferenceKind::kLineContour)
-      problems.push_back("controller '" + sc.controller + "' follows a contour: reference.kind must be line_contour");
-    if (!sc.contouring() && sc.reference == ReferenceKind::kLineContour)
-      problems.push_back("controller 'joint_pd' follows joint references: it cannot run reference.kind = line_contour");
+    if (sc.contouring() && !sc.follows_contour())
+      problems.push_back("controller '" + sc.controller +
+                         "' follows a contour: reference.kind must be line_contour or path_contour");
+    if (!sc.contouring() && sc.follows_contour())
+      problems.push_back(std::string("controller 'joint_pd' follows joint references: it cannot run reference.kind = ") +
+                         (sc.reference == ReferenceKind::kLineContour ? "line_contour" : "path_contour"));
   }
   if (sc.contouring() || top.has("bounds")) {
     auto r = top.table("bounds");
@@ -198,12 +271,24 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     last_t = s.t;
     sc.disturbance.push_back(s);
   }
+  if (top.has("soil")) {
+    auto r = top.table("soil");
+    sc.soil.enabled = true;
+    sc.soil.ground_level = r.number("ground_level_m", -10.0, 10.0);
+    sc.soil.resistance = r.number("resistance_N_m", 0.0, 1e6);
+    sc.soil.noise_fraction = r.number_or("noise_fraction", 0.0, 0.0, 1.0);
+    sc.soil.noise_time_constant = r.number_or("noise_time_constant_ms", 50.0, 1.0, 1e4, 1e-3);
+    sc.soil.speed_regularisation = r.number_or("speed_regularisation_m_s", 0.01, 1e-4, 1.0);
+    r.finish();
+  }
   top.finish();
 
   // The barrier law has no meaning where an error starts on or past its bound.
   if (problems.empty() && sc.contouring()) {
     const auto preset = *preset_from_name(sc.controller);
-    ContouringController c(model, sc.contour, table2_contouring_config(preset, sc.bounds, sc.barrier_weight));
+    ContouringConfig cfg = table2_contouring_config(preset, sc.bounds, sc.barrier_weight);
+    cfg.frame = sc.task_frame;
+    ContouringController c(model, sc.contour, cfg);
     const StartCheck s = c.check_start(sc.q_initial);
     if (s.channel >= 0) {
       static const char* names[3] = {"normal", "tangential", "orientation"};

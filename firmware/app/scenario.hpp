@@ -9,7 +9,8 @@
 
 #include "bound_function.hpp"
 #include "control_cycle.hpp"
-#include "contour_reference.hpp"
+#include "contour.hpp"
+#include "contouring_controller.hpp"
 #include "force_loop.hpp"
 #include "joint_pd_controller.hpp"
 #include "machine_params.hpp"
@@ -22,7 +23,19 @@ struct DisturbanceStep {
   double fx = 0, fy = 0, mz = 0;  // N, N, N m at the bucket tip, base frame
 };
 
-enum class ReferenceKind { kHold, kJointMove, kLineContour };
+enum class ReferenceKind { kHold, kJointMove, kLineContour, kPathContour };
+
+// Soil resistance at the bucket tip (plant side): below the ground level a force against the
+// direction of travel, proportional to the depth, with a slowly varying random factor:
+//   F = -k depth (1 + sigma n(t)) v / sqrt(|v|^2 + v0^2),  n: unit-variance first-order noise.
+struct SoilResistance {
+  bool enabled = false;
+  double ground_level = 0.0;        // m, base frame y of the ground surface
+  double resistance = 0.0;          // N/m, force per metre of depth
+  double noise_fraction = 0.0;      // sigma
+  double noise_time_constant = 0.05;  // s
+  double speed_regularisation = 0.01;  // v0, m/s: no force at rest, full force above a few v0
+};
 
 struct Scenario {
   std::string name;
@@ -33,8 +46,9 @@ struct Scenario {
   ReferenceKind reference = ReferenceKind::kHold;
   Vec3 q_target = Vec3::Zero();   // rad (equal to q_initial for a hold)
   double move_start = 0, move_time = 1;  // s
-  // Contour reference (line_contour)
-  LineContour contour;
+  // Contour reference (line_contour, path_contour)
+  Contour contour;
+  TaskFrameMode task_frame = TaskFrameMode::kMoving;  // contouring controllers
   // Controller: "joint_pd", or one of the paper's "proposed", "smoc", "esoc"
   std::string controller = "joint_pd";
   JointPdGains pd;
@@ -45,9 +59,16 @@ struct Scenario {
   ForceLoopConfig force_loop;
   ObserverForceInput observer_input = ObserverForceInput::kMeasured;
   std::vector<DisturbanceStep> disturbance;  // sorted by time
+  SoilResistance soil;
   double settle_window = 1.0;     // s: the steady-state window is the run's last this-many seconds
 
   bool contouring() const { return controller != "joint_pd"; }
+  bool follows_contour() const {
+    return reference == ReferenceKind::kLineContour || reference == ReferenceKind::kPathContour;
+  }
+  // The frame the run's errors are judged in: the contour's own (moving) task frame at t,
+  // whatever frame the controller uses; eq. 15's T(0) for joint references.
+  Mat3 evaluation_frame(double t) const;
   DisturbanceStep wrench_at(double t) const;
 };
 

@@ -17,6 +17,7 @@ struct ScenarioChoice {
   std::string scenario_path;
   int case_number = 0;
   std::string controller;
+  std::string task_frame;  // empty: the scenario's
   double duration = 0.0;
   long long seed = -1;
 };
@@ -34,6 +35,11 @@ inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
                  "Controller, overriding the scenario's [controller].kind: proposed | smoc | esoc\n"
                  "(the paper's three, Table 2 gains) or joint_pd (joint references only)")
       ->check(CLI::IsMember({"proposed", "smoc", "esoc", "joint_pd"}));
+  app.add_option("--task-frame", c.task_frame,
+                 "Contouring controllers' task frame, overriding [controller].task_frame: moving (the contour's\n"
+                 "tangent frame T(theta(t)) with its rates) | switched (the straight-contour law per leg, T switched\n"
+                 "in the middle of each corner; for comparison). The run's name gets _switched.")
+      ->check(CLI::IsMember({"moving", "switched"}));
   app.add_option("-m,--machine", c.machine_path, "Machine parameter file (TOML)")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
@@ -61,6 +67,12 @@ inline Scenario resolve_scenario(const ScenarioChoice& c, const MachineParams& m
   const std::string path = c.case_number != 0 ? case_path(c.case_number) : c.scenario_path;
   Scenario sc = load_scenario(path, machine, c.controller);
   if (!c.controller.empty()) sc.name += "_" + c.controller;
+  if (!c.task_frame.empty()) {
+    if (!sc.contouring())
+      throw ConfigError(path, {"--task-frame: controller '" + sc.controller + "' has no task frame (contouring controllers only)"});
+    sc.task_frame = c.task_frame == "moving" ? TaskFrameMode::kMoving : TaskFrameMode::kSwitched;
+    if (sc.task_frame == TaskFrameMode::kSwitched) sc.name += "_switched";
+  }
   if (c.duration > 0.0) {
     sc.duration = c.duration;
     sc.settle_window = std::min(sc.settle_window, c.duration);

@@ -3,6 +3,8 @@
 // along its tangent (cos theta, sin theta) (negative: the other way) with a quintic time law
 // from t0 over `duration`, so r_d, r_d' and r_d'' are continuous and start and end at rest.
 // The bucket angle reference is constant.
+#include <cstdint>
+
 #include "task_frame.hpp"
 #include "types.hpp"
 
@@ -10,6 +12,10 @@ namespace exc {
 
 struct ContourSample {
   Vec3 r, r_dot, r_ddot;  // (x, y, phi) in m, m, rad and their rates
+  // The task frame's angle at r (the path's tangent angle) and its rates: T(t) = T(theta(t)).
+  double theta = 0.0, theta_dot = 0.0, theta_ddot = 0.0;  // rad, rad/s, rad/s^2
+  double frame_theta = 0.0;  // rad, the straight-contour frame: the heading of the leg r is on
+  std::uint8_t piece = 0;    // which leg (even) or corner (odd) r is on; 0 for a line
 };
 
 struct LineContour {
@@ -36,6 +42,7 @@ struct LineContour {
     c.r << start + h * dir, phi;
     c.r_dot << hd * dir, 0.0;
     c.r_ddot << hdd * dir, 0.0;
+    c.theta = c.frame_theta = theta;
     return c;
   }
 };

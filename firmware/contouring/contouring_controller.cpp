@@ -6,15 +6,17 @@
 
 namespace exc {
 
-ContouringController::ContouringController(const ExcavatorModel& model, const LineContour& contour,
+ContouringController::ContouringController(const ExcavatorModel& model, const Contour& contour,
                                            const ContouringConfig& cfg) noexcept
-    : model_(model), contour_(contour), cfg_(cfg), T_(contour.transform()) {}
+    : model_(model), contour_(contour), cfg_(cfg) {}
 
 void ContouringController::reset() noexcept { clamped_ = {}; }
 
 StartCheck ContouringController::check_start(const Vec3& q) const noexcept {
   StartCheck c;
-  c.eps = task_errors(T_, contour_.at(0.0).r, model_.forward_kinematics(q));
+  const ContourSample ref = contour_.at(0.0);
+  const double theta = cfg_.frame == TaskFrameMode::kMoving ? ref.theta : ref.frame_theta;
+  c.eps = task_errors(exc::task_transform(theta), ref.r, model_.forward_kinematics(q));
   for (int i = 0; i < 3; ++i) {
     c.bound[i] = cfg_.bound[static_cast<std::size_t>(i)].at(0.0).b;
     if (cfg_.law[static_cast<std::size_t>(i)] == ChannelLaw::kBarrier && c.channel < 0 &&
@@ -29,8 +31,17 @@ ControlOutput ContouringController::update(const ControlInput& in) noexcept {
   const ContourSample ref = contour_.at(in.t);
   const Mat3 J = model_.jacobian(in.q);
   out.r_ref = ref.r;
-  out.eps = task_errors(T_, ref.r, model_.forward_kinematics(in.q));       // eq. 15
-  out.eps_dot = task_error_rates(T_, ref.r_dot, J, in.qd_hat);
+  // The frame and its rates: zero rates on a straight contour, and in the switched frame.
+  const bool moving = cfg_.frame == TaskFrameMode::kMoving;
+  const double theta = moving ? ref.theta : ref.frame_theta;
+  const double theta_dot = moving ? ref.theta_dot : 0.0, theta_ddot = moving ? ref.theta_ddot : 0.0;
+  const Mat3 T = exc::task_transform(theta);
+  const Mat3 T_dot = task_transform_rate(theta, theta_dot);
+  const Mat3 T_ddot = task_transform_accel(theta, theta_dot, theta_ddot);
+  const Vec3 e = ref.r - model_.forward_kinematics(in.q);
+  const Vec3 e_dot = ref.r_dot - J * in.qd_hat;
+  out.eps = T * e;                                    // eq. 15
+  out.eps_dot = task_error_rates(T, T_dot, e, e_dot);  // eps' = T e' + T' e
 
   Vec3 u2;
   for (int i = 0; i < 3; ++i) {
@@ -57,8 +68,9 @@ ControlOutput ContouringController::update(const ControlInput& in) noexcept {
     return out;
   }
   const Mat3 M = model_.mass_matrix(in.q);
-  // eq. 14 (T^-1 = T)
-  const Vec3 u1 = M * (J.inverse() * (ref.r_ddot - model_.jacobian_dot(in.q, in.qd_hat) * in.qd_hat - T_ * u2));
+  // eq. 14 with the moving frame's terms (T^-1 = T): T e'' = u2 - 2 T' e' - T'' e
+  const Vec3 w = u2 - 2.0 * (T_dot * e_dot) - T_ddot * e;
+  const Vec3 u1 = M * (J.inverse() * (ref.r_ddot - model_.jacobian_dot(in.q, in.qd_hat) * in.qd_hat - T * w));
   const Vec3 tau = model_.coriolis(in.q, in.qd_hat) + model_.gravity(in.q) - M * in.d_hat + u1;
   out.u = tau.cwiseQuotient(model_.actuator_jacobian(in.q).diagonal());  // Ja is diagonal
   return out;

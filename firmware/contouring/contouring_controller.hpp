@@ -1,8 +1,10 @@
 #pragma once
-// Task-coordinate-frame contouring control, paper eq. 14 with u1 as restored in EQUATIONS.md:
+// Task-coordinate-frame contouring control, paper eq. 14 with u1 as restored in EQUATIONS.md,
+// extended to a moving frame T(t) (docs/moving_task_frame.md):
 //   u  = Ja^-T (V(q, q'_hat) + G(q) - M(q) d_hat + u1)
-//   u1 = M J^-1 (r_d'' - J'(q, q'_hat) q'_hat - T^-1 u2)
-// so that eps'' = u2 + f_d (eq. 16). Each channel's u2 is either the barrier law of eq. 18 or
+//   u1 = M J^-1 (r_d'' - J'(q, q'_hat) q'_hat - T^-1 (u2 - 2 T' e' - T'' e))
+// so that eps'' = u2 + f_d (eq. 16) with eps = T e, eps' = T e' + T' e. On a straight contour
+// T' = T'' = 0 and this is eq. 14. Each channel's u2 is either the barrier law of eq. 18 or
 // the PD law of Section 5.2; the three controllers of the paper differ only in that choice and
 // in the observer (contouring_presets.hpp).
 #include <array>
@@ -10,12 +12,17 @@
 
 #include "bound_function.hpp"
 #include "channel_laws.hpp"
-#include "contour_reference.hpp"
+#include "contour.hpp"
 #include "controller.hpp"
 
 namespace exc {
 
 enum class ChannelLaw : std::uint8_t { kBarrier, kPd };
+
+// kMoving: T(theta(t)) with its rates (the contour's own tangent). kSwitched: what a user of
+// the paper's straight-contour law would do on a path: T of the leg, constant, switched in the
+// middle of each corner, no T' terms (for comparison).
+enum class TaskFrameMode : std::uint8_t { kMoving, kSwitched };
 
 struct ContouringConfig {
   std::array<ChannelLaw, 3> law{ChannelLaw::kBarrier, ChannelLaw::kBarrier, ChannelLaw::kBarrier};  // n, t, phi
@@ -26,6 +33,7 @@ struct ContouringConfig {
   double barrier_weight = 1e-6;
   double barrier_clamp_fraction = 0.01;    // delta: the barrier term is held at (1 - delta) b
   double min_jacobian_determinant = 1e-4;  // m^2: below this J^-1 is refused
+  TaskFrameMode frame = TaskFrameMode::kMoving;
 };
 
 // Where a start pose is outside the bound at t = 0: the channel index (0 n, 1 t, 2 phi), or -1.
@@ -37,25 +45,23 @@ struct StartCheck {
 
 class ContouringController final : public Controller {
  public:
-  ContouringController(const ExcavatorModel& model, const LineContour& contour, const ContouringConfig& cfg) noexcept;
+  ContouringController(const ExcavatorModel& model, const Contour& contour, const ContouringConfig& cfg) noexcept;
 
   void reset() noexcept override;
   ControlOutput update(const ControlInput& in) noexcept override;
-  Mat3 task_transform() const noexcept override { return T_; }
 
   // Refuse to arm where |eps_i(0)| >= b_i(0) for a barrier channel: the law has no meaning there.
   StartCheck check_start(const Vec3& q) const noexcept;
 
   const ContouringConfig& config() const noexcept { return cfg_; }
-  const LineContour& contour() const noexcept { return contour_; }
+  const Contour& contour() const noexcept { return contour_; }
   // Cycles in which each channel's barrier term was clamped (|eps_i| >= (1 - delta) b_i).
   const std::array<std::uint64_t, 3>& clamped_cycles() const noexcept { return clamped_; }
 
  private:
   const ExcavatorModel& model_;
-  LineContour contour_;
+  Contour contour_;
   ContouringConfig cfg_;
-  Mat3 T_;
   std::array<std::uint64_t, 3> clamped_{};
 };
 

@@ -39,8 +39,6 @@ class Controller {
   virtual ~Controller() = default;
   virtual void reset() noexcept {}
   virtual ControlOutput update(const ControlInput& in) noexcept = 0;
-  // The task frame T of eq. 15 the errors are expressed in (for evaluation against truth).
-  virtual Mat3 task_transform() const noexcept = 0;
 };
 
 }  // namespace exc

@@ -17,7 +17,7 @@ class JointPdController final : public Controller {
  public:
   JointPdController(const ExcavatorModel& model, const JointPdGains& gains, const JointReference& reference) noexcept;
   ControlOutput update(const ControlInput& in) noexcept override;
-  Mat3 task_transform() const noexcept override;
+  Mat3 task_transform() const noexcept;
 
  private:
   const ExcavatorModel& model_;

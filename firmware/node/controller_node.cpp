@@ -84,14 +84,15 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
   Observer* observer = &difference_;
   Controller* controller = &joint_pd_;
   if (kind == ControllerKind::kJointPd) {
-    if (scenario_.reference == ReferenceKind::kLineContour) return false;
+    if (scenario_.follows_contour()) return false;
   } else {
-    if (scenario_.reference != ReferenceKind::kLineContour) return false;
+    if (!scenario_.follows_contour()) return false;
     const ContouringPreset preset = kind == ControllerKind::kProposed ? ContouringPreset::kProposed
                                     : kind == ControllerKind::kSmoc   ? ContouringPreset::kSmoc
                                                                       : ContouringPreset::kEsoc;
     ContouringConfig cfg = table2_contouring_config(preset, scenario_.bounds, scenario_.barrier_weight);
     cfg.barrier_clamp_fraction = scenario_.barrier_clamp_fraction;
+    cfg.frame = scenario_.task_frame;
     contouring_.emplace(model_, scenario_.contour, cfg);
     controller = &*contouring_;
     observer = preset_observer(preset) == ObserverKind::kSlidingMode ? static_cast<Observer*>(&smo_) : &eso_;
@@ -99,11 +100,6 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
   cycle_run_.emplace(machine_, cycle_cfg_, *observer, *controller);
   kind_ = kind;
   return true;
-}
-
-Mat3 ControllerNode::task_transform() const noexcept {
-  if (kind_ == ControllerKind::kJointPd) return joint_pd_.task_transform();
-  return contouring_->task_transform();
 }
 
 const protocol::Frame& ControllerNode::begin_cycle(std::uint32_t index) noexcept {

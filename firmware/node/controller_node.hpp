@@ -107,7 +107,6 @@ class ControllerNode {
   const ControllerTelemetry& telemetry() const noexcept { return telemetry_; }
   const CycleOutput& last_output() const noexcept { return last_out_; }
   const Measurement& last_measurement() const noexcept { return meas_; }
-  Mat3 task_transform() const noexcept;
   double period() const noexcept { return period_; }
 
  private:

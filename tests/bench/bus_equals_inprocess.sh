@@ -2,14 +2,19 @@
 # A lockstep run over the bus (controller and plant as two processes on the UDP userspace bus)
 # gives the same result bits as the in-process runner: the per-sample CSVs are byte-identical,
 # and the run keeps every error inside its bound.
-# usage: bus_equals_inprocess.sh <bin dir> <case 1|2> <hub port>
+# usage: bus_equals_inprocess.sh <bin dir> <case 1|2 | scenario file> <hub port> [options for both runs]
 set -euo pipefail
 bin=$1 case=$2 port=$3
+shift 3
+if [[ $case == 1 || $case == 2 ]]; then
+  run=(--case "$case" --controller proposed "$@")
+else
+  run=(--scenario "$case" "$@")
+fi
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-"$bin/excavator_sim" --case "$case" --controller proposed -o "$out/inprocess" --quiet >/dev/null
-"$bin/excavator_bench" --case "$case" --controller proposed --mode lockstep --bus "udp:127.0.0.1:$port" \
-  -o "$out/bus" --quiet
+"$bin/excavator_sim" "${run[@]}" -o "$out/inprocess" --quiet >/dev/null
+"$bin/excavator_bench" "${run[@]}" --mode lockstep --bus "udp:127.0.0.1:$port" -o "$out/bus" --quiet
 a=$(ls "$out"/inprocess/*.csv) b=$(ls "$out"/bus/*.csv)
 rows=$(($(wc -l <"$a") - 1))
 if ! cmp "$a" "$b"; then

@@ -138,6 +138,10 @@ int main(int argc, char** argv) {
       common.push_back("--controller");
       common.push_back(choice.controller);
     }
+    if (!choice.task_frame.empty()) {
+      common.push_back("--task-frame");
+      common.push_back(choice.task_frame);
+    }
     common.push_back("--duration");
     common.push_back(std::to_string(sc.duration));
     common.push_back("--seed");
@@ -243,9 +247,7 @@ int main(int argc, char** argv) {
       csv.open(output_dir + "/" + run + ".csv", std::ios::binary);
       if (!csv) throw std::runtime_error("cannot write " + output_dir + "/" + run + ".csv");
     }
-    // The controller's frame for its task transform: the same node, built from the same files.
-    const exc::ControllerNode probe(machine, dbc, sc, 1e-3);
-    exc::RunMetrics metrics(sc, probe.task_transform(), output_dir.empty() ? nullptr : &csv);
+    exc::RunMetrics metrics(sc, output_dir.empty() ? nullptr : &csv);
     std::uint64_t joined = 0, unmatched = 0, unarmed = 0;
     for (const auto& c : tl) {
       if (c.mode != static_cast<std::uint8_t>(exc::NodeMode::kArmed)) {

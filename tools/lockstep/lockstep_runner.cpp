@@ -75,7 +75,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   operator_codec.encode(arm, f);
   oport.send(f);  // armed from the first period, as the bench's operator does
 
-  RunMetrics metrics(sc, controller.task_transform(), opt.csv);
+  RunMetrics metrics(sc, opt.csv);
   std::mt19937_64 rng(sc.seed ^ 0x5eedu);
   std::uniform_real_distribution<double> loss(0.0, 1.0);
   const auto n_cycles = static_cast<std::uint64_t>(std::llround(sc.duration / opt.period));

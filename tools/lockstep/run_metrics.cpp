@@ -116,7 +116,6 @@ class StepTracker {
 
 struct RunMetrics::Impl {
   const Scenario& sc;
-  Mat3 T;
   std::ostream* csv;
   RunSummary s;
   std::array<double, 3> sum_sq_eps{};
@@ -127,10 +126,17 @@ struct RunMetrics::Impl {
   CsvRow row;
 };
 
-RunMetrics::RunMetrics(const Scenario& sc, const Mat3& task_transform, std::ostream* csv)
-    : impl_(std::make_unique<Impl>(Impl{sc, task_transform, csv, {}, {}, 0.0, 0.0, 0, {}, 0, {}})) {
+RunMetrics::RunMetrics(const Scenario& sc, std::ostream* csv)
+    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, {}, 0, {}})) {
   impl_->s.steady_window_start = sc.duration - sc.settle_window;
   impl_->s.min_supply_pressure = std::numeric_limits<double>::infinity();
+  auto& pieces = impl_->s.pieces;
+  if (sc.reference == ReferenceKind::kPathContour) {
+    for (std::size_t i = 0; i < sc.contour.pieces(); ++i)
+      pieces.push_back(PieceMetrics{(i % 2 ? "corner " : "leg ") + std::to_string(i / 2 + 1), 0, 0, 0, {}, {}});
+  } else {
+    pieces.push_back(PieceMetrics{sc.follows_contour() ? "contour" : "run", 0, 0, 0, {}, {}});
+  }
   if (csv) *csv << kCsvHeader;
 }
 
@@ -141,7 +147,13 @@ void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
   RunSummary& s = m.s;
   const double t = c.t;
   const Vec3 r_ref = to_vec(c.r_ref);
-  const Vec3 eps = m.T * (r_ref - to_vec(p.tip));
+  const bool path = m.sc.reference == ReferenceKind::kPathContour;
+  const ContourSample where = path ? m.sc.contour.at(t) : ContourSample{};
+  const Mat3 T = path ? task_transform(where.theta) : m.sc.evaluation_frame(t);
+  const Vec3 eps = T * (r_ref - to_vec(p.tip));
+  PieceMetrics& piece = s.pieces[std::min<std::size_t>(where.piece, s.pieces.size() - 1)];
+  if (piece.samples++ == 0) piece.t_begin = t;
+  piece.t_end = t;
   const Vec3 d_true = to_vec(p.d_true);
   const Vec3 qd_true = to_vec(p.qd);
   const Vec3 bound = to_vec(c.bound);
@@ -158,7 +170,8 @@ void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
     s.max_abs_eps[i] = std::max(s.max_abs_eps[i], e);
     m.sum_sq_eps[i] += e * e;
     if (steady) s.steady_max_abs_eps[i] = std::max(s.steady_max_abs_eps[i], e);
-    if (!(e < bound[static_cast<Eigen::Index>(i)])) ++s.bound_violations[i];
+    piece.max_abs_eps[i] = std::max(piece.max_abs_eps[i], e);
+    if (!(e < bound[static_cast<Eigen::Index>(i)])) ++s.bound_violations[i], ++piece.bound_violations[i];
     if (c.flags & (kFlagBarrierClampedN << i)) ++s.barrier_clamped[i];
   }
   m.sum_sq_qd += (qd_hat - qd_true).squaredNorm();
@@ -308,6 +321,18 @@ std::string summary_json(const Scenario& sc, const RunSummary& s) {
   j.key("steady_max_tip_error").num(s.steady_max_tip_error);
   j.key("min_supply_pressure").num(s.min_supply_pressure).key("saturated_cycles").num(s.saturated_cycles);
   j.key("refused_cycles").num(s.refused_cycles).key("end_stop_hit").boolean(s.end_stop_hit);
+  j.key("task_frame").str(sc.task_frame == TaskFrameMode::kMoving ? "moving" : "switched");
+  std::ostringstream pieces;
+  pieces << '[';
+  for (std::size_t i = 0; i < s.pieces.size(); ++i) {
+    const PieceMetrics& p = s.pieces[i];
+    Json e;
+    e.key("name").str(p.name).key("t_s").list(std::array<double, 2>{p.t_begin, p.t_end}).key("samples").num(p.samples);
+    e.key("max_abs_eps").list(p.max_abs_eps).key("bound_violations").list(p.bound_violations);
+    pieces << (i ? ", " : "") << e.done();
+  }
+  pieces << ']';
+  j.key("pieces").raw(pieces.str());
   return j.done();
 }
 
@@ -329,6 +354,12 @@ std::string summary_text(const Scenario& sc, const RunSummary& s) {
       o << "  eps_" << ch[i] << ": max " << s.max_abs_eps[i] * k << ", rms " << s.rms_eps[i] * k << ", steady max "
         << s.steady_max_abs_eps[i] * k << (i == 2 ? " rad" : " mm") << "; bound violations " << s.bound_violations[i]
         << " samples\n";
+    }
+    if (s.pieces.size() > 1) {
+      for (const PieceMetrics& p : s.pieces)
+        o << "    " << p.name << " (" << p.t_begin << "-" << p.t_end << " s): max |eps| " << p.max_abs_eps[0] * 1e3
+          << " / " << p.max_abs_eps[1] * 1e3 << " mm / " << p.max_abs_eps[2] << " rad, violations "
+          << p.bound_violations[0] << "/" << p.bound_violations[1] << "/" << p.bound_violations[2] << "\n";
     }
     o << "  d_hat 90 % rise per step (worst joint):";
     for (const auto& st : s.steps) o << " " << st.t << " s: " << st.worst * 1e3 << " ms;";

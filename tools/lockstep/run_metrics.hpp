@@ -28,10 +28,22 @@ struct DisturbanceStepResponse {
   double worst = 0;
 };
 
+// The errors on one piece of the contour (a path's leg or corner; a line is one piece), over
+// the samples whose reference point lies on it. The first piece includes the rest before the
+// motion, the last the rest after it.
+struct PieceMetrics {
+  std::string name;                   // "leg 1", "corner 1", ...; "contour" for a line, "run" for joint references
+  double t_begin = 0, t_end = 0;      // s, first and last sample on it
+  std::uint64_t samples = 0;
+  std::array<double, 3> max_abs_eps{};
+  std::array<std::uint64_t, 3> bound_violations{};
+};
+
 struct RunSummary {
   double simulated_s = 0, wall_s = 0;
   std::uint64_t cycles = 0;
-  // Task-frame errors of the true tip (MuJoCo) against the reference, in the controller's frame.
+  // Task-frame errors of the true tip (MuJoCo) against the reference, in the contour's own frame
+  // (Scenario::evaluation_frame: moving along a path, whatever frame the controller uses).
   std::array<double, 3> max_abs_eps{}, rms_eps{}, steady_max_abs_eps{};
   std::array<std::uint64_t, 3> bound_violations{};  // samples with |eps_i| >= b_i(t)
   std::array<std::uint64_t, 3> barrier_clamped{};   // cycles the controller clamped the barrier term
@@ -47,12 +59,13 @@ struct RunSummary {
   std::uint64_t saturated_cycles = 0;
   std::uint64_t refused_cycles = 0;
   bool end_stop_hit = false;
+  std::vector<PieceMetrics> pieces;
 };
 
 class RunMetrics {
  public:
   // csv: per-sample rows (header written here), or none.
-  RunMetrics(const Scenario& sc, const Mat3& task_transform, std::ostream* csv);
+  RunMetrics(const Scenario& sc, std::ostream* csv);
   ~RunMetrics();
   void add(const ControllerTelemetry& c, const plant::PlantTruth& p);
   RunSummary finish(double period);
