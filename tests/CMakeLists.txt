@@ -89,6 +89,8 @@ if(EXC_BUILD_PLANT)
   add_test(NAME bench_lockstep_bus_equals_inprocess_trench_pass_switched
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin
                    ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml 29615 --task-frame switched)
+  add_test(NAME report_trench_pass
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/report_trench.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   add_test(NAME bench_realtime_case1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin 29620)
   set_tests_properties(bench_realtime_case1 PROPERTIES RUN_SERIAL TRUE)
 endif()

@@ -12,7 +12,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
   cat <<'USAGE'
-usage: tools/bench.sh [--vcan]                 the paper's six runs -> out/runs/, figures + results.md -> out/report/
+usage: tools/bench.sh [--vcan]                 the paper's six runs -> out/runs/, figures + results.md -> out/report/;
+                                              the trench pass (curved contour, both task frames) -> out/trench/,
+                                              figures + trench_pass.md -> out/report/
        tools/bench.sh [--vcan] FILE.toml ...    the given scenarios -> out/<scenario>/ (CSV, JSON, PNG)
 
   --vcan   on a kernel vcan0: natively where this kernel has CAN, else in the qemu VM with
@@ -55,6 +57,13 @@ for c in 1 2; do
   done
 done
 /usr/bin/python3 tools/report.py --runs out/runs --output out/report
+# Beyond the paper: the trench pass (a curved contour, soil), moving task frame vs switched.
+for k in proposed smoc esoc; do
+  for f in moving switched; do
+    bench --scenario scenarios/trench_pass.toml --controller "$k" --task-frame "$f" --output out/trench
+  done
+done
+/usr/bin/python3 tools/report_trench.py --runs out/trench --output out/report
 bench --scenario scenarios/hold_pose.toml --output out/hold_pose >/dev/null
 /usr/bin/python3 tools/plot_run.py out/hold_pose/hold_pose.csv --output out/hold_pose
-echo "results: out/report/results.md, figures: out/report/*.png"
+echo "results: out/report/results.md and out/report/trench_pass.md, figures: out/report/*.png"
