@@ -83,11 +83,12 @@ TEST(NoAllocation, ThePaperControllersCycleAllocatesNothing) {
 // The controller node's whole period as the bus sees it (SYNC out; encoder and valve-status
 // frames in through the in-memory CAN port, decoded and E2E-checked; observer, controller, force
 // loop; valve command and status encoded and sent), 10 000 periods armed, plus bad frames and an
-// operator request on the way: not one allocation.
+// operator request on the way: not one allocation. The trench pass too: a path contour with its
+// moving frame, through both corners (4.4-8.3 s).
 TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
   const exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
   const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
-  for (const char* file : {"/scenarios/case1_horizontal.toml", "/scenarios/case2_slope45.toml"}) {
+  for (const char* file : {"/scenarios/case1_horizontal.toml", "/scenarios/case2_slope45.toml", "/scenarios/trench_pass.toml"}) {
     const exc::Scenario sc = exc::load_scenario(std::string(EXC_SOURCE_DIR) + file, p);
     exc::ControllerNode node(p, dbc, sc, 1e-3);
     exc::hal::MemoryBus bus;

@@ -171,16 +171,15 @@ class BasicPathGeometry {
   }
 
   PathPoint at(double s) const noexcept {
+    if (n_ == 0) return {};  // never built: the origin, at rest
     s = s < 0.0 ? 0.0 : (s > length_ ? length_ : s);
-    std::size_t i = 0;  // last segment starting at or before s (a binary search: at most 6 steps)
-    std::size_t lo = 0, hi = n_;
+    std::size_t lo = 0, hi = n_;  // the last segment starting at or before s (at most 6 steps)
     while (hi - lo > 1) {
       const std::size_t mid = (lo + hi) / 2;
       if (seg_[mid].s0 <= s) lo = mid;
       else hi = mid;
     }
-    i = lo;
-    const PathSegment& g = seg_[i];
+    const PathSegment& g = seg_[lo];
     double sigma = s - g.s0;
     sigma = sigma > g.length ? g.length : sigma;
     PathPoint o;

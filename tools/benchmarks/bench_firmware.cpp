@@ -49,15 +49,19 @@ void BM_JacobianAndRate(benchmark::State& st) {
 }
 BENCHMARK(BM_JacobianAndRate);
 
-void run_cycle(benchmark::State& st, exc::Observer& obs, exc::Controller& ctl, const exc::Vec3& q0) {
+// t runs from t_from; with t_to > t_from it wraps back there (to stay on one part of a path).
+void run_cycle(benchmark::State& st, exc::Observer& obs, exc::Controller& ctl, const exc::Vec3& q0,
+               double t_from = 0.0, double t_to = 0.0) {
   exc::ControlCycle cycle(params(), exc::CycleConfig{}, obs, ctl);
   exc::Measurement m;
   m.q = q0;
   m.p_cap = exc::Vec3::Constant(5e6);
   m.p_rod = exc::Vec3::Constant(3e6);
+  m.t = t_from;
   cycle.reset(m);
   for (auto _ : st) {
     m.t += 1e-3;
+    if (t_to > t_from && m.t > t_to) m.t = t_from;
     benchmark::DoNotOptimize(cycle.step(m));
   }
 }
@@ -87,6 +91,53 @@ void BM_ProposedCycleStep(benchmark::State& st) {
   run_cycle(st, smo, ctl, q0);
 }
 BENCHMARK(BM_ProposedCycleStep);
+
+// The trench pass's path (scenarios/trench_pass.toml): legs, arcs and clothoids.
+exc::PathContour trench_path() {
+  const exc::Vec2 w[] = {exc::Vec2(2.35, -0.30), exc::Vec2(2.00, -0.65), exc::Vec2(1.70, -0.65), exc::Vec2(1.40, -0.35)};
+  exc::PathContour c;
+  c.geometry.build(w, 4, 0.15, 0.06);
+  c.profile = exc::SpeedProfile{0.5, c.geometry.length(), 0.12, 1.0};
+  c.phi = -100.0 * 3.14159265358979 / 180.0;
+  return c;
+}
+
+// The reference alone: a line (closed form) and a path on a clothoid (10-point quadrature).
+void BM_LineReference(benchmark::State& st) {
+  exc::LineContour c;
+  c.start = exc::Vec2(2.3, -0.4);
+  c.travel = -0.8;
+  c.duration = 8.0;
+  double t = 3.0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(c.at(t));
+    t += 1e-9;
+  }
+}
+BENCHMARK(BM_LineReference);
+
+void BM_PathReferenceOnAClothoid(benchmark::State& st) {
+  const exc::PathContour c = trench_path();
+  double t = 4.5;  // the first corner's entry clothoid
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(c.at(t));
+    t += 1e-9;
+  }
+}
+BENCHMARK(BM_PathReferenceOnAClothoid);
+
+// The proposed controller on the trench pass's first corner, moving task frame.
+void BM_ProposedCycleStepOnACorner(benchmark::State& st) {
+  const exc::ExcavatorModel model(params());
+  const exc::Contour c(trench_path());
+  const exc::Vec3 q0 = *model.inverse_kinematics(c.at(4.4).r);
+  const exc::BoundFunction bn{0.02, 0.003, 2.0}, bt{0.05, 0.01, 2.0}, bp{0.1, 0.02, 2.0};
+  exc::ContouringController ctl(
+      model, c, exc::table2_contouring_config(exc::ContouringPreset::kProposed, {bn, bt, bp}, 1e-6));
+  exc::SlidingModeObserver smo(model, exc::table2_smo_config(), 1e-3);
+  run_cycle(st, smo, ctl, q0, 4.4, 5.8);
+}
+BENCHMARK(BM_ProposedCycleStepOnACorner);
 
 }  // namespace
 
