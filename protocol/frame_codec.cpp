@@ -109,16 +109,20 @@ struct Packer {
   }
 };
 
-// Reads one message's signals from a received payload.
+// Reads one message's signals from a received payload: each raw value extracted once (the
+// range check and the conversions read them from here).
 struct Unpacker {
   const detail::MessageLayout& m;
-  const std::uint8_t* data;
+  std::array<std::int64_t, detail::kMaxSignals> raws{};
 
-  std::int64_t raw(std::size_t slot) const noexcept {
-    const detail::SignalLayout& s = m.sig[slot];
-    return s.is_signed ? get_raw_signed(data, s.start, s.length)
-                       : static_cast<std::int64_t>(get_raw_unsigned(data, s.start, s.length));
+  Unpacker(const detail::MessageLayout& layout, const std::uint8_t* data) noexcept : m(layout) {
+    for (std::size_t i = 0; i < m.n_signals; ++i) {
+      const detail::SignalLayout& s = m.sig[i];
+      raws[i] = s.is_signed ? get_raw_signed(data, s.start, s.length)
+                            : static_cast<std::int64_t>(get_raw_unsigned(data, s.start, s.length));
+    }
   }
+  std::int64_t raw(std::size_t slot) const noexcept { return raws[slot]; }
   bool in_range(std::size_t slot) const noexcept {
     const std::int64_t r = raw(slot);
     return r >= m.sig[slot].raw_lo && r <= m.sig[slot].raw_hi;
@@ -180,6 +184,17 @@ constexpr std::uint8_t crc8_step(std::uint8_t crc, std::uint8_t byte) noexcept {
   for (int b = 0; b < 8; ++b) crc = static_cast<std::uint8_t>((crc & 0x80u) ? ((crc << 1) ^ 0x1Du) : (crc << 1));
   return crc;
 }
+
+// The same step as a table, made at compile time from the bitwise form: crc' = T[crc ^ byte].
+// The bitwise loop was a quarter of the whole controller period (perf, BENCHMARKS.md).
+constexpr std::array<std::uint8_t, 256> kCrc8Table = [] {
+  std::array<std::uint8_t, 256> t{};
+  for (int i = 0; i < 256; ++i) t[static_cast<std::size_t>(i)] = crc8_step(0, static_cast<std::uint8_t>(i));
+  return t;
+}();
+static_assert(kCrc8Table[1] == 0x1D && kCrc8Table[0x80] == crc8_step(0x80, 0));
+
+inline std::uint8_t crc8_fast(std::uint8_t crc, std::uint8_t byte) noexcept { return kCrc8Table[crc ^ byte]; }
 }  // namespace
 
 // CRC-8 SAE J1850 (AUTOSAR SWS CRC Library, Crc_CalculateCRC8): polynomial 0x1D, initial value
@@ -195,9 +210,9 @@ std::uint8_t crc8_sae_j1850(const std::uint8_t* data, std::size_t len) noexcept 
 // payload without its CRC byte (bytes 1..len-1); the same register runs on, no copy.
 std::uint8_t e2e_crc(std::uint16_t data_id, const std::uint8_t* payload, std::size_t len) noexcept {
   std::uint8_t crc = 0xFF;
-  crc = crc8_step(crc, static_cast<std::uint8_t>(data_id & 0xFFu));
-  crc = crc8_step(crc, static_cast<std::uint8_t>(data_id >> 8));
-  for (std::size_t i = 1; i < len; ++i) crc = crc8_step(crc, payload[i]);
+  crc = crc8_fast(crc, static_cast<std::uint8_t>(data_id & 0xFFu));
+  crc = crc8_fast(crc, static_cast<std::uint8_t>(data_id >> 8));
+  for (std::size_t i = 1; i < len; ++i) crc = crc8_fast(crc, payload[i]);
   return static_cast<std::uint8_t>(crc ^ 0xFFu);
 }
 
@@ -431,7 +446,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
     m.rx_last = rx;
   }
 
-  const Unpacker u{m, f.data.data()};
+  const Unpacker u(m, f.data.data());
   for (std::size_t i = kCounter; i < m.n_signals; ++i)
     if (!u.in_range(i)) return Reject::kOutOfRange;
 

@@ -196,3 +196,8 @@ if(EXC_BUILD_PLANT)
   exc_test(test_trench_pass test_trench_pass.cpp)
   target_link_libraries(test_trench_pass PRIVATE exc_lockstep)
 endif()
+
+if(EXC_BUILD_PLANT)
+  exc_test(test_dynamic_law test_dynamic_law.cpp)
+  target_link_libraries(test_dynamic_law PRIVATE exc_bench_dynamic)
+endif()

@@ -10,12 +10,22 @@ if(EXC_BUILD_PLANT)
   target_link_libraries(excavator_sim PRIVATE exc_lockstep CLI11::CLI11)
   exc_target_defaults(excavator_sim)
 
-  # Firmware micro-benchmarks (Google Benchmark). CI builds them and runs each once (no timing asserted).
+  # Firmware micro-benchmarks (Google Benchmark) and the whole period's latency quantiles; the
+  # dynamic-Eigen law is their reference. CI builds them and runs each once (no timing asserted).
+  add_library(exc_bench_dynamic STATIC benchmarks/dynamic_law.cpp)
+  target_include_directories(exc_bench_dynamic PUBLIC benchmarks)
+  target_link_libraries(exc_bench_dynamic PUBLIC exc_firmware exc_machine_params)
+  exc_target_defaults(exc_bench_dynamic)
   add_executable(bench_firmware benchmarks/bench_firmware.cpp)
-  target_link_libraries(bench_firmware PRIVATE exc_firmware exc_machine_params benchmark::benchmark)
+  target_link_libraries(bench_firmware PRIVATE exc_bench_dynamic exc_controller_node exc_scenario benchmark::benchmark)
   exc_target_defaults(bench_firmware)
+  add_executable(cycle_quantiles benchmarks/cycle_quantiles.cpp)
+  target_link_libraries(cycle_quantiles PRIVATE exc_controller_node exc_scenario CLI11::CLI11)
+  target_include_directories(cycle_quantiles PRIVATE benchmarks)
+  exc_target_defaults(cycle_quantiles)
   if(EXC_BUILD_TESTS)
     add_test(NAME bench_firmware_runs_once COMMAND bench_firmware --benchmark_min_time=0.001)
+    add_test(NAME cycle_quantiles_runs_once COMMAND cycle_quantiles --cycles 1000)
   endif()
 
   # The two-process bench: the plant on the bus, and the bench command that runs plant + controller.

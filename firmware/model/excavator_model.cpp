@@ -20,7 +20,16 @@ ExcavatorModel::ExcavatorModel(const MachineParams& p) noexcept : g_(p.gravity) 
   }
 }
 
-ExcavatorModel::Chain ExcavatorModel::chain(const Vec3& q) const noexcept {
+const ExcavatorModel::Chain& ExcavatorModel::chain(const Vec3& q) const noexcept {
+  // Bitwise equality: the same q gives the same chain (a NaN q is never equal, so never cached).
+  if (std::memcmp(q.data(), cached_q_.data(), sizeof(double) * 3) != 0 || !q.allFinite()) {
+    cached_chain_ = compute_chain(q);
+    cached_q_ = q;
+  }
+  return cached_chain_;
+}
+
+ExcavatorModel::Chain ExcavatorModel::compute_chain(const Vec3& q) const noexcept {
   Chain c;
   c.pivot[0] = Vec2::Zero();
   double th = 0.0;
@@ -32,6 +41,13 @@ ExcavatorModel::Chain ExcavatorModel::chain(const Vec3& q) const noexcept {
     const Vec2& P = c.pivot[static_cast<std::size_t>(i)];
     c.com[static_cast<std::size_t>(i)] = P + Vec2(ct * L.com.x() - st * L.com.y(), st * L.com.x() + ct * L.com.y());
     c.pivot[static_cast<std::size_t>(i) + 1] = P + L.length * Vec2(ct, st);
+  }
+  // Cylinders by the law of cosines: l = sqrt(a^2 + b^2 - 2 a b cos(q + offset)), dl/dq = a b sin(.) / l.
+  for (int i = 0; i < 3; ++i) {
+    const auto& cy = cyl_[static_cast<std::size_t>(i)];
+    const double a = q[i] + cy.offset;
+    c.cyl_length[i] = std::sqrt(cy.a * cy.a + cy.b * cy.b - 2.0 * cy.a * cy.b * std::cos(a));
+    c.cyl_moment_arm[i] = cy.a * cy.b * std::sin(a) / c.cyl_length[i];
   }
   return c;
 }
@@ -49,7 +65,7 @@ std::array<Vec2, 4> ExcavatorModel::pivot_velocities(const Chain& c, const Vec3&
 }
 
 Vec3 ExcavatorModel::forward_kinematics(const Vec3& q) const noexcept {
-  const Chain c = chain(q);
+  const Chain& c = chain(q);
   return Vec3(c.pivot[3].x(), c.pivot[3].y(), c.angle[2]);
 }
 
@@ -67,7 +83,7 @@ std::optional<Vec3> ExcavatorModel::inverse_kinematics(const Vec3& r) const noex
 }
 
 Mat3 ExcavatorModel::jacobian(const Vec3& q) const noexcept {
-  const Chain c = chain(q);
+  const Chain& c = chain(q);
   Mat3 J;
   for (int j = 0; j < 3; ++j) {
     const Vec2 col = perp(c.pivot[3] - c.pivot[static_cast<std::size_t>(j)]);
@@ -81,7 +97,7 @@ Mat3 ExcavatorModel::jacobian(const Vec3& q) const noexcept {
 Mat3 ExcavatorModel::jacobian_dot(const Vec3& q, const Vec3& qd) const noexcept {
   // Column j is z x (p_tip - P_j); its rate is z x (v_tip - v_Pj), with the velocity of a point p
   // on link i being sum_{k<=i} qd_k z x (p - P_k).
-  const Chain c = chain(q);
+  const Chain& c = chain(q);
   const std::array<Vec2, 4> vel = pivot_velocities(c, qd);
   Mat3 Jd = Mat3::Zero();
   for (std::size_t j = 0; j < 3; ++j) {
@@ -101,7 +117,7 @@ Eigen::Matrix<double, 2, 3> ExcavatorModel::com_jacobian(const Chain& c, int i) 
 
 Mat3 ExcavatorModel::mass_matrix(const Vec3& q) const noexcept {
   // M = sum_i m_i Jv_i^T Jv_i + Izz_i Jw_i^T Jw_i, Jw_i = [1 .. 1 (j <= i), 0 ..].
-  const Chain c = chain(q);
+  const Chain& c = chain(q);
   Mat3 M = Mat3::Zero();
   for (int i = 0; i < 3; ++i) {
     const RigidLink& L = links_[static_cast<std::size_t>(i)];
@@ -114,7 +130,7 @@ Mat3 ExcavatorModel::mass_matrix(const Vec3& q) const noexcept {
 
 Vec3 ExcavatorModel::coriolis(const Vec3& q, const Vec3& qd) const noexcept {
   // Kane's form: V = sum_i m_i Jv_i^T (Jv_i' q'); rotational terms vanish in the plane.
-  const Chain c = chain(q);
+  const Chain& c = chain(q);
   const std::array<Vec2, 4> vp = pivot_velocities(c, qd);
   Vec3 V = Vec3::Zero();
   for (int i = 0; i < 3; ++i) {
@@ -131,7 +147,7 @@ Vec3 ExcavatorModel::coriolis(const Vec3& q, const Vec3& qd) const noexcept {
 
 Vec3 ExcavatorModel::gravity(const Vec3& q) const noexcept {
   // G = dU/dq with U = sum m_i g y_ci.
-  const Chain c = chain(q);
+  const Chain& c = chain(q);
   Vec3 G = Vec3::Zero();
   for (int i = 0; i < 3; ++i)
     G.noalias() += links_[static_cast<std::size_t>(i)].mass * g_ * com_jacobian(c, i).row(1).transpose();
@@ -143,23 +159,10 @@ Vec3 ExcavatorModel::joint_acceleration(const Vec3& q, const Vec3& qd, const Vec
   return mass_matrix(q).llt().solve(tau);  // M is symmetric positive definite
 }
 
-Vec3 ExcavatorModel::cylinder_lengths(const Vec3& q) const noexcept {
-  Vec3 l;
-  for (int i = 0; i < 3; ++i) {
-    const auto& c = cyl_[static_cast<std::size_t>(i)];
-    l[i] = std::sqrt(c.a * c.a + c.b * c.b - 2.0 * c.a * c.b * std::cos(q[i] + c.offset));
-  }
-  return l;
-}
+Vec3 ExcavatorModel::cylinder_lengths(const Vec3& q) const noexcept { return chain(q).cyl_length; }
 
 Mat3 ExcavatorModel::actuator_jacobian(const Vec3& q) const noexcept {
-  const Vec3 l = cylinder_lengths(q);
-  Mat3 Ja = Mat3::Zero();
-  for (int i = 0; i < 3; ++i) {
-    const auto& c = cyl_[static_cast<std::size_t>(i)];
-    Ja(i, i) = c.a * c.b * std::sin(q[i] + c.offset) / l[i];
-  }
-  return Ja;
+  return chain(q).cyl_moment_arm.asDiagonal();
 }
 
 Vec3 ExcavatorModel::joints_from_cylinder_lengths(const Vec3& l) const noexcept {

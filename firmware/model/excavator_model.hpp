@@ -2,8 +2,14 @@
 // Planar 3-link model of the excavator's boom, arm and bucket (paper eq. 1, Table 1).
 // q = (q1, q2, q3): boom angle from the base x axis, arm and bucket angles relative to the
 // previous link. r = (x, y, phi): bucket-tip position in the base frame and bucket angle.
-// All functions are pure, allocation-free and noexcept.
+// All functions are allocation-free and noexcept, and pure in what they return. They share one
+// cached evaluation of the link chain (the trigonometry) for the last q: a period evaluates
+// M, V, G, J, J' and r at the same q in the observer and the law, and recomputing the chain for
+// each was a fifth of the period (BENCHMARKS.md). The cache makes a model object single-threaded:
+// one per thread (each node, runner and test builds its own).
 #include <array>
+#include <cstring>
+#include <limits>
 #include <optional>
 
 #include "machine_params.hpp"
@@ -63,8 +69,11 @@ class ExcavatorModel {
     std::array<Vec2, 4> pivot;  // joint pivots 0..2 and the tip
     std::array<Vec2, 3> com;    // centres of mass, base frame
     std::array<double, 3> angle;  // absolute link angles
+    Vec3 cyl_length;              // m, cylinder pin-to-pin lengths
+    Vec3 cyl_moment_arm;          // m, dl_i/dq_i (the diagonal of Ja)
   };
-  Chain chain(const Vec3& q) const noexcept;
+  const Chain& chain(const Vec3& q) const noexcept;
+  Chain compute_chain(const Vec3& q) const noexcept;
   std::array<Vec2, 4> pivot_velocities(const Chain& c, const Vec3& qd) const noexcept;
   // Linear-velocity Jacobian of link i's centre of mass (2x3, columns j > i are zero).
   Eigen::Matrix<double, 2, 3> com_jacobian(const Chain& c, int i) const noexcept;
@@ -72,6 +81,8 @@ class ExcavatorModel {
   std::array<RigidLink, 3> links_;
   std::array<CylinderGeometry, 3> cyl_;
   double g_;
+  mutable Vec3 cached_q_ = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());  // NaN: empty
+  mutable Chain cached_chain_{};
 };
 
 }  // namespace exc

@@ -1,0 +1,71 @@
+#pragma once
+// The whole controller period as the ECU runs it, without the bus: SYNC encoded; the three
+// encoder frames and the valve status decoded and E2E-checked; observer, contouring law and
+// force loop; valve command and status encoded. The plant's frames are encoded once, for 15
+// periods (one turn of the E2E alive counter), and fed again in turn, so the measured time is
+// the controller's alone. Case 1 with the proposed controller, armed.
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+#include "controller_node.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "machine_params_toml.hpp"
+#include "scenario.hpp"
+
+namespace exc::bench {
+
+class NodeCycleFixture {
+ public:
+  NodeCycleFixture()
+      : machine_(load_machine_params(default_machine_params_path())),
+        dbc_(protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc")),
+        sc_(load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", machine_)),
+        node_(machine_, dbc_, sc_, 1e-3) {
+    protocol::FrameCodec plant(dbc_), panel(dbc_);
+    for (std::size_t k = 0; k < kRing; ++k) {
+      for (int j = 0; j < 3; ++j) {
+        protocol::EncoderMsg e;
+        e.position_counts = static_cast<std::uint32_t>(std::lround(
+            (sc_.q_initial[j] + 1e-5 * static_cast<double>(k) + std::numbers::pi) / machine_.sensors.encoder_resolution()));
+        plant.encode(j, e, ring_[k][static_cast<std::size_t>(j)]);
+      }
+      protocol::ValveStatusMsg v;
+      for (std::size_t i = 0; i < 3; ++i) {
+        v.p_cap_counts[i] = static_cast<std::uint16_t>(20000 + k);
+        v.p_rod_counts[i] = 12000;
+      }
+      plant.encode(v, ring_[k][3]);
+    }
+    protocol::OperatorCmdMsg arm;
+    arm.request = 1;
+    protocol::Frame f;
+    panel.encode(arm, f);
+    node_.on_frame(f);
+    period();
+    if (node_.mode() != NodeMode::kArmed) throw std::runtime_error("the node did not arm");
+  }
+
+  // One period; returns something of the output so that the work cannot be optimised away.
+  std::size_t period() noexcept {
+    node_.begin_cycle();
+    for (const auto& f : ring_[k_]) node_.on_frame(f);
+    k_ = (k_ + 1) % kRing;
+    return node_.end_cycle().count;
+  }
+  const ControllerNode& node() const noexcept { return node_; }
+
+ private:
+  static constexpr std::size_t kRing = 15;
+  MachineParams machine_;
+  protocol::Dbc dbc_;
+  Scenario sc_;
+  ControllerNode node_;
+  std::array<std::array<protocol::Frame, 4>, kRing> ring_{};
+  std::size_t k_ = 0;
+};
+
+}  // namespace exc::bench
