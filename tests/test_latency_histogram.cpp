@@ -35,4 +35,18 @@ TEST(LatencyHistogram, NeverAboveTheMaximumAndNegativeOrNanCountsAsZero) {
   EXPECT_NEAR(h->quantile(0.5), 1e-7, 1e-15);  // two zeros: the first bin
 }
 
+TEST(LatencyHistogram, CountsBelowAnEdgeInBothTiers) {
+  auto h = std::make_unique<exc::LatencyHistogram>();
+  for (int i = 0; i < 10; ++i) h->add(9.95e-6);  // just below 10 us
+  for (int i = 0; i < 20; ++i) h->add(10.0e-6);  // on it: not below
+  for (int i = 0; i < 30; ++i) h->add(1.5e-3);   // coarse tier
+  h->add(0.5);                                   // overflow
+  EXPECT_EQ(h->count_below(10e-6), 10u);
+  EXPECT_EQ(h->count_below(20e-6), 30u);
+  EXPECT_EQ(h->count_below(1e-3), 30u);
+  EXPECT_EQ(h->count_below(2e-3), 60u);
+  EXPECT_EQ(h->count_below(0.1), 60u);  // the overflow is below nothing
+  EXPECT_EQ(h->count_below(0.0), 0u);
+}
+
 }  // namespace

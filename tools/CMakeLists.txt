@@ -17,7 +17,7 @@ if(EXC_BUILD_PLANT)
   target_link_libraries(exc_bench_dynamic PUBLIC exc_firmware exc_machine_params)
   exc_target_defaults(exc_bench_dynamic)
   add_executable(bench_firmware benchmarks/bench_firmware.cpp)
-  target_link_libraries(bench_firmware PRIVATE exc_bench_dynamic exc_controller_node exc_scenario benchmark::benchmark)
+  target_link_libraries(bench_firmware PRIVATE exc_bench_dynamic exc_controller_node exc_scenario exc_plant benchmark::benchmark)
   exc_target_defaults(bench_firmware)
   add_executable(cycle_quantiles benchmarks/cycle_quantiles.cpp)
   target_link_libraries(cycle_quantiles PRIVATE exc_controller_node exc_scenario CLI11::CLI11)
@@ -26,6 +26,13 @@ if(EXC_BUILD_PLANT)
   if(EXC_BUILD_TESTS)
     add_test(NAME bench_firmware_runs_once COMMAND bench_firmware --benchmark_min_time=0.001)
     add_test(NAME cycle_quantiles_runs_once COMMAND cycle_quantiles --cycles 1000)
+    # The whole suite in seconds, so that no part of it rots; timing is not asserted. Serial: it
+    # runs cyclictest and a SCHED_FIFO loop that would disturb the real-time tests.
+    add_test(NAME benchmarks_suite_quick
+             COMMAND bash ${PROJECT_SOURCE_DIR}/tools/benchmarks/run.sh --quick --no-vm --output ${CMAKE_BINARY_DIR}/BENCHMARKS.quick.md)
+    set_tests_properties(benchmarks_suite_quick PROPERTIES RUN_SERIAL TRUE ENVIRONMENT
+                         "EXC_BENCH_BUILT=1;EXC_BENCH_BIN=${CMAKE_BINARY_DIR}/bin;EXC_BENCH_RAW=${CMAKE_BINARY_DIR}/bench_raw"
+                         PASS_REGULAR_EXPRESSION "wrote .*BENCHMARKS.quick.md")
   endif()
 
   # The two-process bench: the plant on the bus, and the bench command that runs plant + controller.

@@ -39,6 +39,19 @@ double LatencyHistogram::quantile(double q) const noexcept {
   return max_;
 }
 
+std::uint64_t LatencyHistogram::count_below(double seconds) const noexcept {
+  constexpr double fine_top = static_cast<double>(kFineBins) * kFineWidth;
+  std::size_t end = kBins;  // bins wholly below `seconds`
+  if (seconds < fine_top) {
+    end = static_cast<std::size_t>(std::max(0.0, std::round(seconds / kFineWidth)));
+  } else {
+    end = kFineBins + std::min(kCoarseBins, static_cast<std::size_t>(std::round((seconds - fine_top) / kCoarseWidth)));
+  }
+  std::uint64_t acc = 0;
+  for (std::size_t i = 0; i < end; ++i) acc += bins_[i];
+  return acc;
+}
+
 namespace {
 
 double s_of(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }

@@ -47,6 +47,8 @@ class LatencyHistogram {
   double quantile(double q) const noexcept;
   double max() const noexcept { return max_; }
   std::uint64_t count() const noexcept { return n_; }
+  // Samples below `seconds`, to the bins' resolution (a multiple of the bin width is exact).
+  std::uint64_t count_below(double seconds) const noexcept;
 
  private:
   static constexpr std::size_t kBins = kFineBins + kCoarseBins;  // + 1 overflow

@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <iterator>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -39,7 +40,13 @@ std::string summary_json(const exc::ControllerNode& node, const exc::LoopResult&
     << ", \"exec_time_p999_s\": " << r.exec_time.quantile(0.999) << ", \"exec_time_max_s\": " << r.exec_time.max()
     << ", \"wake_latency_p50_s\": " << r.wake_latency.quantile(0.5)
     << ", \"wake_latency_p99_s\": " << r.wake_latency.quantile(0.99)
-    << ", \"wake_latency_max_s\": " << r.wake_latency.max() << ", \"incomplete_periods\": " << c.incomplete_cycles
+    << ", \"wake_latency_p999_s\": " << r.wake_latency.quantile(0.999)
+    << ", \"wake_latency_max_s\": " << r.wake_latency.max() << ", \"wake_latency_below_us\": {";
+  // Cumulative counts below these edges: the histogram the benchmark sets beside cyclictest's.
+  const int edges_us[] = {10, 20, 50, 100, 200, 500, 1000, 2000, 5000};
+  for (std::size_t i = 0; i < std::size(edges_us); ++i)
+    o << (i ? ", " : "") << '"' << edges_us[i] << "\": " << r.wake_latency.count_below(edges_us[i] * 1e-6);
+  o << "}, \"incomplete_periods\": " << c.incomplete_cycles
     << ", \"rejected_total\": " << c.rejected_total << ", \"rejected\": {";
   for (std::size_t i = 1; i < c.rejected.size(); ++i)
     o << (i > 1 ? ", " : "") << '"' << exc::protocol::reject_name(static_cast<exc::protocol::Reject>(i)) << "\": " << c.rejected[i];

@@ -13,6 +13,7 @@
 #include "joint_pd_controller.hpp"
 #include "machine_params_toml.hpp"
 #include "node_cycle_fixture.hpp"
+#include "plant.hpp"
 
 namespace {
 
@@ -272,6 +273,26 @@ void BM_WholeCycle(benchmark::State& st) {
   if (fx.node().counters().rejected_total != 0) st.SkipWithError("frames were rejected: the fixture is wrong");
 }
 BENCHMARK(BM_WholeCycle);
+
+// ---- the plant alone: one 0.1 ms step of MuJoCo + valve and cylinder hydraulics + friction ----
+// Real-time factor = 1e-4 s / time per step (BENCHMARKS.md).
+void BM_PlantStep_Hydraulic(benchmark::State& st) {
+  exc::plant::Plant plant(params(), exc::plant::PlantConfig{});
+  plant.set_joint_state({0.44, -1.31, -0.87}, {0.0, 0.0, 0.0});
+  plant.balance_pressures_for_rest();
+  plant.set_valve_commands({0.05, -0.05, 0.02});
+  long n = 0;
+  for (auto _ : st) {
+    plant.step();
+    if (++n % 20000 == 0) {  // stay inside the strokes: back to the start every 2 s
+      plant.set_joint_state({0.44, -1.31, -0.87}, {0.0, 0.0, 0.0});
+      plant.balance_pressures_for_rest();
+      plant.set_valve_commands({0.05, -0.05, 0.02});
+    }
+  }
+  benchmark::DoNotOptimize(plant.q());
+}
+BENCHMARK(BM_PlantStep_Hydraulic);
 
 }  // namespace
 
