@@ -81,7 +81,7 @@ struct Packer {
       ok = false;
       return;
     }
-    put_raw(data.data(), s.start, s.length, static_cast<std::uint64_t>(r));
+    put_raw(data, s.start, s.length, static_cast<std::uint64_t>(r));
   }
   // Physical value, refused if non-finite or outside [min, max] (half a step of tolerance).
   void phys(std::size_t slot, double v) noexcept {
@@ -105,7 +105,7 @@ struct Packer {
   }
   void store(const detail::SignalLayout& s, double x) noexcept {
     x = std::clamp(x, static_cast<double>(s.raw_lo), static_cast<double>(s.raw_hi));
-    put_raw(data.data(), s.start, s.length, static_cast<std::uint64_t>(std::llround(x)));
+    put_raw(data, s.start, s.length, static_cast<std::uint64_t>(std::llround(x)));
   }
 };
 
@@ -115,11 +115,12 @@ struct Unpacker {
   const detail::MessageLayout& m;
   std::array<std::int64_t, detail::kMaxSignals> raws{};
 
-  Unpacker(const detail::MessageLayout& layout, const std::uint8_t* data) noexcept : m(layout) {
+  Unpacker(const detail::MessageLayout& layout, const std::array<std::uint8_t, 64>& data) noexcept : m(layout) {
     for (std::size_t i = 0; i < m.n_signals; ++i) {
       const detail::SignalLayout& s = m.sig[i];
-      raws[i] = s.is_signed ? get_raw_signed(data, s.start, s.length)
-                            : static_cast<std::int64_t>(get_raw_unsigned(data, s.start, s.length));
+      std::uint64_t v = get_raw_unsigned(data, s.start, s.length);
+      if (s.is_signed && s.length < 64 && ((v >> (s.length - 1)) & 1u)) v |= ~std::uint64_t{0} << s.length;
+      raws[i] = static_cast<std::int64_t>(v);  // two's complement (C++20)
     }
   }
   std::int64_t raw(std::size_t slot) const noexcept { return raws[slot]; }
@@ -175,6 +176,33 @@ void put_raw(std::uint8_t* data, unsigned start, unsigned length, std::uint64_t 
     done += take;
     bit += take;
   }
+}
+
+namespace {
+// 8 payload bytes from `byte` as a little-endian word (the DBC's Intel order), and back.
+std::uint64_t load_le64(const std::uint8_t* p) noexcept {
+  std::uint64_t w = 0;
+  for (int i = 7; i >= 0; --i) w = (w << 8) | p[i];  // compiles to one load on little-endian hosts
+  return w;
+}
+void store_le64(std::uint8_t* p, std::uint64_t w) noexcept {
+  for (int i = 0; i < 8; ++i, w >>= 8) p[i] = static_cast<std::uint8_t>(w);
+}
+bool fits_word(unsigned start, unsigned length) noexcept { return (start & 7u) + length <= 64 && (start >> 3) + 8 <= 64; }
+}  // namespace
+
+std::uint64_t get_raw_unsigned(const std::array<std::uint8_t, 64>& data, unsigned start, unsigned length) noexcept {
+  if (!fits_word(start, length)) return get_raw_unsigned(data.data(), start, length);
+  const std::uint64_t w = load_le64(data.data() + (start >> 3)) >> (start & 7u);
+  return length == 64 ? w : w & ((std::uint64_t{1} << length) - 1);
+}
+
+void put_raw(std::array<std::uint8_t, 64>& data, unsigned start, unsigned length, std::uint64_t raw) noexcept {
+  if (!fits_word(start, length)) return put_raw(data.data(), start, length, raw);
+  const unsigned off = start & 7u;
+  const std::uint64_t field = (length == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << length) - 1) << off;
+  std::uint8_t* p = data.data() + (start >> 3);
+  store_le64(p, (load_le64(p) & ~field) | ((raw << off) & field));
 }
 
 namespace {
@@ -446,7 +474,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
     m.rx_last = rx;
   }
 
-  const Unpacker u(m, f.data.data());
+  const Unpacker u(m, f.data);
   for (std::size_t i = kCounter; i < m.n_signals; ++i)
     if (!u.in_range(i)) return Reject::kOutOfRange;
 

@@ -174,5 +174,9 @@ std::int64_t get_raw_signed(const std::uint8_t* data, unsigned start, unsigned l
 // Writes the low `length` bits of raw (a signed raw value as its two's complement) and leaves
 // every other bit of the payload as it was.
 void put_raw(std::uint8_t* data, unsigned start, unsigned length, std::uint64_t raw) noexcept;
+// The same on a whole 64-byte payload: one 8-byte load (and store) where the field fits in the
+// 8 bytes from its first byte, else the byte-wise forms above (the codec's hot path).
+std::uint64_t get_raw_unsigned(const std::array<std::uint8_t, 64>& data, unsigned start, unsigned length) noexcept;
+void put_raw(std::array<std::uint8_t, 64>& data, unsigned start, unsigned length, std::uint64_t raw) noexcept;
 
 }  // namespace exc::protocol

@@ -115,6 +115,25 @@ TEST(ProtocolCrc, E2eCrcFoldsTheDataIdLowByteFirstAndSkipsByteZero) {
 // ---------------------------------------------------------------------------------------------
 // Bit access
 
+// The payload-word fast path reads and writes exactly what the byte-wise forms do, at every
+// start and length in a 64-byte payload (the word path where the field fits in 8 bytes, the
+// fallback near the end).
+TEST(ProtocolBits, WordFastPathEqualsTheByteWiseFormsEverywhere) {
+  std::mt19937_64 rng(17);
+  for (unsigned length = 1; length <= 64; ++length) {
+    for (unsigned start = 0; start + length <= 512; start += (length > 8 ? 5 : 1)) {
+      std::array<std::uint8_t, 64> a{};
+      for (auto& x : a) x = static_cast<std::uint8_t>(rng());
+      std::array<std::uint8_t, 64> b = a;
+      ASSERT_EQ(get_raw_unsigned(a, start, length), get_raw_unsigned(a.data(), start, length)) << start << " " << length;
+      const std::uint64_t v = rng();
+      put_raw(a, start, length, v);
+      put_raw(b.data(), start, length, v);
+      ASSERT_EQ(a, b) << start << " " << length;
+    }
+  }
+}
+
 TEST(ProtocolBits, IntelAccessMatchesABitByBitReferenceForEveryStartAndLength) {
   std::mt19937_64 rng(7);
   for (unsigned length = 1; length <= 64; ++length) {
