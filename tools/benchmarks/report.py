@@ -147,8 +147,14 @@ def build(raw):
     g = gbench_medians(read_json(raw, "gbench.json"))
     cq = read_json(raw, "cycle_quantiles.json")
     cq_rt = read_json(raw, "cycle_quantiles_rt.json", required=False)
-    ct = read_json(raw, "cyclictest.json", required=False)
-    loop = read_json(raw, "loop.json")
+    chunks = []  # (cyclictest thread 0 or None, our loop summary), alternating chunks of the same length
+    k = 1
+    while os.path.exists(os.path.join(raw, f"loop_{k}.json")):
+        c = read_json(raw, f"cyclictest_{k}.json", required=False)
+        chunks.append((c["thread"]["0"] if c else None, read_json(raw, f"loop_{k}.json")))
+        k += 1
+    if not chunks:
+        raise RawError(f"{raw}/loop_1.json: missing (did tools/benchmarks/run.sh finish?)")
     threads = strace_per_thread(read(raw, "strace.txt"))
     strace_c = read(raw, "strace_c.txt", required=False) or ""
     noalloc = read(raw, "no_allocation.txt")
@@ -173,14 +179,26 @@ def build(raw):
     fixed, dyn = g["BM_ContouringLaw_FixedSize"][0], g["BM_ContouringLaw_DynamicEigen"][0]
     rows.append(("Contouring law, dynamic Eigen / fixed-size", "≥ 10x", f"{dyn / fixed:.1f}x ({dyn:.0f} / {fixed:.0f} ns)",
                  verdict(dyn / fixed >= 10)))
-    ct_th = ct["thread"]["0"] if ct else {"histogram": {"0": 0}}
-    ct_p99 = histogram_quantile(ct_th["histogram"], 0.99, ct_th.get("cycles")) if ct else float("nan")
-    ours_p99 = loop["wake_latency_p99_s"]
-    rows.append(("1 kHz loop wake-up latency p99, ours / cyclictest", "≤ 1.2x",
-                 f"{ours_p99 / ct_p99:.2f}x ({us(ours_p99)} / {us(ct_p99)})" if ct else "cyclictest did not run (cyclictest.txt)",
-                 verdict(bool(ct) and ours_p99 <= 1.2 * ct_p99)))
-    rows.append(("Missed deadlines of our loop", "0 on an idle machine", f"{loop['missed_periods']} in {loop['cycles']} periods",
-                 verdict(loop["missed_periods"] == 0)))
+    ct_ok = all(c is not None for c, _ in chunks)
+    # Whole-run figures: cyclictest's histograms summed; ours from each chunk's own histogram.
+    ct_hist, ct_cycles = {}, 0
+    for c, _ in chunks:
+        if c:
+            for key, v in c["histogram"].items():
+                ct_hist[key] = ct_hist.get(key, 0) + v
+            ct_cycles += c.get("cycles", 0)
+    ct_p99 = histogram_quantile(ct_hist, 0.99, ct_cycles) if ct_ok else float("nan")
+    ratios = [lp["wake_latency_p99_s"] / histogram_quantile(c["histogram"], 0.99, c.get("cycles"))
+              for c, lp in chunks if c]
+    ratio = statistics.median(ratios) if ratios else float("nan")
+    loop = {"cycles": sum(lp["cycles"] for _, lp in chunks), "missed_periods": sum(lp["missed_periods"] for _, lp in chunks)}
+    rows.append(("1 kHz loop wake-up latency p99, ours / cyclictest (median over alternating chunks)", "≤ 1.2x",
+                 f"{ratio:.2f}x (chunks: {', '.join(f'{r:.2f}' for r in ratios)})" if ct_ok else "cyclictest did not run",
+                 verdict(ct_ok and ratio <= 1.2)))
+    ct_late = sum(v for key, v in ct_hist.items() if int(key) >= 1000) + (ct_cycles - sum(ct_hist.values()))
+    rows.append(("Missed deadlines of our loop", "0 on an idle machine",
+                 f"{loop['missed_periods']} in {loop['cycles']} periods (cyclictest, same spells: {ct_late} wake-ups "
+                 "1 ms or more late)", verdict(loop["missed_periods"] == 0)))
     loop_tid = max(threads, key=lambda t: threads[t].get("clock_nanosleep", 0)) if threads else None
     loop_calls = threads.get(loop_tid, {})
     def allowed(k):
@@ -252,24 +270,32 @@ def build(raw):
             out.append(f"| {label} | {c['cycles']} | {c['p50_ns'] / 1e3:.2f} µs | {c['p99_ns'] / 1e3:.2f} µs "
                        f"| {c['p999_ns'] / 1e3:.2f} µs | {c['max_ns'] / 1e3:.1f} µs |")
     out += ["", "## Loop timing (same interval 1 ms, CLOCK_MONOTONIC absolute clock_nanosleep, CPU, SCHED_FIFO 80, mlockall)", "",
-            "| | periods | p50 | p99 | max | missed |", "|---|---|---|---|---|---|",
-            f"| cyclictest | {ct_th.get('cycles', 0)} | {us(histogram_quantile(ct_th['histogram'], 0.5, ct_th.get('cycles')))} "
-            f"| {us(ct_p99)} | {ct_th.get('max', 0)} µs | (cyclictest does not skip periods) |",
-            f"| our loop (excavator_controller, disarmed, no plant) | {loop['cycles']} | {us(loop['wake_latency_p50_s'])} "
-            f"| {us(ours_p99)} | {us(loop['wake_latency_max_s'])} | {loop['missed_periods']} |", "",
-            ]
-    below = loop.get("wake_latency_below_us")
-    if below and ct:
-        ct_total = ct_th.get("cycles") or sum(ct_th["histogram"].values())
-        out += ["Wake-up latency histogram, share of periods below each edge (cyclictest's 1 µs bins; ours "
-                "from the loop's own histogram, 0.1 µs bins to 1 ms, 10 µs beyond):", "",
-                "| below | " + " | ".join(f"{e} µs" for e in below) + " |", "|---|" + "---|" * len(below),
+            f"{len(chunks)} alternating chunks: cyclictest, then our loop (excavator_controller alone, disarmed, no plant), "
+            "each for the same time. cyclictest does not skip a late period; our loop does (a missed deadline).", "",
+            "| chunk | cyclictest p50 | p99 | max | our loop p50 | p99 | max | missed | p99 ratio |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for n, (c, lp) in enumerate(chunks, 1):
+        if c:
+            cp50, cp99 = histogram_quantile(c["histogram"], 0.5, c.get("cycles")), histogram_quantile(c["histogram"], 0.99, c.get("cycles"))
+            cells = f"{us(cp50)} | {us(cp99)} | {c.get('max', 0)} µs"
+            r = f"{lp['wake_latency_p99_s'] / cp99:.2f}x"
+        else:
+            cells, r = "did not run | | ", ""
+        out.append(f"| {n} | {cells} | {us(lp['wake_latency_p50_s'])} | {us(lp['wake_latency_p99_s'])} "
+                   f"| {us(lp['wake_latency_max_s'])} | {lp['missed_periods']} | {r} |")
+    edges = list(chunks[0][1].get("wake_latency_below_us", {}).keys())
+    if edges and ct_ok:
+        ours_below = [sum(lp["wake_latency_below_us"][e] for _, lp in chunks) for e in edges]
+        ours_n = sum(lp["cycles"] for _, lp in chunks)
+        out += ["", "Wake-up latency histogram over all chunks, share of periods below each edge (cyclictest's 1 µs "
+                "bins; ours from the loop's own histogram, 0.1 µs bins to 1 ms, 10 µs beyond):", "",
+                "| below | " + " | ".join(f"{e} µs" for e in edges) + " |", "|---|" + "---|" * len(edges),
                 "| cyclictest | " + " | ".join(
-                    f"{100 * sum(v for k, v in ct_th['histogram'].items() if int(k) < int(e)) / ct_total:.2f} %"
-                    for e in below) + " |",
-                "| our loop | " + " | ".join(f"{100 * n / loop['cycles']:.2f} %" for n in below.values()) + " |", ""]
-    out += [f"Our loop's own work per period: p50 {us(loop['exec_time_p50_s'])}, p99 {us(loop['exec_time_p99_s'])}, "
-            f"max {us(loop['exec_time_max_s'])} (a period without answers waits for them up to its sample window).", ""]
+                    f"{100 * sum(v for key, v in ct_hist.items() if int(key) < int(e)) / ct_cycles:.2f} %" for e in edges) + " |",
+                "| our loop | " + " | ".join(f"{100 * n / ours_n:.2f} %" for n in ours_below) + " |"]
+    ex = chunks[0][1]
+    out += ["", f"Our loop's own work per period (chunk 1): p50 {us(ex['exec_time_p50_s'])}, p99 {us(ex['exec_time_p99_s'])}, "
+            f"max {us(ex['exec_time_max_s'])} (a period without answers waits for them up to its sample window).", ""]
     out += ["## System calls of the running controller, per thread (strace -f, after start-up)", "",
             "| thread | calls |", "|---|---|"]
     for tid, calls in sorted(threads.items(), key=lambda kv: -sum(kv[1].values())):

@@ -41,9 +41,9 @@ raw=${EXC_BENCH_RAW:-out/benchmarks/raw}
 rm -rf "$raw" && mkdir -p "$raw"
 say() { echo "[$(date +%H:%M:%S)] $*" >&2; }
 if ((quick)); then
-  reps=1 min_time=0.01 cycles=20000 loop_s=3 strace_s=2 e2e_s=2 rss_s=10 replay_runs=1
+  reps=1 min_time=0.01 cycles=20000 chunks=1 chunk_s=3 strace_s=2 e2e_s=2 rss_s=10 replay_runs=1
 else
-  reps=10 min_time=0.2 cycles=1000000 loop_s=60 strace_s=10 e2e_s=10 rss_s=600 replay_runs=5
+  reps=10 min_time=0.2 cycles=1000000 chunks=6 chunk_s=10 strace_s=10 e2e_s=10 rss_s=600 replay_runs=5
 fi
 cpus=$(nproc)
 rt_cpu=$((cpus - 1))
@@ -79,14 +79,16 @@ if perf stat -e task-clock true >/dev/null 2>&1; then
 fi
 
 # ---- loop timing: cyclictest and our loop, same interval, CPU, priority, absolute clock_nanosleep ----
+# In alternating chunks, so that both see the same spells of a noisy machine.
 hub() { "$bin/udp_bus_hub" --listen "127.0.0.1:$1" >/dev/null 2>&1 & echo $!; }
-say "cyclictest, $loop_s s"
-cyclictest -m -p 80 -a "$rt_cpu" -t1 -i 1000 -D "$loop_s" -q -h 2000 --json="$raw/cyclictest.json" \
-  >"$raw/cyclictest.txt" 2>&1 || { echo "cyclictest failed ($?): see $raw/cyclictest.txt" >&2; rm -f "$raw/cyclictest.json"; }
-say "our controller loop alone (disarmed, no plant), $loop_s s"
 h=$(hub $port)
-"$bin/excavator_controller" --case 1 --bus "udp:127.0.0.1:$port" --mode realtime --duration "$loop_s" \
-  --rt-priority 80 --cpu "$rt_cpu" --summary-json "$raw/loop.json" --quiet >"$raw/loop.txt" 2>&1
+for ((k = 1; k <= chunks; k++)); do
+  say "loop timing, chunk $k of $chunks: cyclictest $chunk_s s, then our controller loop (disarmed, no plant) $chunk_s s"
+  cyclictest -m -p 80 -a "$rt_cpu" -t1 -i 1000 -D "$chunk_s" -q -h 2000 --json="$raw/cyclictest_$k.json" \
+    >"$raw/cyclictest_$k.txt" 2>&1 || { echo "cyclictest failed ($?): see $raw/cyclictest_$k.txt" >&2; rm -f "$raw/cyclictest_$k.json"; }
+  "$bin/excavator_controller" --case 1 --bus "udp:127.0.0.1:$port" --mode realtime --duration "$chunk_s" \
+    --rt-priority 80 --cpu "$rt_cpu" --summary-json "$raw/loop_$k.json" --quiet >"$raw/loop_$k.txt" 2>&1
+done
 kill "$h" 2>/dev/null || true
 
 # ---- syscalls of the running controller, per thread ----
