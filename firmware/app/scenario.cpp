@@ -25,10 +25,6 @@ DisturbanceStep Scenario::wrench_at(double t) const {
   return w;
 }
 
-Mat3 Scenario::evaluation_frame(double t) const {
-  return task_transform(follows_contour() ? contour.at(t).theta : 0.0);
-}
-
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;

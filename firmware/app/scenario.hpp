@@ -66,9 +66,6 @@ struct Scenario {
   bool follows_contour() const {
     return reference == ReferenceKind::kLineContour || reference == ReferenceKind::kPathContour;
   }
-  // The frame the run's errors are judged in: the contour's own (moving) task frame at t,
-  // whatever frame the controller uses; eq. 15's T(0) for joint references.
-  Mat3 evaluation_frame(double t) const;
   DisturbanceStep wrench_at(double t) const;
 };
 

@@ -20,7 +20,7 @@ cd "$(dirname "$0")/../.."
 quick=0 vm=1 output=
 while (($#)); do
   case $1 in
-    -h | --help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --quick) quick=1 ;;
     --no-vm) vm=0 ;;
     --output) output=${2:?--output needs a file}; shift ;;

@@ -147,9 +147,10 @@ void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
   RunSummary& s = m.s;
   const double t = c.t;
   const Vec3 r_ref = to_vec(c.r_ref);
-  const bool path = m.sc.reference == ReferenceKind::kPathContour;
-  const ContourSample where = path ? m.sc.contour.at(t) : ContourSample{};
-  const Mat3 T = path ? task_transform(where.theta) : m.sc.evaluation_frame(t);
+  // The contour's own frame at t (moving along a path), whatever frame the controller uses;
+  // eq. 15's T(0) for joint references.
+  const ContourSample where = m.sc.follows_contour() ? m.sc.contour.at(t) : ContourSample{};
+  const Mat3 T = task_transform(where.theta);
   const Vec3 eps = T * (r_ref - to_vec(p.tip));
   PieceMetrics& piece = s.pieces[std::min<std::size_t>(where.piece, s.pieces.size() - 1)];
   if (piece.samples++ == 0) piece.t_begin = t;

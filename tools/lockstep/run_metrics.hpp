@@ -43,7 +43,7 @@ struct RunSummary {
   double simulated_s = 0, wall_s = 0;
   std::uint64_t cycles = 0;
   // Task-frame errors of the true tip (MuJoCo) against the reference, in the contour's own frame
-  // (Scenario::evaluation_frame: moving along a path, whatever frame the controller uses).
+  // (moving along a path, whatever frame the controller uses; T(0) for joint references).
   std::array<double, 3> max_abs_eps{}, rms_eps{}, steady_max_abs_eps{};
   std::array<std::uint64_t, 3> bound_violations{};  // samples with |eps_i| >= b_i(t)
   std::array<std::uint64_t, 3> barrier_clamped{};   // cycles the controller clamped the barrier term
