@@ -8,8 +8,9 @@ add_library(exc_firmware STATIC
   contouring/contouring_controller.cpp
   control/joint_pd_controller.cpp
   cycle/control_cycle.cpp
+  supervisor/supervisor.cpp
 )
-target_include_directories(exc_firmware PUBLIC model force_loop observers contouring control cycle)
+target_include_directories(exc_firmware PUBLIC model force_loop observers contouring control cycle supervisor)
 target_link_libraries(exc_firmware PUBLIC exc_machine_params_types Eigen3::Eigen)
 exc_target_defaults(exc_firmware)
 

@@ -129,6 +129,10 @@ BusSpec parse_bus_spec(std::string_view text) {
     s.text = "socketcan:" + s.interface;
     return s;
   }
+  // A bare interface name ("vcan0", "can1"): say what was probably meant.
+  std::string why;
+  if (text.find("can") != std::string_view::npos && valid_ifname(text, why))
+    throw bad_spec(text, std::string(kExpected) + " (did you mean socketcan:" + std::string(text) + "?)");
   throw bad_spec(text, kExpected);
 }
 

@@ -28,6 +28,13 @@ std::string check_host_port(const std::string& text, bool allow_zero) {
   return {};
 }
 
+// CLI11 check: a probability, refusing "nan" (which CLI11's Range lets through).
+std::string check_probability(const std::string& text) {
+  double v = 0.0;
+  if (CLI::detail::lexical_cast(text, v) && v >= 0.0 && v <= 1.0) return {};
+  return text + " is not a probability in [0, 1]";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -48,15 +55,23 @@ int main(int argc, char** argv) {
   app.add_option("--drop-probability", drop_probability,
                  "Drop each forwarded datagram with this probability (tests of loss detection)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(CLI::Validator(check_probability, "PROBABILITY", "probability"));
   app.add_option("--seed", seed, "Seed of the random drops")->capture_default_str();
   app.add_flag("--stats", stats, "Print per-peer counters at exit");
   int rt_priority = 0;
   app.add_option("--rt-priority", rt_priority, "SCHED_FIFO priority 1..99 (0: normal scheduling): the hub is on every\nframe's path")
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  // Exit status: 2 for a refused option or an address the hub cannot listen on (nothing ran),
+  // 1 for a failure once it listens.
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
 
+  bool listening = false;
   try {
     exc::hal::HubOptions options;
     options.listen = exc::hal::parse_host_port(listen, "--listen", true);
@@ -77,11 +92,12 @@ int main(int argc, char** argv) {
     sigaction(SIGTERM, &sa, nullptr);
 
     std::cout << "udp_bus_hub: listening on " << hub.address() << std::endl;
+    listening = true;
     while (!g_stop) hub.poll_once(std::chrono::milliseconds(100));
     if (stats) std::cout << hub.stats_report() << std::flush;
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "udp_bus_hub: " << e.what() << "\n";
-    return 1;
+    return listening ? 1 : 2;
   }
 }

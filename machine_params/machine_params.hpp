@@ -77,6 +77,17 @@ struct LimitParams {
   double max_path_curvature = 10.0;  // 1/m, the sharpest corner a path contour may have
 };
 
+// The safety supervisor's thresholds (firmware/supervisor/supervisor.hpp). The envelope's tip box
+// and joint speed limits are those of LimitParams.
+struct SupervisorParams {
+  int input_timeout_periods = 5;      // consecutive periods without a valid answer from one input
+  int e2e_window_periods = 100;
+  int e2e_max_errors = 20;            // rejected frames tolerated within the window
+  int overrun_window_periods = 1000;
+  int overrun_max_periods = 25;       // missed loop periods tolerated within the window
+  double joint_limit_margin = 0;      // rad, the envelope is the stroke-limited range less this
+};
+
 // How the simulated machine deviates from the datasheet. Only plant_sim/ may read this.
 struct PlantTruth {
   double bulk_modulus_factor = 1, valve_flow_factor = 1, dead_volume_factor = 1, friction_factor = 1;
@@ -90,6 +101,7 @@ struct MachineParams {
   SupplyParams supply;
   SensorParams sensors;
   LimitParams limits;
+  SupervisorParams supervisor;
   PlantTruth plant_truth;
 };
 

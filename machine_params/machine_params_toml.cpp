@@ -64,6 +64,7 @@ ConfigError::ConfigError(std::string source, std::vector<std::string> problems)
     : std::runtime_error(join(source, problems)), problems_(std::move(problems)) {}
 
 MachineParams parse_machine_params(std::string_view toml_text, std::string_view source_name) {
+  if (std::string bad = toml_unsafe_text(toml_text); !bad.empty()) throw ConfigError(std::string(source_name), {bad});
   toml::table root;
   try {
     root = toml::parse(toml_text, source_name);
@@ -138,6 +139,19 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
     l.finish();
     if (p.limits.tip_box_x[0] >= p.limits.tip_box_x[1]) problems.push_back("limits.tip_box_x_m: min must be < max");
     if (p.limits.tip_box_y[0] >= p.limits.tip_box_y[1]) problems.push_back("limits.tip_box_y_m: min must be < max");
+  }
+  {
+    auto s = top.table("supervisor");
+    p.supervisor.input_timeout_periods = static_cast<int>(s.integer("input_timeout_periods", 1, 1000));
+    p.supervisor.e2e_window_periods = static_cast<int>(s.integer("e2e_window_periods", 1, 4096));
+    p.supervisor.e2e_max_errors = static_cast<int>(s.integer("e2e_max_errors", 0, 100000));
+    p.supervisor.overrun_window_periods = static_cast<int>(s.integer("overrun_window_periods", 1, 4096));
+    p.supervisor.overrun_max_periods = static_cast<int>(s.integer("overrun_max_periods", 0, 100000));
+    p.supervisor.joint_limit_margin = s.number("joint_limit_margin_deg", 0.0, 30.0, kDeg);
+    s.finish();
+    if (p.supervisor.joint_limit_margin >= p.limits.joint_margin)
+      problems.push_back("supervisor.joint_limit_margin_deg must be below limits.joint_margin_deg (the references, kept "
+                         "inside limits.joint_margin_deg, would trip the envelope)");
   }
   {
     auto t = top.table("plant_truth");

@@ -20,6 +20,7 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
   }
   if (d.kind == protocol::MessageKind::kSync) {
     ++counters_.syncs;
+    sync_cycle_ = d.sync.cycle;
     return d.sync.cycle;
   }
   if (d.kind == protocol::MessageKind::kValveCmd) {
@@ -60,10 +61,12 @@ const PlantNode::Outgoing& PlantNode::answer() noexcept {
   for (int j = 0; j < 3; ++j) {
     protocol::EncoderMsg e;
     e.position_counts = r.encoder_counts[static_cast<std::size_t>(j)];
+    e.sync_cycle = sync_cycle_;
     if (codec_.encode(j, e, out_.frames[out_.count])) ++out_.count;
   }
   protocol::ValveStatusMsg v;
   v.faults = tripped_ ? 1u : 0u;
+  v.sync_cycle = sync_cycle_;
   for (std::size_t i = 0; i < 3; ++i) {
     v.spool_feedback[i] = std::clamp(plant_.channel(static_cast<int>(i)).state().spool, -1.0, 1.0);
     v.p_cap_counts[i] = static_cast<std::uint16_t>(r.p_cap_counts[i]);

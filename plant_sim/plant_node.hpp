@@ -64,7 +64,8 @@ class PlantNode {
   // A received frame: valve commands are applied at once; a SYNC is returned (its cycle) for
   // the shell to act on.
   std::optional<std::uint32_t> on_frame(const protocol::Frame& f) noexcept;
-  // Samples the sensors now and encodes the answers (three encoders, valve status).
+  // Samples the sensors now and encodes the answers (three encoders, valve status), each
+  // carrying the cycle of the last SYNC decoded.
   const Outgoing& answer() noexcept;
   // One plant timestep with the given tip wrench, after the watchdog check.
   void step(const TipWrench& wrench) noexcept;
@@ -80,6 +81,7 @@ class PlantNode {
   protocol::FrameCodec codec_;
   double last_command_time_ = -1e300;
   double last_sync_time_ = 0;
+  std::uint32_t sync_cycle_ = 0;
   bool tripped_ = true;  // no valid command yet: neutral
   void actuate(const Arr3& spool) noexcept;
   double p_supply_min_ = 0;

@@ -581,8 +581,10 @@ class Parser {
       bool brs = false;
       if (const AttrValue* v = lookup("CANFD_BRS", ObjType::kMessage, raw_id)) brs = (v->str == "1" || v->num != 0);
       if (const AttrValue* v = lookup("VFrameFormat", ObjType::kMessage, raw_id)) {
-        // Enum index: 0 StandardCAN, 1 ExtendedCAN, 14 StandardCAN_FD, 15 ExtendedCAN_FD.
-        const int idx = static_cast<int>(v->num);
+        // Enum index: 0 StandardCAN, 1 ExtendedCAN, 14 StandardCAN_FD, 15 ExtendedCAN_FD. An INT or
+        // FLOAT attribute may hold any number: -1 (not supported) for one that is no index.
+        const bool index = v->num >= 0 && v->num <= 15 && v->num == std::floor(v->num);
+        const int idx = index ? static_cast<int>(v->num) : -1;
         m.fd = (idx == 14 || idx == 15);
         const bool ext_format = (idx == 1 || idx == 15);
         if ((idx == 0 || idx == 1 || idx == 14 || idx == 15) && ext_format != m.extended)

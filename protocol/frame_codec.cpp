@@ -24,16 +24,16 @@ struct MessageNames {
 constexpr std::array<MessageNames, kKinds> kNames = {{
     {"OPERATOR_CMD", {"Request", "ControllerSelect", "ContourSelect"}},
     {"SYNC", {"Cycle"}},
-    {"ENC_BOOM", {"Status", "Position"}},
-    {"ENC_ARM", {"Status", "Position"}},
-    {"ENC_BUCKET", {"Status", "Position"}},
+    {"ENC_BOOM", {"Status", "Position", "SyncCycle"}},
+    {"ENC_ARM", {"Status", "Position", "SyncCycle"}},
+    {"ENC_BUCKET", {"Status", "Position", "SyncCycle"}},
     {"VALVE_STATUS",
      {"Faults", "SpoolFeedback1", "SpoolFeedback2", "SpoolFeedback3", "PressureCap1", "PressureRod1", "PressureCap2",
-      "PressureRod2", "PressureCap3", "PressureRod3"}},
+      "PressureRod2", "PressureCap3", "PressureRod3", "SyncCycle"}},
     {"VALVE_CMD", {"Enable", "Spool1", "Spool2", "Spool3"}},
     {"CTRL_STATUS",
      {"Mode", "ControllerKind", "Contour", "Faults", "Cycle", "ExecTime", "WakeLatency", "Overruns", "RejectedTotal",
-      "MaxExecTime"}},
+      "MaxExecTime", "FirstFault", "FaultCycle"}},
     // In the order of Reject (CtrlRejectsMsg::counts[r - 1]), not the DBC's order.
     {"CTRL_REJECTS",
      {"UnknownId", "WrongFormat", "WrongLength", "BadCrc", "RepeatedCounter", "SkippedCounter", "OutOfRange"}},
@@ -44,6 +44,8 @@ constexpr std::size_t kCrc = 0, kCounter = 1, kOwn = 2;
 
 // E2E alive counter: 0..14, wraps 14 -> 0 (15 values, 15 itself is never sent).
 constexpr std::uint8_t kCounterModulus = 15;
+// Steps up to this are ahead of the last accepted counter (frames lost), larger ones behind it.
+constexpr int kAheadWindow = 7;
 
 // Doubles hold integers exactly up to 2^53; raw ranges of wider fields are capped there.
 constexpr std::int64_t kExactInt = std::int64_t{1} << 53;
@@ -65,8 +67,11 @@ void set_raw_range(detail::SignalLayout& s) {
   s.x_hi = std::max(a, b) + 0.5;
   // Strictly inside the tolerance band for received raw values.
   const double lo = std::floor(s.x_lo) + 1, hi = std::ceil(s.x_hi) - 1;
-  s.raw_lo = lo <= static_cast<double>(field_lo) ? field_lo : static_cast<std::int64_t>(lo);
-  s.raw_hi = hi >= static_cast<double>(field_hi) ? field_hi : static_cast<std::int64_t>(hi);
+  // Clamped to the field before converting (a double beyond int64 has no conversion): a band
+  // wholly outside the field gives raw_lo > raw_hi, which the binding refuses.
+  const auto flo = static_cast<double>(field_lo), fhi = static_cast<double>(field_hi);
+  s.raw_lo = lo <= flo ? field_lo : lo > fhi ? field_hi + 1 : static_cast<std::int64_t>(lo);
+  s.raw_hi = hi >= fhi ? field_hi : hi < flo ? field_lo - 1 : static_cast<std::int64_t>(hi);
 }
 
 // Packs one message's signals into a zeroed payload; any refused value clears ok.
@@ -306,6 +311,10 @@ FrameCodec::FrameCodec(const Dbc& dbc, const E2eConfig& e2e) : dbc_(&dbc), e2e_(
       s.min = sd->min;
       s.max = sd->max;
       set_raw_range(s);
+      // (min - offset) / factor beyond a double (a factor near 0): no raw value means anything.
+      if (!std::isfinite(s.x_lo) || !std::isfinite(s.x_hi))
+        fail(sd->line, std::string("signal ") + names.message + "." + sig_name +
+                           ": [min, max] in raw steps overflows a double (factor too small for the range)");
       if (s.raw_lo > s.raw_hi)
         fail(sd->line, std::string("signal ") + names.message + "." + sig_name +
                            ": no raw value of the bit field lies in [min, max]");
@@ -385,6 +394,7 @@ bool FrameCodec::encode(int joint, const EncoderMsg& msg, Frame& out) noexcept {
   Packer p{m};
   p.phys(kOwn + 0, msg.status);
   p.raw(kOwn + 1, msg.position_counts);
+  p.raw(kOwn + 2, msg.sync_cycle & kSyncCycleMask);
   if (!p.ok) return false;
   finish(m, p.data, out);
   return true;
@@ -399,6 +409,7 @@ bool FrameCodec::encode(const ValveStatusMsg& msg, Frame& out) noexcept {
     p.raw(kOwn + 4 + 2 * i, msg.p_cap_counts[i]);
     p.raw(kOwn + 5 + 2 * i, msg.p_rod_counts[i]);
   }
+  p.raw(kOwn + 10, msg.sync_cycle & kSyncCycleMask);
   if (!p.ok) return false;
   finish(m, p.data, out);
   return true;
@@ -428,6 +439,8 @@ bool FrameCodec::encode(const CtrlStatusMsg& msg, Frame& out) noexcept {
   p.saturate(kOwn + 7, msg.overruns);
   p.saturate(kOwn + 8, msg.rejected_total);
   p.saturate(kOwn + 9, msg.max_exec_time_s);
+  p.phys(kOwn + 10, msg.first_fault);
+  p.phys(kOwn + 11, msg.fault_cycle);
   if (!p.ok) return false;
   finish(m, p.data, out);
   return true;
@@ -467,6 +480,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
   if (m.rx_seen) {
     const int delta = (rx - m.rx_last + kCounterModulus) % kCounterModulus;
     if (delta == 0) return Reject::kRepeatedCounter;
+    if (delta > std::max<int>(e2e_.max_delta_counter, kAheadWindow)) return Reject::kRepeatedCounter;  // behind: old
     m.rx_last = rx;  // a skipped counter re-synchronises
     if (delta > e2e_.max_delta_counter) return Reject::kSkippedCounter;
   } else {
@@ -493,6 +507,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
       out.enc.status = u.integer<std::uint8_t>(kOwn + 0);
       out.enc.position_counts = static_cast<std::uint32_t>(u.raw(kOwn + 1));
       out.enc.position_rad = u.phys(kOwn + 1);
+      out.enc.sync_cycle = u.integer<std::uint8_t>(kOwn + 2);
       break;
     case MessageKind::kValveStatus:
       out.valve_status.faults = u.integer<std::uint8_t>(kOwn + 0);
@@ -503,6 +518,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
         out.valve_status.p_cap_pa[i] = u.phys(kOwn + 4 + 2 * i);
         out.valve_status.p_rod_pa[i] = u.phys(kOwn + 5 + 2 * i);
       }
+      out.valve_status.sync_cycle = u.integer<std::uint8_t>(kOwn + 10);
       break;
     case MessageKind::kValveCmd:
       out.valve_cmd.enable = u.raw(kOwn + 0) != 0;
@@ -519,6 +535,8 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
       out.ctrl_status.overruns = u.integer<std::uint16_t>(kOwn + 7);
       out.ctrl_status.rejected_total = u.integer<std::uint16_t>(kOwn + 8);
       out.ctrl_status.max_exec_time_s = u.phys(kOwn + 9);
+      out.ctrl_status.first_fault = u.integer<std::uint8_t>(kOwn + 10);
+      out.ctrl_status.fault_cycle = u.integer<std::uint32_t>(kOwn + 11);
       break;
     case MessageKind::kCtrlRejects:
       for (std::size_t i = 0; i < out.ctrl_rejects.counts.size(); ++i)

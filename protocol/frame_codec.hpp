@@ -25,8 +25,8 @@ enum class Reject : std::uint8_t {
   kWrongFormat,      // FD where the DBC says classic, or the other way round
   kWrongLength,      // data length differs from the DBC's message size
   kBadCrc,           // E2E CRC over data ID and payload does not match
-  kRepeatedCounter,  // alive counter equal to the last accepted one
-  kSkippedCounter,   // alive counter advanced by more than the allowed delta
+  kRepeatedCounter,  // alive counter equal to or behind the last accepted one (a repetition, an old frame)
+  kSkippedCounter,   // alive counter ahead by more than the allowed delta (frames lost)
   kOutOfRange,       // a signal's physical value outside the DBC's [min, max]
   kCount
 };
@@ -40,9 +40,14 @@ struct OperatorCmdMsg {
 struct SyncMsg {
   std::uint32_t cycle = 0;
 };
+// Answers carry the low 7 bits of the SYNC's cycle they answer (CANopen's SYNC counter idea):
+// the receiver tells an answer to this SYNC from a delayed or replayed one.
+inline constexpr std::uint32_t kSyncCycleMask = 0x7F;
+
 struct EncoderMsg {
   std::uint8_t status = 0;             // bit 0: sensor fault
   std::uint32_t position_counts = 0;   // raw 17-bit absolute position (encode uses this)
+  std::uint32_t sync_cycle = 0;        // the SYNC's cycle (encode sends its low 7 bits; decode gives them)
   double position_rad = 0;             // decode fills it: counts * factor + offset of the DBC
 };
 struct ValveStatusMsg {
@@ -51,6 +56,7 @@ struct ValveStatusMsg {
   std::array<std::uint16_t, 3> p_cap_counts{};   // raw transducer counts (encode uses these)
   std::array<std::uint16_t, 3> p_rod_counts{};
   std::array<double, 3> p_cap_pa{}, p_rod_pa{};  // decode fills them from the counts
+  std::uint32_t sync_cycle = 0;                  // as EncoderMsg::sync_cycle
 };
 struct ValveCmdMsg {
   bool enable = false;
@@ -64,6 +70,8 @@ struct CtrlStatusMsg {
   std::uint32_t cycle = 0;
   double exec_time_s = 0, wake_latency_s = 0, max_exec_time_s = 0;  // encode saturates to the DBC max
   std::uint16_t overruns = 0, rejected_total = 0;
+  std::uint8_t first_fault = 0;      // 0 none, else the supervisor's fault number + 1
+  std::uint32_t fault_cycle = 0;     // cycle in which it was detected
 };
 struct CtrlRejectsMsg {
   // Indexed by Reject - 1 (kUnknownId .. kOutOfRange... in enum order, 7 reasons).
@@ -85,7 +93,9 @@ struct Decoded {
 
 struct E2eConfig {
   // Largest accepted step of the alive counter (AUTOSAR MaxDeltaCounter); 1 = no loss tolerated.
-  std::uint8_t max_delta_counter = 1;
+  // 2: one lost frame costs that frame only (with 1 the next, good one is rejected too, so every
+  // loss doubles into a two-period gap and sooner reaches the supervisor's input timeout).
+  std::uint8_t max_delta_counter = 2;
 };
 
 namespace detail {
@@ -100,8 +110,8 @@ struct SignalLayout {
   std::int64_t raw_lo = 0, raw_hi = 0;
   double x_lo = 0, x_hi = 0;
 };
-// Own signals of the largest message (CTRL_STATUS, VALVE_STATUS: 10) plus CRC and AliveCounter.
-inline constexpr std::size_t kMaxSignals = 12;
+// Own signals of the largest message (CTRL_STATUS: 12, VALVE_STATUS: 11) plus CRC and AliveCounter.
+inline constexpr std::size_t kMaxSignals = 14;
 struct MessageLayout {
   std::uint32_t id = 0;
   std::uint8_t flags = 0;  // kFrameExtended / kFrameFd / kFrameBrs, as the DBC says
@@ -137,8 +147,11 @@ class FrameCodec {
 
   // Checks and decodes one received frame. On kNone `out` holds the message; on anything else
   // `out.kind` says which message it claimed to be (kCount for an unknown id) and nothing else
-  // may be used. The receiver's counter state advances on every frame whose CRC is good and
-  // whose counter is not repeated (a skipped counter re-synchronises). An alive counter of 15
+  // may be used. Counter steps (mod 15) from the last accepted: 0 repeated; 1..max_delta_counter
+  // accepted; up to max(max_delta_counter, 7) skipped (the receiver re-synchronises on it: frames
+  // were lost); beyond, behind the last accepted: an old frame, rejected as repeated without
+  // touching the state (a delayed or replayed frame cannot make the receiver refuse the next
+  // good one). An alive counter of 15
   // (outside 0..14) has no step to check: it is kOutOfRange at the counter check and leaves the
   // state as it was. kOutOfRange for other signals comes after the counter check, so the
   // counter state has advanced.

@@ -66,10 +66,13 @@ endif()
 
 add_subdirectory(protocol)
 add_subdirectory(hal)
+add_subdirectory(cli)  # configuration and command line: bad input refused before anything moves
 
 # The controller and the plant as bus nodes.
 exc_test(test_controller_node test_controller_node.cpp)
 target_link_libraries(test_controller_node PRIVATE exc_controller_node exc_machine_params)
+exc_test(test_supervisor test_supervisor.cpp)
+target_link_libraries(test_supervisor PRIVATE exc_controller_node exc_machine_params)
 target_link_libraries(test_no_allocation PRIVATE exc_controller_node exc_hal)
 if(EXC_BUILD_PLANT)
   exc_test(test_plant_node test_plant_node.cpp)
@@ -200,4 +203,52 @@ endif()
 if(EXC_BUILD_PLANT)
   exc_test(test_dynamic_law test_dynamic_law.cpp)
   target_link_libraries(test_dynamic_law PRIVATE exc_bench_dynamic)
+endif()
+
+# The bench's fault injector (tools/faults) and its options on the bench programs; hub ports 29650-29659.
+if(EXC_BUILD_PLANT)
+  exc_test(test_fault_injector test_fault_injector.cpp)
+  target_link_libraries(test_fault_injector PRIVATE exc_lockstep)
+  exc_test(test_fault_classes test_fault_classes.cpp)
+  target_link_libraries(test_fault_classes PRIVATE exc_lockstep)
+  add_test(NAME cli_sim_inject_names_an_unknown_message COMMAND excavator_sim --case 1 --inject ENC_ELBOW:drop)
+  set_tests_properties(cli_sim_inject_names_an_unknown_message PROPERTIES PASS_REGULAR_EXPRESSION
+                       "--inject: fault rule 'ENC_ELBOW:drop': unknown message 'ENC_ELBOW'")
+  add_test(NAME cli_plant_inject_names_a_bad_probability COMMAND excavator_plant --case 1 --bus udp:127.0.0.1:29659 --inject ENC_ARM:drop,p=2)
+  set_tests_properties(cli_plant_inject_names_a_bad_probability PROPERTIES PASS_REGULAR_EXPRESSION
+                       "--inject: fault rule 'ENC_ARM:drop,p=2': 'p=2': probability outside \\[0, 1\\]")
+  add_test(NAME cli_bench_inject_refuses_a_rule_the_plant_cannot_see
+           COMMAND excavator_bench --case 1 --bus udp:127.0.0.1:29659 --inject CTRL_STATUS:drop)
+  set_tests_properties(cli_bench_inject_refuses_a_rule_the_plant_cannot_see PROPERTIES PASS_REGULAR_EXPRESSION
+                       "--inject: fault rule 'CTRL_STATUS:drop': the plant node neither sends nor receives CTRL_STATUS")
+  add_test(NAME cli_sim_inject_reports_the_faults
+           COMMAND excavator_sim --case 1 --duration 0.5 --json --quiet --inject ENC_BOOM:corrupt,from_s=0.1,to_s=0.2)
+  set_tests_properties(cli_sim_inject_reports_the_faults PROPERTIES PASS_REGULAR_EXPRESSION
+                       "\"faults\": \\{.*\"rule\": \"ENC_BOOM:corrupt,bits=1,from_s=0.1,to_s=0.2\".*\"seen\": 500, .*\"corrupted\": 100, ")
+  # The same faults on the bus as in process: rules on what the plant receives (which lockstep on
+  # the bus can carry: the controller does not wait for them) and insertions on what it sends.
+  add_test(NAME bench_lockstep_faults_equal_inprocess
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tools/faults/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin 29650 1
+                   --inject VALVE_CMD:drop,p=0.05 --inject VALVE_CMD:delay,ms=1,p=0.05 --inject VALVE_CMD:corrupt,p=0.02
+                   --inject VALVE_CMD:reorder,p=0.02 --inject ENC_BOOM:duplicate,p=0.1
+                   --inject ENC_ARM:masquerade,as=ENC_BUCKET,p=0.01 --inject ENC_ARM:flood,per_ms=2,from_s=1,to_s=1.5)
+endif()
+
+# Process faults on the real-time bench (issue 7): the plant, then the controller, killed with
+# SIGKILL and restarted, the bus recorded and judged (tests/bench/process_faults.sh). Hub ports
+# 29680-29689. Serial: real time, SCHED_FIFO.
+if(EXC_BUILD_PLANT)
+  add_test(NAME bench_realtime_process_fault_plant
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/process_faults.sh ${CMAKE_BINARY_DIR}/bin plant 29680)
+  add_test(NAME bench_realtime_process_fault_controller
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/process_faults.sh ${CMAKE_BINARY_DIR}/bin controller 29681)
+  set_tests_properties(bench_realtime_process_fault_plant bench_realtime_process_fault_controller
+                       PROPERTIES RUN_SERIAL TRUE TIMEOUT 60)
+  add_test(NAME cli_operator_help COMMAND excavator_operator --help)
+  set_tests_properties(cli_operator_help PROPERTIES PASS_REGULAR_EXPRESSION
+                       "--arm.*--disarm.*--status.*--controller.*--wait-mode.*--timeout-s.*--retry-ms.*--counter-file")
+  add_test(NAME cli_operator_needs_a_request COMMAND excavator_operator --bus udp:127.0.0.1:29689)
+  set_tests_properties(cli_operator_needs_a_request PROPERTIES PASS_REGULAR_EXPRESSION "give --arm, --disarm or --status")
+  add_test(NAME cli_sync_standby_help COMMAND excavator_sync_standby --help)
+  set_tests_properties(cli_sync_standby_help PROPERTIES PASS_REGULAR_EXPRESSION "--silence-ms.*--period-ms.*--periods.*--wait-s")
 endif()

@@ -18,6 +18,9 @@ exc::RunSummary run(const char* file, double loss) {
 }
 
 void expect_inside(const exc::RunSummary& s, const char* what) {
+  EXPECT_FALSE(s.safe) << what << ": the supervisor stopped the run at " << s.safe_at_s << " s, first fault "
+                       << static_cast<int>(s.first_fault) - 1;
+  EXPECT_EQ(s.unarmed_cycles, 0u) << what;
   EXPECT_EQ(s.bound_violations[0], 0u) << what << ": max |eps_n| " << s.max_abs_eps[0] * 1e3 << " mm";
   EXPECT_EQ(s.bound_violations[1], 0u) << what;
   EXPECT_EQ(s.bound_violations[2], 0u) << what;
@@ -35,8 +38,8 @@ TEST(AnswerLoss, ThreePercentKeepsEveryBoundInCase1) {
 }
 
 // The loss is real: the controller flagged the periods it had to predict. Each lost answer costs
-// two periods: the next answer's alive counters have skipped one value, which E2E rejects (the
-// receiver re-synchronises on it), so about 2 x 5 % of 2000 periods.
+// its period only (the E2E check tolerates one lost frame: the next answer's counters, one value
+// further on, are accepted), so 5 % of 2000 periods: 100, binomial sigma 9.7; 5 sigma each side.
 TEST(AnswerLoss, LostAnswersAreSeen) {
   const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
   exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", m, "proposed");
@@ -46,8 +49,8 @@ TEST(AnswerLoss, LostAnswersAreSeen) {
   std::uint64_t predicted = 0;
   o.on_sample = [&](const exc::Sample& s) { predicted += (s.out.flags & exc::kFlagPredictedInput) ? 1 : 0; };
   exc::run_lockstep(m, sc, o);
-  EXPECT_GT(predicted, 140u);
-  EXPECT_LT(predicted, 240u);
+  EXPECT_GT(predicted, 51u);
+  EXPECT_LT(predicted, 149u);
 }
 
 }  // namespace

@@ -5,70 +5,14 @@
 #include <cmath>
 #include <numbers>
 
-#include "controller_node.hpp"
-#include "dbc.hpp"
-#include "frame_codec.hpp"
-#include "machine_params_toml.hpp"
-#include "scenario.hpp"
+#include "controller_node_bench.hpp"
 
 namespace {
 
 using exc::protocol::Frame;
 using exc::protocol::Reject;
 
-struct Bench {
-  exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
-  exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
-  exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", machine);
-  exc::ControllerNode node{machine, dbc, sc, 1e-3};
-  exc::protocol::FrameCodec sensors{dbc};   // the encoder and valve-driver nodes
-  exc::protocol::FrameCodec operator_{dbc};  // the operator panel
-  exc::protocol::FrameCodec reader{dbc};     // decodes what the controller sends
-
-  std::uint32_t counts(double q) const {
-    return static_cast<std::uint32_t>(std::lround((q + std::numbers::pi) / machine.sensors.encoder_resolution()));
-  }
-  Frame encoder(int j, double q) {
-    exc::protocol::EncoderMsg e;
-    e.position_counts = counts(q);
-    Frame f;
-    EXPECT_TRUE(sensors.encode(j, e, f));
-    return f;
-  }
-  Frame valve_status(double p_cap = 5e6, double p_rod = 3e6) {
-    exc::protocol::ValveStatusMsg v;
-    for (std::size_t i = 0; i < 3; ++i) {
-      v.p_cap_counts[i] = static_cast<std::uint16_t>(std::lround(p_cap / machine.sensors.pressure_resolution()));
-      v.p_rod_counts[i] = static_cast<std::uint16_t>(std::lround(p_rod / machine.sensors.pressure_resolution()));
-    }
-    Frame f;
-    EXPECT_TRUE(sensors.encode(v, f));
-    return f;
-  }
-  Frame request(std::uint8_t req, std::uint8_t controller = 0, std::uint8_t contour = 0) {
-    exc::protocol::OperatorCmdMsg m;
-    m.request = req;
-    m.controller_select = controller;
-    m.contour_select = contour;
-    Frame f;
-    EXPECT_TRUE(operator_.encode(m, f));
-    return f;
-  }
-  // One period with every answer; returns the decoded valve command.
-  exc::protocol::ValveCmdMsg period(bool all_inputs = true) {
-    node.begin_cycle();
-    for (int j = 0; j < 3; ++j)
-      if (all_inputs || j != 1) node.on_frame(encoder(j, sc.q_initial[j]));
-    node.on_frame(valve_status());
-    const auto& out = node.end_cycle();
-    exc::protocol::Decoded d;
-    for (std::size_t i = 0; i < out.count; ++i)
-      if (reader.decode(out.frames[i], d) == Reject::kNone && d.kind == exc::protocol::MessageKind::kValveCmd)
-        return d.valve_cmd;
-    ADD_FAILURE() << "no valve command sent";
-    return {};
-  }
-};
+using exc::test::Bench;
 
 TEST(ControllerNode, ReadyUntilArmedThenControlsUntilDisarmed) {
   Bench b;
@@ -132,7 +76,7 @@ TEST(ControllerNode, SyncCarriesTheCycleAndStatusTheMode) {
     for (std::size_t i = 0; i < out.count; ++i)
       if (b.reader.decode(out.frames[i], d) == Reject::kNone && d.kind == exc::protocol::MessageKind::kCtrlStatus) {
         status = true;
-        EXPECT_EQ(d.ctrl_status.mode, 1);  // ready
+        EXPECT_EQ(d.ctrl_status.mode, 0);  // init: no sensor has answered yet
         EXPECT_EQ(d.ctrl_status.cycle, k);
         EXPECT_EQ(d.ctrl_status.controller_kind, 1);  // proposed (case 1's configured controller)
       }
@@ -142,11 +86,22 @@ TEST(ControllerNode, SyncCarriesTheCycleAndStatusTheMode) {
 
 TEST(ControllerNode, ArmRefusedWithoutEverySensorAnswer) {
   Bench b;
+  // Before every input has been heard once the node is in init: a request waits for ready.
+  b.node.on_frame(b.request(1));
+  b.period(/*all_inputs=*/false);
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kInit);
+  EXPECT_TRUE(b.node.arm_requested());
+  b.node.on_frame(b.request(2));  // withdrawn
+  b.period();
+  EXPECT_EQ(b.node.mode(), exc::NodeMode::kReady);
+  // Ready: a period without every answer refuses the request (the start is judged on a whole
+  // measurement).
   b.node.on_frame(b.request(1));
   b.period(/*all_inputs=*/false);
   EXPECT_EQ(b.node.mode(), exc::NodeMode::kReady);
-  EXPECT_EQ(b.node.last_refusal(), exc::RequestRefusal::kBadStart);
-  EXPECT_EQ(b.node.counters().incomplete_cycles, 1u);
+  EXPECT_EQ(b.node.last_refusal(), exc::RequestRefusal::kInputsIncomplete);
+  EXPECT_EQ(b.node.counters().incomplete_cycles, 2u);
+  EXPECT_FALSE(b.node.arm_requested());
 }
 
 TEST(ControllerNode, UnknownContourOrImpossibleControllerRefused) {
@@ -206,7 +161,8 @@ TEST(ControllerNode, BadFramesRejectedByReasonNeverActedOn) {
   repeated.data[0] = exc::protocol::e2e_crc(4481, repeated.data.data(), repeated.len);
   offer(repeated, Reject::kRepeatedCounter);
 
-  b.encoder(0, moved);  // a frame the controller never sees: the next one skips a counter value
+  b.encoder(0, moved);  // two frames the controller never sees (one is tolerated): the next skips
+  b.encoder(0, moved);
   offer(b.encoder(0, moved), Reject::kSkippedCounter);
 
   EXPECT_EQ(b.node.counters().rejected_total, 7u);
@@ -232,12 +188,15 @@ TEST(ControllerNode, EncoderFaultBitKeepsTheLastValue) {
   exc::protocol::EncoderMsg e;
   e.status = 1;
   e.position_counts = b.counts(q0 + 0.3);
+  e.sync_cycle = b.node.cycle();  // the coming period's SYNC
   Frame f;
   ASSERT_TRUE(b.sensors.encode(2, e, f));
   b.node.begin_cycle();
   b.node.on_frame(f);
   b.node.end_cycle();
   EXPECT_EQ(b.node.last_measurement().q[2], q0);
+  EXPECT_EQ(b.node.counters().encoder_faults, 1u);
+  EXPECT_EQ(b.node.counters().late_answers, 0u);
 }
 
 TEST(ControllerNode, MeasurementIsTheDecodedSensorValue) {

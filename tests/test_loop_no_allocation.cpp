@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <new>
 #include <numbers>
+#include <vector>
 #include <thread>
 
 #include "blackbox_drain.hpp"
@@ -45,6 +46,10 @@ void run_counted(bool blackbox) {
   const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
   const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
   const exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", m);
+  // The machine on its reference (armed at cycle 0): the supervisor keeps it armed throughout.
+  const exc::ExcavatorModel model(m);
+  std::vector<exc::Vec3> pose(20000);
+  for (std::size_t k = 0; k < pose.size(); ++k) pose[k] = sc.reference_joint_pose(model, static_cast<double>(k) * 1e-3);
 
   exc::hal::UdpBusHub hub("127.0.0.1:0");
   std::atomic<bool> stop_hub{false};
@@ -72,12 +77,15 @@ void run_counted(bool blackbox) {
         for (int j = 0; j < 3; ++j) {
           exc::protocol::EncoderMsg e;
           e.position_counts = static_cast<std::uint32_t>(
-              std::lround((sc.q_initial[j] + std::numbers::pi) / m.sensors.encoder_resolution()) + d.sync.cycle % 3);
+              std::lround((pose[std::min<std::size_t>(d.sync.cycle, pose.size() - 1)][j] + std::numbers::pi) /
+                          m.sensors.encoder_resolution()));
+          e.sync_cycle = d.sync.cycle;
           exc::protocol::Frame out;
           codec.encode(j, e, out);
           pport.send(out);
         }
         exc::protocol::ValveStatusMsg v;
+        v.sync_cycle = d.sync.cycle;
         for (std::size_t i = 0; i < 3; ++i) {
           v.p_cap_counts[i] = 20000;
           v.p_rod_counts[i] = 12000;

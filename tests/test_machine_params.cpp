@@ -56,7 +56,7 @@ TEST(MachineParams, EveryNumberHasAProvenance) {
   std::string line;
   int n = 0, lineno = 0;
   const std::regex assignment(R"(^\s*[A-Za-z_][A-Za-z0-9_]*\s*=)");
-  const std::regex provenance(R"(#\s*(paper|source|estimate):)");
+  const std::regex provenance(R"(#\s*(paper|source|estimate|design):)");
   while (std::getline(in, line)) {
     ++lineno;
     if (!std::regex_search(line, assignment)) continue;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <vector>
 
 #include "contouring_presets.hpp"
 #include "control_cycle.hpp"
@@ -91,6 +92,10 @@ TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
   for (const char* file : {"/scenarios/case1_horizontal.toml", "/scenarios/case2_slope45.toml", "/scenarios/trench_pass.toml"}) {
     const exc::Scenario sc = exc::load_scenario(std::string(EXC_SOURCE_DIR) + file, p);
     exc::ControllerNode node(p, dbc, sc, 1e-3);
+    // The machine on its reference (armed at the first period): the supervisor keeps it armed.
+    const exc::ExcavatorModel model(p);
+    std::vector<exc::Vec3> pose(10002);
+    for (std::size_t k = 0; k < pose.size(); ++k) pose[k] = sc.reference_joint_pose(model, static_cast<double>(k) * 1e-3);
     exc::hal::MemoryBus bus;
     exc::hal::CanPort& cport = bus.add_port("controller", exc::protocol::controller_rx_ids(dbc));
     exc::hal::CanPort& sport = bus.add_port("sensors", exc::protocol::plant_rx_ids(dbc));
@@ -108,12 +113,13 @@ TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
       for (int j = 0; j < 3; ++j) {
         exc::protocol::EncoderMsg e;
         e.position_counts = static_cast<std::uint32_t>(
-            std::lround((sc.q_initial[j] + 1e-5 * static_cast<double>(k % 50) + std::numbers::pi) /
-                        p.sensors.encoder_resolution()));
+            std::lround((pose[std::min<std::size_t>(k, pose.size() - 1)][j] + std::numbers::pi) / p.sensors.encoder_resolution()));
+        e.sync_cycle = node.cycle();
         sensors.encode(j, e, f);
         sport.send(f);
       }
       exc::protocol::ValveStatusMsg v;
+      v.sync_cycle = node.cycle();
       for (std::size_t i = 0; i < 3; ++i) {
         v.p_cap_counts[i] = static_cast<std::uint16_t>(20000 + k % 7);
         v.p_rod_counts[i] = 12000;

@@ -1,9 +1,16 @@
 # Bench tools (need the plant: MuJoCo). The lockstep runner is a library (the tests drive it)
 # plus a command.
 if(EXC_BUILD_PLANT)
+  # Fault injection between bus nodes (docs in tools/faults/fault_injector.hpp): bench only, in
+  # the plant program, the bench and the in-process runner; never in the controller program.
+  add_library(exc_faults STATIC faults/fault_injector.cpp faults/fault_rules.cpp faults/fault_injecting_port.cpp)
+  target_include_directories(exc_faults PUBLIC faults)
+  target_link_libraries(exc_faults PUBLIC exc_protocol exc_hal_interface)
+  exc_target_defaults(exc_faults)
+
   add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/lockstep_runner.cpp)
   target_include_directories(exc_lockstep PUBLIC lockstep)
-  target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params exc_controller_loop)
+  target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params exc_controller_loop exc_faults)
   exc_target_defaults(exc_lockstep)
 
   add_executable(excavator_sim lockstep/main.cpp)
@@ -56,3 +63,11 @@ add_executable(excavator_replay replay/replay_main.cpp)
 target_link_libraries(excavator_replay PRIVATE exc_replay exc_canlog CLI11::CLI11)
 exc_target_defaults(excavator_replay)
 add_subdirectory(canlog)
+
+# Bench helpers without the plant (they build for the ECU too): the operator node from a shell
+# (arm, disarm, status) and a standby SYNC producer (tests/bench/process_faults.sh).
+foreach(tool operator sync_standby)
+  add_executable(excavator_${tool} bench/${tool}_main.cpp)
+  target_link_libraries(excavator_${tool} PRIVATE exc_controller_loop CLI11::CLI11)
+  exc_target_defaults(excavator_${tool})
+endforeach()

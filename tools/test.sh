@@ -2,15 +2,46 @@
 # The README's test command: installs what is missing (Debian packages), builds with the default
 # preset (warnings as errors) and runs the whole GoogleTest suite through ctest, the SocketCAN
 # tests and the kernel-vcan bench among them (in the qemu VM where this kernel has no CAN), then
-# the aarch64 ECU build and its tests under qemu-user.
+# the aarch64 ECU build and its tests under qemu-user, then the suite again under AddressSanitizer
+# + UndefinedBehaviorSanitizer, and the tests where threads meet under ThreadSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
 bash tools/vm/run.sh --fetch   # the VM's kernel, once (cached outside the repository)
+stage() { echo "== test.sh: $* ($(date -u +%H:%M:%S))"; }
+stage "default build and suite"
 cmake --preset default
 cmake --build --preset default -j "$(nproc)"
 ctest --preset default -j "$(nproc)"
 # The aarch64 ECU build: its unit tests and the replay regression tests under qemu-user.
+stage "aarch64 build and its tests under qemu-user"
 cmake --preset aarch64
 cmake --build --preset aarch64 -j "$(nproc)"
 ctest --preset aarch64 -j "$(nproc)"
+
+# A sanitizer's report fails the stage even where no exit status carries it: a process the test
+# does not wait for (the hub a bench stops), or one a script runs with `|| true`. ctest keeps every
+# test's output in LastTest.log, the bench's children's stderr included.
+no_sanitizer_reports() {
+  local log=$1/Testing/Temporary/LastTest.log
+  if grep -nE '^==[0-9]+==ERROR: (Address|Leak)Sanitizer|^[^ ]+:[0-9]+:[0-9]+: runtime error: |^WARNING: ThreadSanitizer:' "$log"; then
+    echo "test.sh: sanitizer reports in $log (above), though the tests passed" >&2
+    return 1
+  fi
+}
+# ASan + UBSan (Debug at -Og, libstdc++ assertions): the whole suite but for the tests the asan
+# test preset excludes, each with its reason (CMakePresets.json, its description).
+stage "ASan + UBSan build and suite"
+cmake --preset asan
+cmake --build --preset asan -j "$(nproc)"
+ctest --preset asan -j "$(nproc)"
+no_sanitizer_reports build/asan
+# TSan: where threads meet (the tsan test preset's filter; the tsan build preset builds only what
+# those tests run): the black box's ring and drain threads, the controller loop beside hub, plant
+# and drain threads, hub and nodes as processes, and the bench's processes.
+stage "TSan build and the tests where threads meet"
+cmake --preset tsan
+cmake --build --preset tsan -j "$(nproc)"
+ctest --preset tsan -j "$(nproc)"
+no_sanitizer_reports build/tsan
+stage "done"

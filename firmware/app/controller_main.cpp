@@ -3,6 +3,10 @@
 // has passed or SIGINT/SIGTERM; a summary at exit.
 #include <CLI/CLI.hpp>
 
+#include <sched.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -15,6 +19,7 @@
 #include "blackbox_drain.hpp"
 #include "blackbox_ring.hpp"
 #include "bus_cli.hpp"
+#include "cli_checks.hpp"
 #include "controller_loop.hpp"
 #include "controller_node.hpp"
 #include "dbc.hpp"
@@ -28,6 +33,26 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop.store(true); }
+
+// The supervisor at exit: mode, latched faults, when, and its counters.
+std::string supervisor_json(const exc::ControllerNode& node) {
+  const exc::Supervisor& sv = node.supervisor();
+  const auto& k = sv.counters();
+  std::ostringstream o;
+  o << "{\"mode\": " << static_cast<int>(sv.mode()) << ", \"first_fault\": \""
+    << (sv.first_fault() ? exc::fault_name(static_cast<exc::Fault>(sv.first_fault() - 1)) : "none")
+    << "\", \"fault_cycle\": " << sv.fault_cycle() << ", \"faults\": [";
+  bool first = true;
+  for (std::size_t i = 0; i < exc::kFaultCount; ++i)
+    if (sv.latched() & (1u << i)) o << (first ? "" : ", ") << '"' << exc::fault_name(static_cast<exc::Fault>(i)) << '"', first = false;
+  o << "], \"detected\": {";
+  for (std::size_t i = 0; i < exc::kFaultCount; ++i)
+    o << (i ? ", " : "") << '"' << exc::fault_name(static_cast<exc::Fault>(i)) << "\": " << k.detected[i];
+  o << "}, \"safe_entries\": " << k.safe_entries << ", \"rearms\": " << k.rearms << ", \"longest_gap_periods\": ["
+    << k.longest_gap[0] << ", " << k.longest_gap[1] << ", " << k.longest_gap[2] << ", " << k.longest_gap[3]
+    << "], \"e2e_window_peak\": " << k.e2e_window_peak << ", \"overrun_window_peak\": " << k.overrun_window_peak << "}";
+  return o.str();
+}
 
 // The loop's figures as one JSON object (for the bench and the benchmark scripts).
 std::string summary_json(const exc::ControllerNode& node, const exc::LoopResult& r, const exc::hal::CanPort& port) {
@@ -52,7 +77,8 @@ std::string summary_json(const exc::ControllerNode& node, const exc::LoopResult&
     o << (i > 1 ? ", " : "") << '"' << exc::protocol::reject_name(static_cast<exc::protocol::Reject>(i)) << "\": " << c.rejected[i];
   o << "}, \"refused_requests\": " << c.refused_requests << ", \"arms\": " << c.arms
     << ", \"tx_failures\": " << r.tx_failures << ", \"port_tx_overruns\": " << ps.tx_overruns
-    << ", \"port_rx_drops\": " << ps.rx_drops << ", \"port_error_frames\": " << ps.error_frames << "}";
+    << ", \"port_rx_drops\": " << ps.rx_drops << ", \"port_error_frames\": " << ps.error_frames
+    << ", \"late_answers\": " << c.late_answers << ", \"supervisor\": " << supervisor_json(node) << "}";
   return o.str();
 }
 
@@ -86,6 +112,16 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
               static_cast<unsigned long long>(ps.rx_frames), static_cast<unsigned long long>(ps.tx_overruns),
               static_cast<unsigned long long>(ps.rx_drops), static_cast<unsigned long long>(ps.rx_malformed),
               static_cast<unsigned long long>(ps.bus_off));
+  const exc::Supervisor& sv = node.supervisor();
+  if (sv.mode() == exc::NodeMode::kSafe)
+    std::printf("  SAFE STATE since cycle %u, first fault %s (latched mask 0x%04x)\n", sv.fault_cycle(),
+                exc::fault_name(static_cast<exc::Fault>(sv.first_fault() - 1)), sv.latched());
+  std::printf("  supervisor: safe entries %llu, re-arms %llu; longest gaps (periods) boom %u, arm %u, bucket %u, valve %u;"
+              " late answers %llu; e2e window peak %u\n",
+              static_cast<unsigned long long>(sv.counters().safe_entries),
+              static_cast<unsigned long long>(sv.counters().rearms), sv.counters().longest_gap[0],
+              sv.counters().longest_gap[1], sv.counters().longest_gap[2], sv.counters().longest_gap[3],
+              static_cast<unsigned long long>(c.late_answers), sv.counters().e2e_window_peak);
   if (r.telemetry_dropped)
     std::printf("  telemetry: %llu periods beyond the reserved capacity not recorded\n",
                 static_cast<unsigned long long>(r.telemetry_dropped));
@@ -105,7 +141,7 @@ int main(int argc, char** argv) {
   double sample_offset_us = 600.0, lockstep_timeout_s = 5.0;
   int rt_priority = 0, cpu = -1;
   bool no_mlock = false, quiet = false;
-  int max_delta_counter = 1;
+  int max_delta_counter = 2;
   exc::add_scenario_options(app, choice);
   exc::add_bus_options(app, bus);
   app.add_option("--mode", mode_name,
@@ -114,16 +150,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"realtime", "lockstep"}))
       ->capture_default_str();
   app.add_option("--sample-offset-us", sample_offset_us, "Real time: longest wait for the answers after SYNC (us); a period\nwithout them all predicts the missing joints")
-      ->check(CLI::Range(10.0, 900.0))
+      ->check(exc::cli::finite_range(10.0, 900.0))
       ->capture_default_str();
   double spin_us = 0.0;
   app.add_option("--spin-us", spin_us,
                  "Real time: wake this many microseconds before each deadline and read the clock up to it\n"
                  "(SYNC on time to a few us, at the cost of that share of a CPU)")
-      ->check(CLI::Range(0.0, 500.0))
+      ->check(exc::cli::finite_range(0.0, 500.0))
       ->capture_default_str();
   app.add_option("--lockstep-timeout-s", lockstep_timeout_s, "Lockstep: longest wait for an answer or the arm request")
-      ->check(CLI::Range(0.01, 600.0))
+      ->check(exc::cli::finite_range(0.01, 600.0))
       ->capture_default_str();
   std::string summary_path;
   app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
@@ -134,13 +170,15 @@ int main(int argc, char** argv) {
   app.add_option("--rt-priority", rt_priority, "SCHED_FIFO priority 1..99 (0: normal scheduling)")
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
-  app.add_option("--cpu", cpu, "Pin the loop to this CPU (-1: no affinity)")->capture_default_str();
+  app.add_option("--cpu", cpu, "Pin the loop to this CPU (-1: no affinity)")
+      ->check(CLI::Range(-1, static_cast<int>(std::min<long>(::sysconf(_SC_NPROCESSORS_CONF), CPU_SETSIZE)) - 1))
+      ->capture_default_str();
   app.add_flag("--no-mlock", no_mlock, "Do not lock memory (mlockall)");
-  app.add_option("--max-delta-counter", max_delta_counter, "E2E: largest accepted alive-counter step (1 = no loss)")
+  app.add_option("--max-delta-counter", max_delta_counter, "E2E: largest accepted alive-counter step (1: no loss tolerated,\n2: one lost frame tolerated without rejecting the next)")
       ->check(CLI::Range(1, 14))
       ->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "No start-up lines, only the summary");
-  CLI11_PARSE(app, argc, argv);
+  EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
 
   try {

@@ -16,6 +16,12 @@
 
 namespace exc {
 
+Vec3 Scenario::reference_joint_pose(const ExcavatorModel& model, double t) const {
+  if (!follows_contour()) return JointReference(q_initial, q_target, move_start, move_time).at(t).q;
+  const std::optional<Vec3> q = model.inverse_kinematics(contour.at(t).r);
+  return q ? *q : q_initial;
+}
+
 DisturbanceStep Scenario::wrench_at(double t) const {
   DisturbanceStep w;
   for (const auto& s : disturbance) {
@@ -68,6 +74,7 @@ BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, do
 
 Scenario parse_scenario(const std::string& text, const std::string& source, const MachineParams& machine,
                         const std::string& controller_override) {
+  if (std::string bad = toml_unsafe_text(text); !bad.empty()) throw ConfigError(source, {bad});
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -236,6 +243,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     sc.velocity_filter = r.number_or("velocity_filter_ms", 5.0, 0.0, 100.0, 1e-3);
     sc.task_frame = r.string_or("task_frame", "moving", {"moving", "switched"}) == "moving" ? TaskFrameMode::kMoving
                                                                                            : TaskFrameMode::kSwitched;
+    // The supervisor's barrier fault (docs/safety.md): "fault" on a machine; "record" for a bench
+    // that compares laws past their bounds (the crossing is then counted, not acted upon).
+    sc.barrier_fault = r.string_or("barrier_crossing", "fault", {"fault", "record"}) == "fault";
     r.finish();
     if (sc.contouring() && !sc.follows_contour())
       problems.push_back("controller '" + sc.controller +
@@ -279,18 +289,33 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   }
   top.finish();
 
-  // The barrier law has no meaning where an error starts on or past its bound.
+  // The barrier law has no meaning where an error starts on or past its bound, and the
+  // controller would refuse to arm there: the same check (ContouringController::check_start on
+  // the configuration the controller node builds) refuses the file here, naming the bound.
   if (problems.empty() && sc.contouring()) {
     const auto preset = *preset_from_name(sc.controller);
     ContouringConfig cfg = table2_contouring_config(preset, sc.bounds, sc.barrier_weight);
+    cfg.barrier_clamp_fraction = sc.barrier_clamp_fraction;
     cfg.frame = sc.task_frame;
-    ContouringController c(model, sc.contour, cfg);
+    const ContouringController c(model, sc.contour, cfg);
     const StartCheck s = c.check_start(sc.q_initial);
     if (s.channel >= 0) {
-      static const char* names[3] = {"normal", "tangential", "orientation"};
-      problems.push_back(std::string("initial pose: |eps_") + names[s.channel] + "(0)| = " +
-                         fmt(std::abs(s.eps[s.channel])) + " is not inside its bound b(0) = " + fmt(s.bound[s.channel]) +
-                         " (SI units): the barrier law cannot start there");
+      static constexpr std::array<const char*, 3> kKeys{"normal_mm", "tangential_mm", "orientation_rad"};
+      static constexpr std::array<const char*, 3> kSymbols{"n", "t", "phi"};
+      const std::string pose = have_initial ? "initial.q_deg = [" + fmt(sc.q_initial[0] / kDeg) + ", " +
+                                                  fmt(sc.q_initial[1] / kDeg) + ", " + fmt(sc.q_initial[2] / kDeg) + "]"
+                                            : std::string("the reference's start (inverse kinematics)");
+      for (int i = s.channel; i < 3; ++i) {
+        const auto ui = static_cast<std::size_t>(i);
+        if (cfg.law[ui] != ChannelLaw::kBarrier || std::abs(s.eps[i]) < s.bound[i]) continue;
+        const double scale = i < 2 ? 1e3 : 1.0;  // the file's units: mm, rad
+        const std::string unit = i < 2 ? " mm" : " rad", sym = kSymbols[ui];
+        problems.push_back("bounds." + std::string(kKeys[ui]) + "[0] (b0): |eps_" + sym + "(0)| = " +
+                           fmt(std::abs(s.eps[i]) * scale) + unit + " >= b_" + sym + "(0) = " + fmt(s.bound[i] * scale) +
+                           unit + " at " + pose + ": the tip starts outside the bound around the reference's start, " +
+                           "where the barrier law of '" + sc.controller +
+                           "' cannot start (widen b0, or start on the contour)");
+      }
     }
   }
   if (!problems.empty()) throw ConfigError(source, std::move(problems));

@@ -49,6 +49,7 @@ struct Scenario {
   // Contour reference (line_contour, path_contour)
   Contour contour;
   TaskFrameMode task_frame = TaskFrameMode::kMoving;  // contouring controllers
+  bool barrier_fault = true;  // [controller] barrier_crossing: "fault" (default) or "record"
   // Controller: "joint_pd", or one of the paper's "proposed", "smoc", "esoc"
   std::string controller = "joint_pd";
   JointPdGains pd;
@@ -67,6 +68,10 @@ struct Scenario {
     return reference == ReferenceKind::kLineContour || reference == ReferenceKind::kPathContour;
   }
   DisturbanceStep wrench_at(double t) const;
+  // The joint angles that put the machine exactly on the reference at t s after arming (inverse
+  // kinematics of the contour; the joint reference otherwise): a measurement source for
+  // fixtures and tests that need a machine following its reference. q_initial where out of reach.
+  Vec3 reference_joint_pose(const ExcavatorModel& model, double t) const;
 };
 
 // controller_override, when not empty, replaces [controller].kind before validation.

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "machine_params_toml.hpp"
 #include "scenario.hpp"
 
@@ -44,8 +45,9 @@ inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
       ->check(CLI::ExistingFile)
       ->capture_default_str();
   app.add_option("-d,--duration", c.duration, "Seconds to run (overrides the scenario's duration_s)")
-      ->check(CLI::Range(0.001, 3600.0));
-  app.add_option("--seed", c.seed, "Sensor-noise seed (overrides the scenario's seed)")->check(CLI::NonNegativeNumber);
+      ->check(cli::finite_range(0.001, 3600.0));
+  app.add_option("--seed", c.seed, "Sensor-noise seed (overrides the scenario's seed)")
+      ->check(CLI::Range(0LL, 1LL << 62));  // as scenario.seed
 }
 
 inline bool scenario_given(const ScenarioChoice& c) { return !c.scenario_path.empty() || c.case_number != 0; }

@@ -1,5 +1,7 @@
 #include "controller_node.hpp"
 
+#include <linux/can/error.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -20,6 +22,22 @@ void check_scaling(const protocol::Dbc& dbc, const char* msg, const char* sig, d
   if (std::abs(s->factor - expected) > 1e-12 * std::abs(expected))
     throw std::invalid_argument(std::string("DBC ") + msg + "." + sig + " factor " + std::to_string(s->factor) +
                                 " disagrees with the machine file's " + what + " (" + std::to_string(expected) + ")");
+}
+
+SupervisorConfig supervisor_config(const MachineParams& machine, const ExcavatorModel& model) {
+  SupervisorConfig c;
+  const SupervisorParams& s = machine.supervisor;
+  c.input_timeout_periods = s.input_timeout_periods;
+  c.e2e_window_periods = s.e2e_window_periods;
+  c.e2e_max_errors = s.e2e_max_errors;
+  c.overrun_window_periods = s.overrun_window_periods;
+  c.overrun_max_periods = s.overrun_max_periods;
+  c.joint_lower = model.joint_lower_limits() + Vec3::Constant(s.joint_limit_margin);
+  c.joint_upper = model.joint_upper_limits() - Vec3::Constant(s.joint_limit_margin);
+  c.tip_box_x = machine.limits.tip_box_x;
+  c.tip_box_y = machine.limits.tip_box_y;
+  for (int i = 0; i < 3; ++i) c.joint_speed_limit[i] = machine.limits.joint_speed_limit[static_cast<std::size_t>(i)];
+  return c;
 }
 
 }  // namespace
@@ -54,7 +72,9 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
       smo_(model_, table2_smo_config(), period),
       eso_(model_, table2_eso_config(), period),
       joint_pd_(model_, scenario.pd,
-                JointReference(scenario.q_initial, scenario.q_target, scenario.move_start, scenario.move_time)) {
+                JointReference(scenario.q_initial, scenario.q_target, scenario.move_start, scenario.move_time)),
+      supervisor_(supervisor_config(machine, model_)),
+      speed_monitor_(period, supervisor_.config().speed_filter_time_constant) {
   if (!(period > 0.0) || !std::isfinite(period)) throw std::invalid_argument("controller period must be positive");
   for (const char* enc : {"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"})
     check_scaling(dbc, enc, "Position", machine.sensors.encoder_resolution(), "sensors.encoder_bits");
@@ -99,6 +119,12 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
   }
   cycle_run_.emplace(machine_, cycle_cfg_, *observer, *controller);
   kind_ = kind;
+  // The barrier is a fault where the law is built on it (a BLF channel); a PD channel's bound is
+  // a metric only.
+  std::array<bool, 3> guarded{};
+  if (contouring_ && kind != ControllerKind::kJointPd && scenario_.barrier_fault)
+    for (std::size_t i = 0; i < 3; ++i) guarded[i] = contouring_->config().law[i] == ChannelLaw::kBarrier;
+  supervisor_.set_barrier_channels(guarded);
   return true;
 }
 
@@ -118,14 +144,23 @@ void ControllerNode::count_reject(protocol::Reject r) noexcept {
 
 void ControllerNode::on_frame(const protocol::Frame& f) noexcept {
   ++counters_.frames_in;
-  if (f.error()) {  // bus error frames: reported by the port's counters, never decoded as data
+  if (f.error()) {  // bus error frames: never decoded as data; bus-off and error-passive are faults
     ++counters_.error_frames;
+    if (f.id & CAN_ERR_BUSOFF) {
+      ++counters_.bus_off_frames;
+      period_bus_off_ = true;
+    }
+    if ((f.id & CAN_ERR_CRTL) && (f.data[1] & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE))) {
+      ++counters_.error_passive_frames;
+      period_error_passive_ = true;
+    }
     return;
   }
   protocol::Decoded d;
   const protocol::Reject r = codec_.decode(f, d);
   if (r != protocol::Reject::kNone) {
     count_reject(r);
+    ++period_rejects_;
     return;
   }
   switch (d.kind) {
@@ -133,12 +168,24 @@ void ControllerNode::on_frame(const protocol::Frame& f) noexcept {
     case protocol::MessageKind::kEncArm:
     case protocol::MessageKind::kEncBucket: {
       const int j = d.joint();
-      if (d.enc.status & 1u) break;  // the encoder reports its own fault: keep the last value
+      if (d.enc.sync_cycle != (cycle_ & protocol::kSyncCycleMask)) {
+        ++counters_.late_answers;  // an answer to another SYNC: delayed or replayed, never used
+        break;
+      }
+      if (d.enc.status & 1u) {  // the encoder reports its own fault: keep the last value (a gap)
+        ++counters_.encoder_faults;
+        break;
+      }
       meas_.q[j] = d.enc.position_rad;
       fresh_ |= static_cast<std::uint8_t>(1u << j);
       break;
     }
     case protocol::MessageKind::kValveStatus:
+      if (d.valve_status.sync_cycle != (cycle_ & protocol::kSyncCycleMask)) {
+        ++counters_.late_answers;
+        break;
+      }
+      period_valve_faults_ = d.valve_status.faults;
       for (int i = 0; i < 3; ++i) {
         meas_.p_cap[i] = d.valve_status.p_cap_pa[static_cast<std::size_t>(i)];
         meas_.p_rod[i] = d.valve_status.p_rod_pa[static_cast<std::size_t>(i)];
@@ -160,14 +207,16 @@ void ControllerNode::handle_request(const protocol::OperatorCmdMsg& op) noexcept
     last_refusal_ = why;
     ++counters_.refused_requests;
   };
-  if (op.request == 2) {  // disarm: always honoured
-    if (mode_ == NodeMode::kArmed) ++counters_.disarms;
-    mode_ = NodeMode::kReady;
+  if (op.request == 2) {  // disarm: always honoured (a latched fault stays latched)
+    if (supervisor_.armed()) ++counters_.disarms;
+    supervisor_.disarm();
     arm_pending_ = false;
     return;
   }
   if (op.request != 1) return;
-  if (mode_ != NodeMode::kReady) return refuse(RequestRefusal::kNotReady);
+  // Init: kept until every input has been heard (lockstep asks before the first SYNC); ready and
+  // safe: evaluated at the end of this period.
+  if (supervisor_.armed()) return refuse(RequestRefusal::kNotReady);
   if (op.contour_select > 1) return refuse(RequestRefusal::kUnknownContour);
   const ControllerKind want =
       op.controller_select == 0 ? configured_kind_ : static_cast<ControllerKind>(op.controller_select);
@@ -181,32 +230,70 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
   const bool complete = fresh_ == kAllInputs;
   if (!complete) ++counters_.incomplete_cycles;
 
-  if (arm_pending_) {
+  SupervisorInputs in;
+  in.fresh = fresh_;
+  in.valve_faults = (fresh_ & 0x08) ? period_valve_faults_ : 0;
+  in.rejected = period_rejects_;
+  in.bus_off = period_bus_off_;
+  in.error_passive = period_error_passive_;
+  in.missed_periods = timing.overruns >= last_overruns_ ? timing.overruns - last_overruns_ : 0;
+  last_overruns_ = timing.overruns;
+  period_rejects_ = 0;
+  period_valve_faults_ = 0;
+  period_bus_off_ = period_error_passive_ = false;
+  // A fault refuses a request of the same period: only a later one re-arms.
+  if (supervisor_.check_inputs(in, cycle_) != 0 && arm_pending_) {
+    arm_pending_ = false;
+    last_refusal_ = RequestRefusal::kFaultActive;
+    ++counters_.refused_requests;
+  }
+
+  if (arm_pending_ && supervisor_.mode() != NodeMode::kInit) {
     arm_pending_ = false;
     bool start_ok = true;
     if (kind_ != ControllerKind::kJointPd) start_ok = contouring_->check_start(meas_.q).channel < 0;
-    if (fresh_ != kAllInputs || !start_ok) {
-      last_refusal_ = RequestRefusal::kBadStart;
-      ++counters_.refused_requests;
-    } else {
+    const ArmRefusal why = supervisor_.arm(in, start_ok, meas_.q, model_.forward_kinematics(meas_.q));
+    if (why == ArmRefusal::kNone) {
       cycle_run_->reset(meas_);
-      mode_ = NodeMode::kArmed;
+      speed_monitor_.reset(meas_.q);
       ++counters_.arms;
+    } else {
+      last_refusal_ = why == ArmRefusal::kInputsIncomplete ? RequestRefusal::kInputsIncomplete
+                      : why == ArmRefusal::kFaultActive    ? RequestRefusal::kFaultActive
+                      : why == ArmRefusal::kBadStart       ? RequestRefusal::kBadStart
+                                                           : RequestRefusal::kNotReady;
+      ++counters_.refused_requests;
     }
   }
 
-  if (mode_ == NodeMode::kArmed) {
+  const bool computed = supervisor_.armed();
+  bool control = computed;
+  if (computed) {
     if (!complete) {
       // A joint whose answer is missing moves on at its estimated rate (pressures keep their
       // last values) and the period runs as usual. Holding the last command instead was far
       // worse: with 3 % of the answers lost, Case 1 broke its normal bound (6.9 mm, 225
-      // samples); this keeps it at 1.35 mm (tests/test_answer_loss.cpp).
+      // samples); this keeps it at 1.35 mm (tests/test_answer_loss.cpp). Longer gaps are the
+      // supervisor's input timeout.
       for (int j = 0; j < 3; ++j)
         if (!(fresh_ & (1u << j))) meas_.q[j] += last_out_.qd_hat[j] * period_;
     }
     last_out_ = cycle_run_->step(meas_);
     if (!complete) last_out_.flags |= kFlagPredictedInput;
-  } else {
+    SupervisorOutputs o;
+    o.q = meas_.q;
+    o.qd = speed_monitor_.update(meas_.q, Vec3::Zero()).qd_hat;
+    o.tip = model_.forward_kinematics(meas_.q);
+    o.eps = last_out_.control.eps;
+    o.bound = last_out_.control.bound;
+    o.non_finite = (last_out_.flags & (kFlagNonFiniteInput | kFlagNonFiniteForce)) != 0;
+    o.singular = (last_out_.flags & kFlagSingularJacobian) != 0;
+    // Found now: this period's command is already neutral.
+    control = supervisor_.check_outputs(o, cycle_) == 0;
+  }
+  if (computed && !control) {
+    last_out_.spool.setZero();  // the telemetry keeps what the cycle computed: the fault's evidence
+  } else if (!control) {
     last_out_.control = ControlOutput{};
     last_out_.flags = 0;
     last_out_.spool.setZero();
@@ -217,7 +304,7 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
   }
 
   protocol::ValveCmdMsg cmd;
-  cmd.enable = mode_ == NodeMode::kArmed;
+  cmd.enable = control;
   for (std::size_t i = 0; i < 3; ++i) {
     const double s = last_out_.spool[static_cast<Eigen::Index>(i)];
     cmd.spool[i] = cmd.enable ? std::clamp(s, -1.0, 1.0) : 0.0;
@@ -228,7 +315,10 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
     ++counters_.encode_failures;
 
   protocol::CtrlStatusMsg st;
-  st.mode = static_cast<std::uint8_t>(mode_);
+  st.mode = static_cast<std::uint8_t>(supervisor_.mode());
+  st.faults = supervisor_.latched();
+  st.first_fault = supervisor_.first_fault();
+  st.fault_cycle = supervisor_.fault_cycle();
   st.controller_kind = static_cast<std::uint8_t>(kind_);
   st.contour = 1;
   st.cycle = cycle_;
@@ -254,7 +344,8 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
 
   ControllerTelemetry& tm = telemetry_;
   tm.cycle = cycle_;
-  tm.mode = static_cast<std::uint8_t>(mode_);
+  tm.mode = static_cast<std::uint8_t>(supervisor_.mode());
+  tm.faults = supervisor_.latched();
   tm.inputs_complete = fresh_ == kAllInputs;
   tm.t = meas_.t;
   tm.q = arr(meas_.q);

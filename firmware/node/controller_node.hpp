@@ -6,8 +6,9 @@
 //   on_frame(f)    -> every frame received (answers, operator requests, anything else)
 //   end_cycle(...) -> decode results into a measurement, observer + controller + force loop,
 //                     the valve command, the status frame (and every 100th period the rejects)
-// Mode: ready (valves neutral) until an operator arm request; armed (controlling) until a
-// disarm request. The safety supervisor (faults, safe state) builds on this.
+// Mode and faults: the safety supervisor (firmware/supervisor/supervisor.hpp) decides; the
+// node sends neutral valve commands in every period it is not armed, including the period in
+// which a fault is found.
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -22,6 +23,7 @@
 #include "observer.hpp"
 #include "scenario.hpp"
 #include "sliding_mode_observer.hpp"
+#include "supervisor.hpp"
 
 namespace exc {
 
@@ -30,7 +32,7 @@ enum NodeFlags : std::uint32_t {
   kFlagPredictedInput = 1u << 16,  // a period without every sensor answer: missing joints predicted
 };
 
-enum class NodeMode : std::uint8_t { kInit = 0, kReady = 1, kArmed = 2, kSafe = 3 };
+using NodeMode = SupervisorMode;
 
 // Numbers of the ControllerSelect / ControllerKind signals of the DBC.
 enum class ControllerKind : std::uint8_t { kNone = 0, kProposed = 1, kSmoc = 2, kEsoc = 3, kJointPd = 4 };
@@ -47,7 +49,9 @@ struct LoopTiming {
 };
 
 // Why an operator request was not carried out.
-enum class RequestRefusal : std::uint8_t { kNone, kNotReady, kUnknownController, kUnknownContour, kBadStart };
+enum class RequestRefusal : std::uint8_t {
+  kNone, kNotReady, kUnknownController, kUnknownContour, kBadStart, kInputsIncomplete, kFaultActive
+};
 
 struct NodeCounters {
   std::array<std::uint64_t, static_cast<std::size_t>(protocol::Reject::kCount)> rejected{};  // by reason
@@ -59,6 +63,9 @@ struct NodeCounters {
   std::uint64_t refused_requests = 0;   // operator requests not carried out
   std::uint64_t encode_failures = 0;    // frames that could not be encoded (nothing sent)
   std::uint64_t arms = 0, disarms = 0;
+  std::uint64_t late_answers = 0;       // valid answers to another SYNC than this period's (delayed, stale)
+  std::uint64_t encoder_faults = 0;     // encoder answers reporting their own sensor fault
+  std::uint64_t bus_off_frames = 0, error_passive_frames = 0;
 };
 
 // One period as the controller saw it: what the bench writes per cycle and the metrics use.
@@ -73,6 +80,7 @@ struct ControllerTelemetry {
   std::array<double, 3> force_desired{}, force_measured{};
   std::array<double, 3> spool{};                      // as commanded (the codec rounds to 1/32767)
   std::uint32_t flags = 0;
+  std::uint16_t faults = 0;   // the supervisor's latched faults
 };
 
 class ControllerNode {
@@ -98,7 +106,8 @@ class ControllerNode {
   bool inputs_complete() const noexcept { return fresh_ == kAllInputs; }
   const Outgoing& end_cycle(const LoopTiming& timing = {}) noexcept;
 
-  NodeMode mode() const noexcept { return mode_; }
+  NodeMode mode() const noexcept { return supervisor_.mode(); }
+  const Supervisor& supervisor() const noexcept { return supervisor_; }
   bool arm_requested() const noexcept { return arm_pending_; }
   ControllerKind active_controller() const noexcept { return kind_; }
   std::uint32_t cycle() const noexcept { return cycle_; }
@@ -131,8 +140,14 @@ class ControllerNode {
   ControllerKind kind_ = ControllerKind::kNone;
   ControllerKind configured_kind_ = ControllerKind::kNone;
 
-  NodeMode mode_ = NodeMode::kReady;
+  Supervisor supervisor_;
+  DifferenceVelocityEstimator speed_monitor_;  // the supervisor's own joint speeds
   bool arm_pending_ = false;
+  // What arrived since the last end_cycle, for the supervisor.
+  std::uint32_t period_rejects_ = 0;
+  std::uint8_t period_valve_faults_ = 0;
+  bool period_bus_off_ = false, period_error_passive_ = false;
+  std::uint64_t last_overruns_ = 0;
   std::uint32_t cycle_ = 0;
   std::uint8_t fresh_ = 0;
   Measurement meas_;

@@ -45,10 +45,12 @@ int main(int argc, char** argv) {
       for (int j = 0; j < 3; ++j) {
         exc::protocol::EncoderMsg e;
         e.position_counts = static_cast<std::uint32_t>(65536 + 20000 * s + 1000 * j) & 0x1FFFF;
+        e.sync_cycle = k;
         codec.encode(j, e, f);
         put(60 + 15 * j);
       }
       exc::protocol::ValveStatusMsg vs;
+      vs.sync_cycle = k;
       for (int j = 0; j < 3; ++j) {
         vs.spool_feedback[static_cast<std::size_t>(j)] = 0.5 * s;
         vs.p_cap_counts[static_cast<std::size_t>(j)] = static_cast<std::uint16_t>(20000 + 100 * k % 30000);

@@ -117,7 +117,7 @@ TEST(DescribeFrame, PressuresInPascalAndTimesInSeconds) {
   cs.exec_time_s = 42.3e-6;
   ASSERT_TRUE(tx.encode(cs, f));
   s = describe_frame(dbc(), f);
-  EXPECT_EQ(s.rfind("CTRL_STATUS 0x701 FD+BRS [20] ", 0), 0u) << s;
+  EXPECT_EQ(s.rfind("CTRL_STATUS 0x701 FD+BRS [24] ", 0), 0u) << s;
   EXPECT_NE(s.find("Cycle=123456 "), std::string::npos) << s;
   EXPECT_NE(s.find("Mode=2 "), std::string::npos) << s;
   EXPECT_NEAR(value_after(s, "ExecTime="), 42.3e-6, 0.5e-7) << s;

@@ -32,7 +32,7 @@ set_tests_properties(udp_bus_hub_help PROPERTIES PASS_REGULAR_EXPRESSION "--drop
 add_test(NAME udp_bus_hub_rejects_unknown_option COMMAND udp_bus_hub --bogus)
 set_tests_properties(udp_bus_hub_rejects_unknown_option PROPERTIES PASS_REGULAR_EXPRESSION "--bogus")
 add_test(NAME udp_bus_hub_rejects_bad_probability COMMAND udp_bus_hub --drop-probability 2)
-set_tests_properties(udp_bus_hub_rejects_bad_probability PROPERTIES PASS_REGULAR_EXPRESSION "--drop-probability: Value 2 not in range")
+set_tests_properties(udp_bus_hub_rejects_bad_probability PROPERTIES PASS_REGULAR_EXPRESSION "--drop-probability: 2 is not a probability in \\[0, 1\\]")
 add_test(NAME udp_bus_hub_rejects_bad_listen COMMAND udp_bus_hub --listen 127.0.0:99999)
 set_tests_properties(udp_bus_hub_rejects_bad_listen PROPERTIES PASS_REGULAR_EXPRESSION "--listen: .*not an IPv4 address")
 add_test(NAME udp_bus_hub_rejects_bad_peer COMMAND udp_bus_hub --peer 127.0.0.1:0)

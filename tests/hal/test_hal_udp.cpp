@@ -771,7 +771,8 @@ TEST(BusSpec, RefusesBadTextNamingWhatIsWrong) {
   const std::string expected = "expected socketcan:<if>, udp[:<host>:<port>] or auto";
   expect_bus_error("foo", "bus 'foo': " + expected);
   expect_bus_error("", "bus '': " + expected);
-  expect_bus_error("can0", "bus 'can0': " + expected);
+  expect_bus_error("can0", "bus 'can0': " + expected + " (did you mean socketcan:can0?)");
+  expect_bus_error("vcan9", "bus 'vcan9': " + expected + " (did you mean socketcan:vcan9?)");
   expect_bus_error("UDP", "bus 'UDP': " + expected);
   expect_bus_error("socketcan:", "bus 'socketcan:': interface name must be 1..15 characters, got 0");
   expect_bus_error("socketcan:abcdefghijklmnop", "bus 'socketcan:abcdefghijklmnop': interface name must be 1..15 characters, got 16");

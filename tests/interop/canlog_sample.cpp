@@ -163,6 +163,7 @@ int cmd_encode_log(const std::string& dbc_path, const std::string& log) {
       const double q = 0.9 * std::sin(2 * kPi * 0.7 * s + j) * (j == 2 ? 1.3 : 1.0);
       e.status = (k == 150 && j == 1) ? 1 : 0;
       e.position_counts = static_cast<std::uint32_t>(std::lround((q + kPi) / 4.7936899621426287e-05));
+      e.sync_cycle = sync.cycle;
       put(codec.encode(j, e, f), f, 40 + 10 * j);
     }
     ValveStatusMsg vs;
@@ -174,6 +175,7 @@ int cmd_encode_log(const std::string& dbc_path, const std::string& log) {
       vs.p_rod_counts[static_cast<std::size_t>(j)] = static_cast<std::uint16_t>(std::lround(pr / 381.47554741741054));
     }
     vs.faults = k > 280 ? 4 : 0;
+    vs.sync_cycle = sync.cycle;
     put(codec.encode(vs, f), f, 80);
     ValveCmdMsg vc;
     vc.enable = k > 5;
@@ -226,12 +228,15 @@ std::string values_json(const Decoded& d) {
     case MessageKind::kSync: v("Cycle", d.sync.cycle); break;
     case MessageKind::kEncBoom:
     case MessageKind::kEncArm:
-    case MessageKind::kEncBucket: v("Status", d.enc.status), v("Position", d.enc.position_rad); break;
+    case MessageKind::kEncBucket:
+      v("Status", d.enc.status), v("Position", d.enc.position_rad), v("SyncCycle", d.enc.sync_cycle);
+      break;
     case MessageKind::kValveStatus:
       v("Faults", d.valve_status.faults);
       tri("SpoolFeedback", d.valve_status.spool_feedback);
       tri("PressureCap", d.valve_status.p_cap_pa);
       tri("PressureRod", d.valve_status.p_rod_pa);
+      v("SyncCycle", d.valve_status.sync_cycle);
       break;
     case MessageKind::kValveCmd:
       v("Enable", d.valve_cmd.enable ? 1 : 0);
@@ -242,6 +247,7 @@ std::string values_json(const Decoded& d) {
       v("Mode", c.mode), v("ControllerKind", c.controller_kind), v("Contour", c.contour), v("Faults", c.faults);
       v("Cycle", c.cycle), v("ExecTime", c.exec_time_s), v("WakeLatency", c.wake_latency_s);
       v("Overruns", c.overruns), v("RejectedTotal", c.rejected_total), v("MaxExecTime", c.max_exec_time_s);
+      v("FirstFault", c.first_fault), v("FaultCycle", c.fault_cycle);
       break;
     }
     case MessageKind::kCtrlRejects: {

@@ -28,7 +28,7 @@ endif()
 # The bus-load tool: verdict on the project DBC, and a bad option value named in the error.
 add_test(NAME busload_project_dbc_meets_60_percent COMMAND busload --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
 set_tests_properties(busload_project_dbc_meets_60_percent PROPERTIES
-  PASS_REGULAR_EXPRESSION "verdict: PASS: worst-case load as mapped 48\\.85 % <= target 60\\.00 %; all classic CAN 137\\.91 % would not fit")
+  PASS_REGULAR_EXPRESSION "verdict: PASS: worst-case load as mapped 50\\.45 % <= target 60\\.00 %; all classic CAN 164\\.91 % would not fit")
 add_test(NAME busload_rejects_bad_bitrate COMMAND busload --bitrate -5)
 set_tests_properties(busload_rejects_bad_bitrate PROPERTIES PASS_REGULAR_EXPRESSION "--bitrate: -5 is not a positive bit rate")
 add_test(NAME busload_rejects_unconvertible_target COMMAND busload --target-percent lots)

@@ -75,6 +75,7 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
     case MessageKind::kEncBucket:
       if (n == "Status") m.enc.status = u8();
       else if (n == "Position") m.enc.position_counts = static_cast<std::uint32_t>(raw);
+      else if (n == "SyncCycle") m.enc.sync_cycle = static_cast<std::uint32_t>(raw);
       else break;
       return;
     case MessageKind::kValveStatus:
@@ -82,6 +83,7 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       else if (n.starts_with("SpoolFeedback")) m.valve_status.spool_feedback.at(idx("SpoolFeedback")) = phys;
       else if (n.starts_with("PressureCap")) m.valve_status.p_cap_counts.at(idx("PressureCap")) = u16();
       else if (n.starts_with("PressureRod")) m.valve_status.p_rod_counts.at(idx("PressureRod")) = u16();
+      else if (n == "SyncCycle") m.valve_status.sync_cycle = static_cast<std::uint32_t>(raw);
       else break;
       return;
     case MessageKind::kValveCmd:
@@ -100,6 +102,8 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       else if (n == "Overruns") m.ctrl_status.overruns = u16();
       else if (n == "RejectedTotal") m.ctrl_status.rejected_total = u16();
       else if (n == "MaxExecTime") m.ctrl_status.max_exec_time_s = phys;
+      else if (n == "FirstFault") m.ctrl_status.first_fault = u8();
+      else if (n == "FaultCycle") m.ctrl_status.fault_cycle = static_cast<std::uint32_t>(raw);
       else break;
       return;
     case MessageKind::kCtrlRejects: {

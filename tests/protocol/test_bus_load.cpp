@@ -73,19 +73,20 @@ TEST(ProtocolBusLoad, ProjectDbcFitsSixtyPercentAsFdButNotAsClassic) {
   const BusLoad l = compute_bus_load(dbc, dbc.bitrate, dbc.data_bitrate);
   std::printf("project DBC worst-case bus load: as mapped (FD+BRS) %.4f %%, all classic CAN %.4f %%\n", 100 * l.load,
               100 * l.classic_load);
-  // By hand, per 1 ms: SYNC 115 us, 3 encoders 3 x 50.8, VALVE_STATUS and CTRL_STATUS 2 x 81.8
-  // (34 us + 239 / 5 us), VALVE_CMD 56.8, CTRL_REJECTS 72.8 us per 100 ms = 0.728 us per ms:
-  // 488.528 us per ms = 48.8528 %. Classic: 115 + 3 x 105 + 2 x 3 x 135 + 135 + 3 x 135 / 100
-  // = 1379.05 us per ms = 137.905 %. OPERATOR_CMD is an event message and not in the sums.
-  EXPECT_NEAR(100 * l.load, 48.8528, 1e-9);
-  EXPECT_NEAR(100 * l.classic_load, 137.905, 1e-9);
+  // By hand, per 1 ms: SYNC 115 us, 3 encoders 3 x 50.8, VALVE_STATUS and CTRL_STATUS (24 bytes)
+  // 2 x 89.8 (34 us + 279 / 5 us: the 20-byte frame's 239 data-phase bits + 32 data bits with a
+  // worst-case stuff bit per 4), VALVE_CMD 56.8, CTRL_REJECTS 72.8 us per 100 ms = 0.728 us per
+  // ms: 504.528 us per ms = 50.4528 %. Classic: 115 + 3 x 105 + 2 x 4 x 135 + 135 + 3 x 135 / 100
+  // = 1649.05 us per ms = 164.905 %. OPERATOR_CMD is an event message and not in the sums.
+  EXPECT_NEAR(100 * l.load, 50.4528, 1e-9);
+  EXPECT_NEAR(100 * l.classic_load, 164.905, 1e-9);
   EXPECT_LE(l.load, 0.60);
   EXPECT_GT(l.classic_load, 0.60);
   ASSERT_EQ(l.messages.size(), dbc.messages.size());
   EXPECT_EQ(l.messages[0].name, "OPERATOR_CMD");
   EXPECT_FALSE(l.messages[0].periodic);
   EXPECT_EQ(l.messages[0].load, 0);
-  EXPECT_EQ(l.messages[5].classic_frames, 3u);
+  EXPECT_EQ(l.messages[5].classic_frames, 4u);  // VALVE_STATUS: 22 content bytes in 6-byte pieces
   EXPECT_THROW(compute_bus_load(dbc, 0, 5e6), std::invalid_argument);
 }
 

@@ -180,12 +180,12 @@ TEST(ProtocolDbc, ProjectDbcParsesWithTheExpectedMessages) {
   };
   const Want want[] = {{"OPERATOR_CMD", 0x010, 4, false, 0, 4112, true, 5, "OPERATOR"},
                        {"SYNC", 0x080, 6, false, 1, 4224, false, 3, "CONTROLLER"},
-                       {"ENC_BOOM", 0x181, 5, true, 1, 4481, false, 4, "ENC_BOOM"},
-                       {"ENC_ARM", 0x182, 5, true, 1, 4482, false, 4, "ENC_ARM"},
-                       {"ENC_BUCKET", 0x183, 5, true, 1, 4483, false, 4, "ENC_BUCKET"},
-                       {"VALVE_STATUS", 0x191, 20, true, 1, 4497, false, 12, "VALVE_DRIVER"},
+                       {"ENC_BOOM", 0x181, 5, true, 1, 4481, false, 5, "ENC_BOOM"},
+                       {"ENC_ARM", 0x182, 5, true, 1, 4482, false, 5, "ENC_ARM"},
+                       {"ENC_BUCKET", 0x183, 5, true, 1, 4483, false, 5, "ENC_BUCKET"},
+                       {"VALVE_STATUS", 0x191, 24, true, 1, 4497, false, 13, "VALVE_DRIVER"},
                        {"VALVE_CMD", 0x201, 8, true, 1, 4609, false, 6, "CONTROLLER"},
-                       {"CTRL_STATUS", 0x701, 20, true, 1, 5889, false, 12, "CONTROLLER"},
+                       {"CTRL_STATUS", 0x701, 24, true, 1, 5889, false, 14, "CONTROLLER"},
                        {"CTRL_REJECTS", 0x702, 16, true, 100, 5890, false, 9, "CONTROLLER"}};
   ASSERT_EQ(dbc.messages.size(), std::size(want));
   for (std::size_t i = 0; i < std::size(want); ++i) {
@@ -590,7 +590,7 @@ TEST(ProtocolE2e, AliveCounterWrapsFrom14To0AndEveryFrameIsAccepted) {
 }
 
 TEST(ProtocolE2e, RepeatedAndSkippedCountersAreRejectedAndTheReceiverResynchronises) {
-  FrameCodec tx(project_dbc()), rx(project_dbc());
+  FrameCodec tx(project_dbc()), rx(project_dbc(), E2eConfig{1});  // strict: no loss tolerated
   Frame f[6];
   for (auto& fr : f) ASSERT_TRUE(tx.encode(SyncMsg{7}, fr));
   Decoded d;
@@ -600,11 +600,13 @@ TEST(ProtocolE2e, RepeatedAndSkippedCountersAreRejectedAndTheReceiverResynchroni
   EXPECT_EQ(rx.decode(f[1], d), Reject::kNone);
   EXPECT_EQ(rx.decode(f[3], d), Reject::kSkippedCounter);  // 2 lost
   EXPECT_EQ(rx.decode(f[4], d), Reject::kNone);            // re-synchronised on 3
-  EXPECT_EQ(rx.decode(f[3], d), Reject::kSkippedCounter);  // going back is a step of 14
+  EXPECT_EQ(rx.decode(f[3], d), Reject::kRepeatedCounter);  // going back (a step of 14): an old frame
+  EXPECT_EQ(rx.decode(f[5], d), Reject::kNone);            // ... which did not move the state (on 4)
   rx.reset_e2e();
   EXPECT_EQ(rx.decode(f[3], d), Reject::kNone);
 
-  FrameCodec tolerant(project_dbc(), E2eConfig{2});
+  FrameCodec tolerant(project_dbc());  // the default: one lost frame tolerated
+  EXPECT_EQ(E2eConfig{}.max_delta_counter, 2);
   EXPECT_EQ(tolerant.decode(f[0], d), Reject::kNone);
   EXPECT_EQ(tolerant.decode(f[2], d), Reject::kNone);  // one lost: within max_delta_counter 2
   EXPECT_EQ(tolerant.decode(f[5], d), Reject::kSkippedCounter);
@@ -689,9 +691,12 @@ TEST(ProtocolE2e, AliveCounter15IsOutOfRange) {
   EXPECT_EQ(rx.decode(bad, d), Reject::kOutOfRange);  // as the first frame
   EXPECT_EQ(rx.decode(f, d), Reject::kNone);          // state untouched by it
   EXPECT_EQ(rx.decode(bad, d), Reject::kOutOfRange);  // and after a good one
-  for (int i = 0; i < 14; ++i) ASSERT_TRUE(tx.encode(SyncMsg{5}, f));
+  for (int i = 0; i < 7; ++i) ASSERT_TRUE(tx.encode(SyncMsg{5}, f));
+  EXPECT_EQ(f.data[1] & 0x0F, 7);
+  EXPECT_EQ(rx.decode(f, d), Reject::kSkippedCounter);  // 0 -> 7: ahead, re-synchronised on 7
+  for (int i = 0; i < 7; ++i) ASSERT_TRUE(tx.encode(SyncMsg{5}, f));
   EXPECT_EQ(f.data[1] & 0x0F, 14);
-  EXPECT_EQ(rx.decode(f, d), Reject::kSkippedCounter);  // 0 -> 14: re-synchronised on 14
+  EXPECT_EQ(rx.decode(f, d), Reject::kSkippedCounter);  // 7 -> 14: re-synchronised on 14
   EXPECT_EQ(rx.decode(bad, d), Reject::kOutOfRange);    // 15 is never the step after 14 either
 }
 

@@ -16,8 +16,11 @@
 
 #include "bus_cli.hpp"
 #include "child_process.hpp"
+#include "cli_checks.hpp"
 #include "dbc.hpp"
+#include "fault_cli.hpp"
 #include "frame_codec.hpp"
+#include "node_filters.hpp"
 #include "record_file.hpp"
 #include "rt_clock.hpp"
 #include "run_metrics.hpp"
@@ -54,10 +57,10 @@ int main(int argc, char** argv) {
   exc::add_scenario_options(app, choice);
   app.add_option("--actuation-offset-us", actuation_offset_us,
                  "Plant: valve commands take effect this long after the SYNC (see excavator_plant)")
-      ->check(CLI::Range(0.0, 5000.0))
+      ->check(exc::cli::finite_range(0.0, 5000.0))
       ->capture_default_str();
   app.add_option("--spin-us", spin_us, "Real time: the controller's spin before each deadline (see excavator_controller)")
-      ->check(CLI::Range(0.0, 500.0))
+      ->check(exc::cli::finite_range(0.0, 500.0))
       ->capture_default_str();
   app.add_flag("--no-pin", no_pin,
                "Real time: do not pin the controller to the last CPU and the hub, plant and bench to the others");
@@ -73,7 +76,14 @@ int main(int argc, char** argv) {
                  "The controller's black box (every frame it received and sent, candump -L) to this file");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Do not echo the processes' output");
-  CLI11_PARSE(app, argc, argv);
+  exc::faults::FaultChoice fault_choice;
+  exc::faults::add_fault_options(
+      app, fault_choice,
+      "on the plant's port (passed to excavator_plant): on the frames the plant sends\n"
+      "(ENC_*, VALVE_STATUS) and receives (SYNC, VALVE_CMD). Lockstep: the controller waits for every\n"
+      "sensor answer, so a rule that loses or holds one back (drop, delay, reorder, corrupt, stale,\n"
+      "masquerade instead) stalls it into its lockstep timeout; use --mode realtime for those");
+  EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
   std::signal(SIGPIPE, SIG_IGN);
   try {
@@ -81,6 +91,15 @@ int main(int argc, char** argv) {
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
+    // A SocketCAN bus is opened once here, so that a missing interface (or a kernel without CAN)
+    // is refused before any process starts; the UDP bus's hub, started below, says so itself.
+    if (spec.kind == exc::hal::BusSpec::Kind::kSocketCan) exc::open_bus_port(spec, {}, "bench").reset();
+    const std::vector<exc::faults::FaultRule> fault_rules = exc::faults::parse_fault_options(fault_choice, dbc);
+    try {  // refused here, before any process starts
+      exc::faults::require_rules_apply(fault_rules, exc::faults::plant_tx_ids(dbc), exc::protocol::plant_rx_ids(dbc), "plant");
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--inject: ") + e.what());
+    }
     const std::string bus_text = spec.text;
     std::cerr << "excavator_bench: bus " << bus_text;
     if (bus.bus == "auto") std::cerr << " (" << exc::hal::describe_auto_choice() << ")";
@@ -122,8 +141,8 @@ int main(int argc, char** argv) {
       if (!hub->wait_for_line("listening", 5.0)) {
         hub->wait_exit(1.0);
         print_child(*hub);
-        throw std::runtime_error("the UDP bus hub did not start (is another bench running on " + spec.host + ":" +
-                                 std::to_string(spec.port) + "?)");
+        throw std::runtime_error("--bus " + spec.text + ": the UDP bus hub did not start (see its output; is another "
+                                 "bench running on " + spec.host + ":" + std::to_string(spec.port) + "?)");
       }
     }
     std::vector<std::string> common{"--bus", bus_text, "--mode", mode, "--dbc", bus.dbc_path, "--machine", choice.machine_path};
@@ -150,6 +169,9 @@ int main(int argc, char** argv) {
     auto plant_args = common;
     plant_args.insert(plant_args.end(), {"--truth", tru, "--summary-json", psum, "--rt-priority", std::to_string(std::max(0, rt_priority - 2)),
                                          "--actuation-offset-us", std::to_string(actuation_offset_us)});
+    for (const std::string& rule : fault_choice.inject) plant_args.insert(plant_args.end(), {"--inject", rule});
+    if (!fault_choice.inject_file.empty()) plant_args.insert(plant_args.end(), {"--inject-file", fault_choice.inject_file});
+    if (fault_choice.any()) plant_args.insert(plant_args.end(), {"--inject-seed", std::to_string(fault_choice.seed)});
     exc::bench::ChildProcess plant(dir + "/excavator_plant", plant_args);
     if (!plant.wait_for_line("ready", 20.0)) {
       plant.wait_exit(2.0);

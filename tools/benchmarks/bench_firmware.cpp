@@ -271,6 +271,7 @@ void BM_WholeCycle(benchmark::State& st) {
   exc::bench::NodeCycleFixture fx;
   for (auto _ : st) benchmark::DoNotOptimize(fx.period());
   if (fx.node().counters().rejected_total != 0) st.SkipWithError("frames were rejected: the fixture is wrong");
+  if (!fx.armed()) st.SkipWithError("the supervisor stopped the control: the periods timed are not the control path");
 }
 BENCHMARK(BM_WholeCycle);
 

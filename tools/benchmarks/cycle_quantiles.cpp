@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
                 "\"clock_p50_ns\": %.0f, \"clock_p999_ns\": %.0f, \"rejected\": %llu, \"sink\": %zu}\n",
                 cycles, q.p50, q.p99, q.p999, q.max, e.p50, e.p999,
                 static_cast<unsigned long long>(fx.node().counters().rejected_total), sink % 2);
-    return fx.node().counters().rejected_total == 0 ? 0 : 1;
+    if (!fx.armed()) std::fprintf(stderr, "error: the supervisor stopped the control (%s): the periods timed are not the control path\n", exc::fault_name(static_cast<exc::Fault>(fx.node().supervisor().first_fault() - 1)));
+    return fx.node().counters().rejected_total == 0 && fx.armed() ? 0 : 1;
   } catch (const std::exception& ex) {
     std::fprintf(stderr, "error: %s\n", ex.what());
     return 2;

@@ -20,31 +20,36 @@ namespace exc::bench {
 
 class NodeCycleFixture {
  public:
+  // The machine follows Case 1's reference exactly (the encoders give the inverse kinematics of
+  // the contour at each period), so the node stays armed with errors inside their bounds, as on
+  // a working machine. Every kRing periods the operator re-arms it and the contour starts over:
+  // one period in kRing runs the arm path too.
   NodeCycleFixture()
       : machine_(load_machine_params(default_machine_params_path())),
         dbc_(protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc")),
         sc_(load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", machine_)),
-        node_(machine_, dbc_, sc_, 1e-3) {
-    protocol::FrameCodec plant(dbc_), panel(dbc_);
+        node_(machine_, dbc_, sc_, 1e-3),
+        panel_(dbc_) {
+    protocol::FrameCodec plant(dbc_);
+    const ExcavatorModel model(machine_);
     for (std::size_t k = 0; k < kRing; ++k) {
+      const Vec3 q = sc_.reference_joint_pose(model, static_cast<double>(k) * 1e-3);
       for (int j = 0; j < 3; ++j) {
         protocol::EncoderMsg e;
-        e.position_counts = static_cast<std::uint32_t>(std::lround(
-            (sc_.q_initial[j] + 1e-5 * static_cast<double>(k) + std::numbers::pi) / machine_.sensors.encoder_resolution()));
+        e.position_counts = static_cast<std::uint32_t>(
+            std::lround((q[j] + std::numbers::pi) / machine_.sensors.encoder_resolution()));
+        e.sync_cycle = static_cast<std::uint32_t>(k);
         plant.encode(j, e, ring_[k][static_cast<std::size_t>(j)]);
       }
       protocol::ValveStatusMsg v;
+      v.sync_cycle = static_cast<std::uint32_t>(k);
       for (std::size_t i = 0; i < 3; ++i) {
-        v.p_cap_counts[i] = static_cast<std::uint16_t>(20000 + k);
+        v.p_cap_counts[i] = static_cast<std::uint16_t>(20000 + k % 15);
         v.p_rod_counts[i] = 12000;
       }
       plant.encode(v, ring_[k][3]);
     }
-    protocol::OperatorCmdMsg arm;
-    arm.request = 1;
-    protocol::Frame f;
-    panel.encode(arm, f);
-    node_.on_frame(f);
+    request(1);
     period();
     if (node_.mode() != NodeMode::kArmed) throw std::runtime_error("the node did not arm");
   }
@@ -52,19 +57,33 @@ class NodeCycleFixture {
   // One period; returns something of the output so that the work cannot be optimised away.
   std::size_t period() noexcept {
     node_.begin_cycle();
+    if (k_ == 0 && node_.mode() == NodeMode::kArmed) {
+      request(2);  // disarm, then arm: the contour starts over from the ring's first pose
+      request(1);
+    }
     for (const auto& f : ring_[k_]) node_.on_frame(f);
     k_ = (k_ + 1) % kRing;
     return node_.end_cycle().count;
   }
   const ControllerNode& node() const noexcept { return node_; }
+  // False if the supervisor stopped the control (the measurement would then be of the neutral path).
+  bool armed() const noexcept { return node_.mode() == NodeMode::kArmed; }
 
  private:
-  static constexpr std::size_t kRing = 15;
+  // Whole turns of both the alive counter (15) and the answers' SYNC cycle (128).
+  static constexpr std::size_t kRing = 15 * 128;
   MachineParams machine_;
   protocol::Dbc dbc_;
   Scenario sc_;
   ControllerNode node_;
+  protocol::FrameCodec panel_;
   std::array<std::array<protocol::Frame, 4>, kRing> ring_{};
+  void request(std::uint8_t what) noexcept {
+    protocol::OperatorCmdMsg m;
+    m.request = what;
+    protocol::Frame f;
+    if (panel_.encode(m, f)) node_.on_frame(f);
+  }
   std::size_t k_ = 0;
 };
 

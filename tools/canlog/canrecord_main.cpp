@@ -52,7 +52,9 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "Stop after this many seconds (0: until SIGINT/SIGTERM)")
       ->check(exc::canlog::non_negative())
       ->capture_default_str();
-  app.add_option("--count", count, "Stop after this many frames (0: no limit)")->capture_default_str();
+  app.add_option("--count", count, "Stop after this many frames (0: no limit)")
+      ->check(CLI::NonNegativeNumber)  // "-1" would otherwise wrap to 2^64 - 1
+      ->capture_default_str();
   app.add_option("--progress", progress, "A progress line on stderr every this many seconds (0: none)")
       ->check(exc::canlog::non_negative())
       ->capture_default_str();

@@ -15,6 +15,8 @@
 #include "blackbox_ring.hpp"
 #include "controller_node.hpp"
 #include "dbc.hpp"
+#include "fault_injecting_port.hpp"
+#include "fault_rules.hpp"
 #include "frame_codec.hpp"
 #include "memory_bus.hpp"
 #include "node_filters.hpp"
@@ -47,9 +49,18 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   // fault injector).
   hal::MemoryBus bus;
   hal::CanPort& cport_bus = bus.add_port("controller", protocol::controller_rx_ids(dbc));
-  hal::CanPort& pport = bus.add_port("plant", protocol::plant_rx_ids(dbc));
+  hal::CanPort& pport_bus = bus.add_port("plant", protocol::plant_rx_ids(dbc));
   hal::CanPort& oport = bus.add_port("operator");
   hal::CanPort& iport = bus.add_port("injector");
+  // The fault injector on the plant's port, on the plant's clock, as in excavator_plant.
+  std::int64_t plant_now_ns = 0;
+  std::unique_ptr<faults::FaultInjectingPort> faulty;
+  if (!opt.faults.empty()) {
+    faults::require_rules_apply(opt.faults, faults::plant_tx_ids(dbc), protocol::plant_rx_ids(dbc), "plant");
+    faulty = std::make_unique<faults::FaultInjectingPort>(pport_bus, opt.faults, opt.fault_seed,
+                                                          faults::FaultClock::reading(&plant_now_ns));
+  }
+  hal::CanPort& pport = faulty ? static_cast<hal::CanPort&>(*faulty) : pport_bus;
 
   // The black box sits on the controller's port, as in the controller program.
   std::int64_t sim_now_ns = 0;
@@ -85,6 +96,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     cport.send(controller.begin_cycle());
     while (pport.receive(f)) {
       if (const auto sync = plant_node.on_frame(f)) {
+        plant_now_ns = static_cast<std::int64_t>(*sync) * period_ns;
         const auto& answers = synced.on_sync(*sync);
         if (opt.answer_loss > 0.0 && loss(rng) < opt.answer_loss) continue;
         const bool dropout = opt.dropout_joint >= 0 && t >= opt.dropout_from_s && t < opt.dropout_to_s;
@@ -135,6 +147,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
       throw std::runtime_error(opt.blackbox_path + ": black box incomplete (" + std::to_string(box.dropped) +
                                " dropped, " + std::to_string(box.refused) + " refused)");
   }
+  if (opt.on_finish) opt.on_finish(controller.counters(), faulty ? &faulty->injector() : nullptr);
   RunSummary s = metrics.finish(opt.period);
   s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return s;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "control_cycle.hpp"
+#include "fault_injector.hpp"
 #include "machine_params.hpp"
 #include "run_metrics.hpp"
 #include "scenario.hpp"
@@ -46,6 +47,14 @@ struct RunOptions {
   // The controller's black box to this candump -L file (empty: none), stamped with simulated time,
   // so the same run writes the same bytes.
   std::string blackbox_path;
+  // Fault injection on the plant's port, as excavator_plant --inject on the bus (the same
+  // decorator, tools/faults): the rules apply to the frames the plant sends and receives, on the
+  // plant's clock (the last SYNC's cycle x period). After answer_loss and the dropout, which
+  // decide what the plant sends. Empty: no injector, the run as without this option.
+  std::vector<faults::FaultRule> faults;
+  std::uint64_t fault_seed = 1;
+  // Called once at the end with the controller's counters and the injector (null without rules).
+  std::function<void(const NodeCounters&, const faults::FaultInjector*)> on_finish;
 };
 
 RunSummary run_lockstep(const MachineParams& machine, const Scenario& scenario, const RunOptions& opt);

@@ -1,11 +1,15 @@
 // excavator_sim: the in-process lockstep simulation (firmware cycle + plant in one process).
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 
+#include "cli_checks.hpp"
+#include "dbc.hpp"
+#include "fault_cli.hpp"
 #include "lockstep_runner.hpp"
 #include "machine_params_toml.hpp"
 #include "scenario.hpp"
@@ -27,11 +31,11 @@ int main(int argc, char** argv) {
   app.add_option("--actuation-offset-us", actuation_offset_us,
                  "Plant: valve commands take effect this long after the SYNC (synchronous actuation, whole\n"
                  "0.1 ms steps; 0: on arrival)")
-      ->check(CLI::Range(0.0, 5000.0));
+      ->check(exc::cli::finite_range(0.0, 5000.0));
   double answer_loss = 0.0;
   app.add_option("--answer-loss", answer_loss,
                  "Lose the plant's whole answer to a SYNC with this probability (seeded, reproducible)")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(exc::cli::finite_range(0.0, 1.0));
   std::string dropout, blackbox_path;
   app.add_option("--encoder-dropout", dropout,
                  "Lose one encoder's answers in a time window: JOINT:FROM:TO (JOINT boom|arm|bucket, s),\n"
@@ -40,12 +44,17 @@ int main(int argc, char** argv) {
   app.add_option("--bad-frame-burst", burst_at,
                  "At this time (s) a third node sends 20 bad encoder frames (corrupt CRC, short, classic\n"
                  "instead of FD, repeated counter) after the period's real answers")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(exc::cli::finite_range(0.0, 1e6));
   app.add_option("--blackbox", blackbox_path,
                  "The controller's black box (every frame it received and sent, candump -L, simulated time)");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "No progress on stderr");
-  CLI11_PARSE(app, argc, argv);
+  exc::faults::FaultChoice fault_choice;
+  exc::faults::add_fault_options(app, fault_choice,
+                                 "on the plant's port, as excavator_plant --inject on the bus: on the frames\n"
+                                 "the plant sends (ENC_*, VALVE_STATUS) and receives (SYNC, VALVE_CMD); after\n"
+                                 "--answer-loss and --encoder-dropout. The summary (and --json) report what each rule did");
+  EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
   int dropout_joint = -1;
   double dropout_from = 0, dropout_to = 0;
@@ -60,9 +69,9 @@ int main(int argc, char** argv) {
       dropout_to = std::strtod(dropout.c_str() + c2 + 1, &end2);
     }
     if (dropout_joint < 0 || c2 == std::string::npos || end1 != dropout.c_str() + c2 || !end2 || *end2 != '\0' ||
-        !(dropout_from >= 0) || !(dropout_to > dropout_from)) {
+        !(dropout_from >= 0) || !(dropout_to > dropout_from) || !std::isfinite(dropout_to)) {
       std::cerr << "--encoder-dropout: '" << dropout
-                << "' is not JOINT:FROM:TO with JOINT boom, arm or bucket and 0 <= FROM < TO (s)\n";
+                << "' is not JOINT:FROM:TO with JOINT boom, arm or bucket and 0 <= FROM < TO (s, finite)\n";
       return 2;
     }
   }
@@ -80,6 +89,14 @@ int main(int argc, char** argv) {
     opt.dropout_to_s = dropout_to;
     opt.bad_frame_burst_at_s = burst_at;
     opt.blackbox_path = blackbox_path;
+    opt.faults = exc::faults::parse_fault_options(fault_choice, exc::protocol::load_dbc(opt.dbc_path));
+    opt.fault_seed = fault_choice.seed;
+    std::string faults_json, faults_text;
+    opt.on_finish = [&](const exc::NodeCounters&, const exc::faults::FaultInjector* inj) {
+      if (!inj) return;
+      faults_json = inj->json();
+      faults_text = "  faults (seed " + std::to_string(fault_choice.seed) + "):\n" + inj->summary();
+    };
     if (!output_dir.empty()) {
       std::filesystem::create_directories(output_dir);
       const std::string path = output_dir + "/" + sc.name + ".csv";
@@ -96,7 +113,11 @@ int main(int argc, char** argv) {
       };
     const exc::RunSummary s = exc::run_lockstep(machine, sc, opt);
     if (!quiet) std::cerr << "\n";
-    const std::string js = exc::summary_json(sc, s);
+    std::string js = exc::summary_json(sc, s);
+    if (!faults_json.empty()) {
+      js.pop_back();  // {"...": ..., "faults": {...}}
+      js += ", \"faults\": " + faults_json + "}";
+    }
     if (!output_dir.empty()) {
       csv.close();
       if (!csv) {
@@ -108,7 +129,7 @@ int main(int argc, char** argv) {
     if (json) {
       std::cout << js << "\n";
     } else {
-      std::cout << exc::summary_text(sc, s);
+      std::cout << exc::summary_text(sc, s) << faults_text;
       if (!output_dir.empty()) std::cout << "  wrote " << output_dir << "/" << sc.name << ".{csv,json}\n";
     }
     return 0;

@@ -1,12 +1,14 @@
 #include "run_metrics.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <charconv>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
 #include "control_cycle.hpp"
+#include "supervisor.hpp"
 
 namespace exc {
 
@@ -121,13 +123,14 @@ struct RunMetrics::Impl {
   std::array<double, 3> sum_sq_eps{};
   double sum_sq_tip = 0.0, sum_sq_qd = 0.0;
   std::uint64_t n = 0;
+  bool was_armed = false;
   StepTracker tracker;
   std::size_t next_step = 0;
   CsvRow row;
 };
 
 RunMetrics::RunMetrics(const Scenario& sc, std::ostream* csv)
-    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, {}, 0, {}})) {
+    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, false, {}, 0, {}})) {
   impl_->s.steady_window_start = sc.duration - sc.settle_window;
   impl_->s.min_supply_pressure = std::numeric_limits<double>::infinity();
   auto& pieces = impl_->s.pieces;
@@ -161,6 +164,15 @@ void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
   const Vec3 qd_hat = to_vec(c.qd_hat);
   const Vec3 d_hat = to_vec(c.d_hat);
   const Vec3 spool = to_vec(c.spool);
+  if (c.mode == static_cast<std::uint8_t>(SupervisorMode::kArmed)) m.was_armed = true;
+  else if (m.was_armed) ++s.unarmed_cycles;
+  if (c.mode == static_cast<std::uint8_t>(SupervisorMode::kSafe) && !s.safe) {
+    s.safe = true;
+    s.safe_at_s = t;
+  }
+  if (c.mode == static_cast<std::uint8_t>(SupervisorMode::kSafe) && !s.first_fault && c.faults)
+    s.first_fault = static_cast<std::uint8_t>(std::countr_zero(static_cast<unsigned>(c.faults)) + 1);
+  s.faults = c.faults;
   const double tip_err = std::hypot(p.tip[0] - r_ref[0], p.tip[1] - r_ref[1]);
   s.max_tip_error = std::max(s.max_tip_error, tip_err);
   m.sum_sq_tip += tip_err * tip_err;
@@ -275,6 +287,12 @@ class Json {
     o_ << ']';
     return *this;
   }
+  Json& strs(const std::vector<std::string>& v) {
+    o_ << '[';
+    for (std::size_t i = 0; i < v.size(); ++i) o_ << (i ? ", " : "") << '"' << v[i] << '"';
+    o_ << ']';
+    return *this;
+  }
   Json& raw(const std::string& s) {
     o_ << s;
     return *this;
@@ -334,6 +352,14 @@ std::string summary_json(const Scenario& sc, const RunSummary& s) {
   }
   pieces << ']';
   j.key("pieces").raw(pieces.str());
+  Json sup;
+  std::vector<std::string> names;
+  for (std::size_t i = 0; i < kFaultCount; ++i)
+    if (s.faults & (1u << i)) names.push_back(fault_name(static_cast<Fault>(i)));
+  sup.key("safe").boolean(s.safe).key("safe_at_s").num(s.safe ? s.safe_at_s : 0.0);
+  sup.key("first_fault").str(s.first_fault ? fault_name(static_cast<Fault>(s.first_fault - 1)) : "none");
+  sup.key("faults").strs(names).key("unarmed_cycles").num(s.unarmed_cycles);
+  j.key("supervisor").raw(sup.done());
   return j.done();
 }
 
@@ -348,6 +374,11 @@ std::string summary_text(const Scenario& sc, const RunSummary& s) {
     << "  tip error vs reference: max " << s.max_tip_error * 1e3 << " mm, rms " << s.rms_tip_error * 1e3
     << " mm, steady window (" << s.steady_window_start << " s to end) max " << s.steady_max_tip_error * 1e3
     << " mm\n";
+  if (s.safe) {
+    o << "  SUPERVISOR: safe state from t = " << s.safe_at_s << " s, first fault "
+      << (s.first_fault ? fault_name(static_cast<Fault>(s.first_fault - 1)) : "?") << " (valves neutral from then on; "
+      << s.unarmed_cycles << " periods not armed)\n";
+  }
   if (sc.contouring()) {
     static const char* ch[3] = {"n", "t", "phi"};
     for (std::size_t i = 0; i < 3; ++i) {

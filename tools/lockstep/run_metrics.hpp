@@ -60,6 +60,12 @@ struct RunSummary {
   std::uint64_t refused_cycles = 0;
   bool end_stop_hit = false;
   std::vector<PieceMetrics> pieces;
+  // The supervisor: periods not armed (after the first armed one), and the safe state if any.
+  std::uint64_t unarmed_cycles = 0;
+  bool safe = false;
+  double safe_at_s = 0;          // s, the first period in the safe state
+  std::uint8_t first_fault = 0;  // 0 none, else Fault + 1 (firmware/supervisor/supervisor.hpp)
+  std::uint16_t faults = 0;      // latched at the end of the run
 };
 
 class RunMetrics {

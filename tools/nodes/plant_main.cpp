@@ -14,10 +14,14 @@
 #include <cstdio>
 #include <iostream>
 #include <fstream>
+#include <limits>
 #include <memory>
 
 #include "bus_cli.hpp"
+#include "cli_checks.hpp"
 #include "dbc.hpp"
+#include "fault_cli.hpp"
+#include "fault_injecting_port.hpp"
 #include "node_filters.hpp"
 #include "plant.hpp"
 #include "plant_driver.hpp"
@@ -30,6 +34,15 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop.store(true); }
+
+// The fault injector's clock in real time: ns since the first SYNC arrived (0 until then).
+struct SinceFirstSync {
+  std::int64_t origin_ns = std::numeric_limits<std::int64_t>::min();
+  static std::int64_t now(const void* self) noexcept {
+    const std::int64_t o = static_cast<const SinceFirstSync*>(self)->origin_ns;
+    return o == std::numeric_limits<std::int64_t>::min() ? 0 : exc::hal::monotonic_ns() - o;
+  }
+};
 
 }  // namespace
 
@@ -48,10 +61,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"realtime", "lockstep"}))
       ->capture_default_str();
   app.add_option("--watchdog-ms", watchdog_ms, "Valve driver: spools to neutral after this long without a valid command")
-      ->check(CLI::Range(1.0, 1000.0))
+      ->check(exc::cli::finite_range(1.0, 1000.0))
       ->capture_default_str();
   app.add_option("--idle-timeout-s", idle_timeout_s, "Give up when no frame arrives for this long")
-      ->check(CLI::Range(0.1, 3600.0))
+      ->check(exc::cli::finite_range(0.1, 3600.0))
       ->capture_default_str();
   int rt_priority = 0;
   app.add_option("--rt-priority", rt_priority, "Real time: SCHED_FIFO priority 1..99 (0: normal scheduling)")
@@ -60,21 +73,45 @@ int main(int argc, char** argv) {
   app.add_option("--actuation-offset-us", actuation_offset_us,
                  "Valve commands take effect this long after the SYNC (synchronous actuation, whole 0.1 ms\n"
                  "steps; 0: on arrival, late ones on arrival and counted)")
-      ->check(CLI::Range(0.0, 5000.0))
+      ->check(exc::cli::finite_range(0.0, 5000.0))
       ->capture_default_str();
   std::string summary_path;
   app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
   app.add_option("--truth", truth_path, "Write the true state at every SYNC to this file at exit (for the bench)");
   app.add_flag("-q,--quiet", quiet, "Only the summary");
-  CLI11_PARSE(app, argc, argv);
+  exc::faults::FaultChoice fault_choice;
+  exc::faults::add_fault_options(app, fault_choice,
+                                 "on the plant's port (bench only): on the frames it sends (ENC_*, VALVE_STATUS) and\n"
+                                 "receives (SYNC, VALVE_CMD), before the bus or the plant sees them; the summary and\n"
+                                 "--summary-json report what each rule did");
+  EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
-    const auto port = exc::open_bus_port(exc::parse_bus_option(bus.bus), exc::protocol::plant_rx_ids(dbc), "plant");
+    const std::vector<exc::faults::FaultRule> fault_rules = exc::faults::parse_fault_options(fault_choice, dbc);
+    try {
+      exc::faults::require_rules_apply(fault_rules, exc::faults::plant_tx_ids(dbc), exc::protocol::plant_rx_ids(dbc), "plant");
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--inject: ") + e.what());
+    }
+    const auto bus_port = exc::open_bus_port(exc::parse_bus_option(bus.bus), exc::protocol::plant_rx_ids(dbc), "plant");
+    // Faults between the plant and the bus, on the plant's clock: lockstep, the last SYNC's cycle x
+    // period (as in the in-process runner, so both see the same faults); real time, since the first SYNC.
+    const bool lockstep = mode_name == "lockstep";
+    std::int64_t plant_now_ns = 0;
+    SinceFirstSync since_first_sync;
+    std::unique_ptr<exc::faults::FaultInjectingPort> faulty;
+    if (!fault_rules.empty())
+      faulty = std::make_unique<exc::faults::FaultInjectingPort>(
+          *bus_port, fault_rules, fault_choice.seed,
+          lockstep ? exc::faults::FaultClock::reading(&plant_now_ns)
+                   : exc::faults::FaultClock{&SinceFirstSync::now, &since_first_sync, true});
+    exc::hal::CanPort* const port = faulty ? static_cast<exc::hal::CanPort*>(faulty.get()) : bus_port.get();
 
     constexpr double kPeriod = 1e-3, kStep = 1e-4;
+    const auto period_ns = static_cast<std::int64_t>(std::llround(kPeriod * 1e9));
     exc::plant::PlantConfig pc;
     pc.mjcf.timestep = kStep;
     pc.seed = sc.seed;
@@ -96,7 +133,6 @@ int main(int argc, char** argv) {
       std::cout << "excavator_plant: ready on " << port->name() << ", scenario " << sc.name << ", " << mode_name
                 << ", " << n_cycles << " periods" << std::endl;
 
-    const bool lockstep = mode_name == "lockstep";
     if (!lockstep) {
       exc::hal::RtConfig rt;
       rt.lock_memory = false;  // the simulator is not the ECU: only its wake-ups matter here
@@ -125,7 +161,10 @@ int main(int argc, char** argv) {
         }
         last_frame = exc::hal::monotonic_ns();
         while (port->receive(f) && answered < n_cycles)
-          if (const auto sync = node.on_frame(f)) answer(synced.on_sync(*sync));
+          if (const auto sync = node.on_frame(f)) {
+            plant_now_ns = static_cast<std::int64_t>(*sync) * period_ns;
+            answer(synced.on_sync(*sync));
+          }
       }
       steps = plant.time() > 0 ? static_cast<std::uint64_t>(std::llround(plant.time() / kStep)) : 0;
     } else {
@@ -167,6 +206,7 @@ int main(int argc, char** argv) {
           while (port->receive(f)) {
             if (const auto first = started ? std::nullopt : node.on_frame(f)) {  // the first SYNC: plant time 0
               started = true;
+              since_first_sync.origin_ns = exc::hal::monotonic_ns();
               first_sync = *first;
               rt0 = f.timestamp_ns ? f.timestamp_ns : exc::hal::realtime_ns();
               answer(synced.sample(*first));
@@ -223,6 +263,13 @@ int main(int argc, char** argv) {
     std::printf("\n  port %s: tx %llu, rx %llu, tx failures %llu, rx drops %llu\n", port->name().c_str(),
                 static_cast<unsigned long long>(ps.tx_frames), static_cast<unsigned long long>(ps.rx_frames),
                 static_cast<unsigned long long>(tx_failures), static_cast<unsigned long long>(ps.rx_drops));
+    if (faulty) {
+      const auto& fc = faulty->counters();
+      std::printf("  faults (seed %llu; released or inserted frames the bus refused %llu, frames for the plant lost\n"
+                  "  to a full queue %llu):\n%s",
+                  static_cast<unsigned long long>(fault_choice.seed), static_cast<unsigned long long>(fc.tx_failures),
+                  static_cast<unsigned long long>(fc.rx_queue_drops), faulty->injector().summary().c_str());
+    }
     if (!truth_path.empty()) exc::write_records(truth_path, exc::kTruthMagic, truth);
     if (!summary_path.empty()) {
       std::ofstream out(summary_path);
@@ -232,7 +279,9 @@ int main(int argc, char** argv) {
           << ", \"valve_commands\": " << c.commands << ", \"watchdog_trips\": " << c.watchdog_trips
           << ", \"sync_to_actuation_mean_s\": "
           << (c.sync_to_actuation_n ? c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) : 0.0)
-          << ", \"sync_to_actuation_max_s\": " << c.sync_to_actuation_max << "}\n";
+          << ", \"sync_to_actuation_max_s\": " << c.sync_to_actuation_max;
+      if (faulty) out << ", \"faults\": " << faulty->json();
+      out << "}\n";
       if (!out) throw std::runtime_error(summary_path + ": cannot write");
     }
     if (!error.empty()) {

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <iostream>
 
+#include "cli_checks.hpp"
 #include "dbc.hpp"
 #include "log_decode.hpp"
 #include "log_replay.hpp"
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
   exc::ScenarioChoice choice;
   std::string log_path, output_path;
   std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
-  int max_delta_counter = 1;
+  int max_delta_counter = 2;
   bool skip_bad = false, quiet = false, json = false;
   app.add_option("log", log_path, "The black-box log")->required();
   exc::add_scenario_options(app, choice);
@@ -36,7 +37,7 @@ int main(int argc, char** argv) {
   app.add_flag("--skip-bad-lines", skip_bad, "Skip and count malformed log lines instead of stopping at the first");
   app.add_flag("--json", json, "Print the result as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Only the verdict line");
-  CLI11_PARSE(app, argc, argv);
+  EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
 
   try {

@@ -1,0 +1,157 @@
+#pragma once
+// The safety supervisor: the controller's mode and its faults. Pure logic (no I/O, no clock, no
+// heap); the controller node feeds it what each period brought in and what the cycle computed,
+// and obeys its mode: valves neutral unless armed.
+//
+//   init  --every input valid in one period-->  ready (disarmed, valves neutral)
+//   ready --operator arm request, start feasible-->  armed (controlling)
+//   armed --operator disarm-->  ready
+//   init/ready/armed --any fault-->  safe (latched, valves neutral, the status frame names it)
+//   safe  --a new operator arm request, no fault condition left, start feasible-->  armed
+// There is no automatic restart (ISO 13849's restart interlock): a request received before or in
+// the period of a fault is refused; only a request that arrives later re-arms.
+//
+// Faults (one bit each in CTRL_STATUS.Faults; the number + 1 in FirstFault):
+//   communication, checked from ready on: an encoder's or the valve driver's answer missing in
+//   `input_timeout_periods` consecutive periods; more than `e2e_max_errors` rejected frames in
+//   the last `e2e_window_periods` periods; the valve driver's fault flags; bus-off or
+//   error-passive error frames; more than `overrun_max_periods` missed periods in the last
+//   `overrun_window_periods` periods;
+//   control, checked while armed: a joint outside its stroke range less a margin, the tip outside
+//   the workspace box, a joint speed above its limit (from the encoders' differences, not from the
+//   controller's observer: a safety check must not share the control path), a non-finite value or a singular
+//   Jacobian in the cycle, an error at or beyond its barrier |eps_i| >= b_i on a barrier channel.
+#include <array>
+#include <cstdint>
+
+#include "types.hpp"
+
+namespace exc {
+
+enum class Fault : std::uint8_t {
+  kEncBoomTimeout = 0,
+  kEncArmTimeout,
+  kEncBucketTimeout,
+  kValveStatusTimeout,
+  kE2eErrors,
+  kValveDriverFault,
+  kBusOff,
+  kErrorPassive,
+  kLoopOverruns,
+  kJointLimit,
+  kTipWorkspace,
+  kJointSpeed,
+  kNonFinite,
+  kSingularJacobian,
+  kBarrierCrossed,
+  kCount
+};
+inline constexpr std::size_t kFaultCount = static_cast<std::size_t>(Fault::kCount);
+static_assert(kFaultCount <= 16, "CTRL_STATUS.Faults has 16 bits");
+constexpr std::uint16_t fault_bit(Fault f) noexcept { return static_cast<std::uint16_t>(1u << static_cast<unsigned>(f)); }
+// "enc_boom_timeout", ...: the names in summaries, logs and docs.
+const char* fault_name(Fault f) noexcept;
+
+enum class SupervisorMode : std::uint8_t { kInit = 0, kReady = 1, kArmed = 2, kSafe = 3 };
+
+struct SupervisorConfig {
+  int input_timeout_periods = 5;    // consecutive periods without a valid answer -> fault
+  int e2e_window_periods = 100;     // sliding window of the rejected-frame count
+  int e2e_max_errors = 20;          // rejected frames tolerated in the window
+  int overrun_window_periods = 1000;
+  int overrun_max_periods = 25;     // missed periods tolerated in the window
+  Vec3 joint_lower = Vec3::Constant(-1e9), joint_upper = Vec3::Constant(1e9);  // rad, envelope
+  std::array<double, 2> tip_box_x{-1e9, 1e9}, tip_box_y{-1e9, 1e9};            // m
+  Vec3 joint_speed_limit = Vec3::Constant(1e9);                               // rad/s
+  double speed_filter_time_constant = 0.005;  // s, of the encoder-difference speed (node)
+  std::array<bool, 3> barrier_channel{};  // eps_n, eps_t, eps_phi: crossing b_i is a fault
+};
+
+// What one period brought in.
+struct SupervisorInputs {
+  std::uint8_t fresh = 0;         // bit j (0..2): joint j's encoder answered this SYNC; bit 3: the valve driver
+  std::uint8_t valve_faults = 0;  // VALVE_STATUS.Faults of this period's answer (0 when none came)
+  std::uint32_t rejected = 0;     // frames rejected this period (E2E: CRC, counter, length, format, range)
+  bool bus_off = false;           // an error frame reported bus-off this period
+  bool error_passive = false;     // an error frame reported error-passive this period
+  std::uint64_t missed_periods = 0;  // loop periods skipped since the last one
+};
+
+// What the cycle computed this period (armed only).
+struct SupervisorOutputs {
+  Vec3 q = Vec3::Zero();       // rad, the measurement the cycle used
+  Vec3 qd = Vec3::Zero();      // rad/s, joint speeds from encoder differences (filtered)
+  Vec3 tip = Vec3::Zero();     // x, y (m), phi (rad) from q
+  Vec3 eps = Vec3::Zero();     // task-frame errors
+  Vec3 bound = Vec3::Constant(1e300);
+  bool non_finite = false;     // the cycle refused a non-finite input or output
+  bool singular = false;       // the Jacobian could not be inverted
+};
+
+struct SupervisorCounters {
+  std::array<std::uint64_t, kFaultCount> detected{};  // periods in which each fault was found
+  std::uint64_t safe_entries = 0;
+  std::uint64_t arms = 0, rearms = 0, disarms = 0;
+  std::array<std::uint32_t, 4> longest_gap{};  // periods, per input: the longest run without an answer
+  std::uint32_t e2e_window_peak = 0;           // most rejected frames seen in one window
+  std::uint32_t overrun_window_peak = 0;
+};
+
+// Why an arm request was not carried out.
+enum class ArmRefusal : std::uint8_t { kNone, kNotReady, kInputsIncomplete, kFaultActive, kBadStart };
+
+class Supervisor {
+ public:
+  static constexpr std::size_t kMaxWindow = 4096;  // periods, the longest window a config may ask for
+
+  // Windows beyond kMaxWindow or non-positive limits are the config's error: the machine file's
+  // validation refuses them (machine_params_toml.cpp); here they are clamped.
+  explicit Supervisor(const SupervisorConfig& cfg) noexcept;
+
+  // Communication checks for this period; init -> ready when every input is valid. Returns the
+  // faults found in this period (already latched: the mode is then safe).
+  std::uint16_t check_inputs(const SupervisorInputs& in, std::uint32_t cycle) noexcept;
+  // Control checks (armed only; otherwise nothing is checked). Returns the faults found.
+  std::uint16_t check_outputs(const SupervisorOutputs& out, std::uint32_t cycle) noexcept;
+  // The envelope checks alone, for an arm request: 0 when q and the tip are inside.
+  std::uint16_t envelope_faults(const Vec3& q, const Vec3& tip) const noexcept;
+
+  // An operator arm request evaluated at the end of a period (after check_inputs). start_ok: the
+  // controller can start from here (|eps_i(0)| < b_i(0)). On kNone the mode is armed.
+  ArmRefusal arm(const SupervisorInputs& in, bool start_ok, const Vec3& q, const Vec3& tip) noexcept;
+  void disarm() noexcept;  // armed -> ready; nothing else changes (safe stays safe)
+  // Which channels' barriers are guarded: they follow the controller in use (set while not armed).
+  void set_barrier_channels(const std::array<bool, 3>& channels) noexcept { cfg_.barrier_channel = channels; }
+
+  SupervisorMode mode() const noexcept { return mode_; }
+  bool armed() const noexcept { return mode_ == SupervisorMode::kArmed; }
+  std::uint16_t latched() const noexcept { return latched_; }
+  std::uint8_t first_fault() const noexcept { return first_fault_; }  // 0 none, else fault + 1
+  std::uint32_t fault_cycle() const noexcept { return fault_cycle_; }
+  // True when some fault condition holds this period (what blocks a re-arm).
+  bool fault_active() const noexcept { return active_ != 0; }
+  const SupervisorCounters& counters() const noexcept { return counters_; }
+  const SupervisorConfig& config() const noexcept { return cfg_; }
+
+ private:
+  void latch(std::uint16_t faults, std::uint32_t cycle) noexcept;
+
+  SupervisorConfig cfg_;
+  SupervisorMode mode_ = SupervisorMode::kInit;
+  std::uint16_t latched_ = 0;
+  std::uint16_t active_ = 0;  // conditions found in this period's checks
+  std::uint8_t first_fault_ = 0;
+  std::uint32_t fault_cycle_ = 0;
+  std::array<std::uint32_t, 4> gap_{};  // consecutive periods without each input
+  // Sliding sums over the last N periods: a ring of per-period counts (fixed size).
+  struct Window {
+    std::array<std::uint32_t, kMaxWindow> ring{};
+    std::size_t size = 1, head = 0;
+    std::uint64_t sum = 0;
+    std::uint64_t add(std::uint32_t v) noexcept;
+  };
+  Window e2e_, overruns_;
+  SupervisorCounters counters_;
+};
+
+}  // namespace exc

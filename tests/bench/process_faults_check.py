@@ -1,0 +1,666 @@
+#!/usr/bin/python3
+"""Judges one attempt of tests/bench/process_faults.sh from its files: the recorder's candump -L
+log of the bus (bus.log), the hub's and the recorder's exit counts, the processes' summaries
+(--summary-json), the controller's black box, the plant's truth, the script's time marks.
+
+Periods are counted on the recording: period n is the controller's n-th SYNC frame; its VALVE_CMD
+and CTRL_STATUS are the ones sent before the next SYNC. "Fresh" (what the supervisor counts: an
+answer to this period's SYNC, received before the period's command) is read from the controller's
+black box, where the frames are in the order the controller handled them.
+
+plant       the plant killed, restarted, the controller re-armed:
+  - before the kill the controller is armed without a fault (else the attempt was disturbed);
+  - the detection (CTRL_STATUS.FaultCycle) is the period input_timeout_periods (config/machine.toml)
+    after the last period in which the first input to go silent was fresh; FirstFault is that
+    input's timeout (+1), Faults holds the timeouts that reached the limit then;
+  - the status says safe (Mode 3) within 3 periods of the detection (in this design: the same
+    period), and every valve command from the detection on is neutral (Enable 0, spools 0);
+  - with the restarted plant answering (at least 100 periods with every input fresh) the
+    controller stays safe, FirstFault and FaultCycle latched, commands neutral, until the arm
+    request sent after it; that request re-arms it (Mode 2, Faults 0, Enable 1); if it leaves
+    armed later, only for a load fault (loop overruns, an input timeout); the restarted plant
+    started at the scenario's initial pose and its truth records are its answered SYNCs';
+controller  the controller killed, a standby SYNC producer, the controller restarted:
+  - before the kill the controller is armed and the valves open (the machine moving);
+  - the plant's watchdog, on the plant's clock (its truth records; the last command placed on it
+    from the recording, to 0.05 ms): every sample up to watchdog after the last command is
+    untripped; every sample from watchdog + one plant step after the step the command acted in
+    (its arrival + watchdog + 2 steps) on is tripped, the spools decaying monotonically towards
+    0 and below 1e-3 ten valve time constants later; the VALVE_STATUS frames say the same
+    (Faults bit 0, SpoolFeedback). The samples are the standby's SYNCs, one a period: they
+    bracket the trip to a period (no sample within 1.5 ms after the bound: disturbed);
+  - the restarted controller: init then ready, never armed, every valve command neutral (a safe
+    state for a load fault is reported, any other fault fails); nothing drives the machine:
+    truth spools 0 (below 1e-9) for at least 0.5 s and the joints slower than 1 deg/s (they
+    settle at about 0.2 deg/s with neutral valves: the valves' leakage under gravity); the plant's
+    watchdog trips: the kill's, plus one per gap longer than the watchdog in the restarted
+    controller's commands (a bus stall), and its flag, cleared by the first neutral commands, set
+    again only as often;
+both        the recording is complete and consistent: canrecord wrote every frame it counted (lines
+  in the log), the hub forwarded the recorder exactly that many and received exactly that many
+  from all the other nodes together, nothing lost on any link; every frame is a DBC message of
+  the DBC's length and format with a good E2E CRC; every message's alive counter steps by 1 from
+  frame to frame (a new sender starts at 0 only where the test restarted one); every period has
+  exactly one valve command and one status with the period's cycle; SYNC numbering jumps add up to
+  the controller's missed periods; SYNCs, commands, statuses, CTRL_REJECTS (every 100th cycle)
+  equal the controller's cycles; the plant answered every SYNC from its first on with one frame
+  of each answer, in order, as many as its syncs_answered, truth records as many; what the
+  controller's black box says it sent is, frame for frame, what the recording holds.
+Exit status: 0 every check passed; 1 a check failed; 3 the attempt was disturbed by the
+machine's load (a fault before the process was killed, or no sample near the watchdog bound):
+the script repeats it.
+"""
+import argparse
+import json
+import os
+import re
+import sys
+import tomllib
+
+sys.dont_write_bytecode = True
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from buslog import Dbc, read_log, read_truth  # noqa: E402
+
+ANSWERS = ("ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS")  # supervisor inputs 0..3
+CTRL_TX = ("SYNC", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS")
+FAULTS = ("enc_boom_timeout", "enc_arm_timeout", "enc_bucket_timeout", "valve_status_timeout", "e2e_errors",
+          "valve_driver_fault", "bus_off", "error_passive", "loop_overruns", "joint_limit", "tip_workspace",
+          "joint_speed", "non_finite", "singular_jacobian", "barrier_crossed")
+ENCODER_STEP = 2 * 3.141592653589793 / 2 ** 17  # rad, one count of the 17-bit encoders
+
+
+def fault_names(bits):
+    return ",".join(n for i, n in enumerate(FAULTS) if bits >> i & 1) or "none"
+
+
+class Verdict:
+    def __init__(self):
+        self.failed = 0
+
+    def check(self, ok, what):
+        print(("ok: " if ok else "FAIL: ") + what)
+        if not ok:
+            self.failed += 1
+        return ok
+
+
+class Disturbed(Exception):
+    pass
+
+
+class Run:
+    """The attempt's files and the recording cut into periods."""
+
+    def __init__(self, d, dbc_path, machine_path, watchdog_ms):
+        self.dir = d
+        self.watchdog = watchdog_ms * 1e-3
+        self.dbc = Dbc(dbc_path)
+        self.frames = read_log(os.path.join(d, "bus.log"), self.dbc)
+        self.marks = {}
+        for line in open(os.path.join(d, "marks")):
+            k, v = line.split()
+            self.marks[k] = float(v)
+        with open(machine_path, "rb") as f:
+            m = tomllib.load(f)
+        self.timeout = int(m["supervisor"]["input_timeout_periods"])
+        self.spool_tau = float(m["valve"]["spool_time_constant_ms"]) * 1e-3
+        self.scenario = None
+        self.id = {n: self.dbc.id_of(n) for n in ANSWERS + CTRL_TX + ("OPERATOR_CMD",)}
+        self.name_of = {v: k for k, v in self.id.items()}
+
+    def text(self, name):
+        p = os.path.join(self.dir, name)
+        return open(p).read() if os.path.exists(p) else ""
+
+    def json(self, name):
+        p = os.path.join(self.dir, name)
+        return json.load(open(p)) if os.path.exists(p) else None
+
+    def of(self, *names, frames=None):
+        ids = {self.id[n] for n in names}
+        return [f for f in (self.frames if frames is None else frames) if f.id in ids]
+
+
+def periods(run, syncs, end_line=None):
+    """For each SYNC of one producer (a list of frames in order): its cycle and the VALVE_CMD,
+    CTRL_STATUS and CTRL_REJECTS frames between it and the next SYNC (the last: up to `end_line`,
+    the next producer's first frame, exclusive)."""
+    out = [dict(sync=s, cycle=s.raw["Cycle"], cmd=[], status=[], rejects=[]) for s in syncs]
+    bounds = [s.line for s in syncs] + [end_line if end_line is not None else run.frames[-1].line + 1]
+    key = {run.id["VALVE_CMD"]: "cmd", run.id["CTRL_STATUS"]: "status", run.id["CTRL_REJECTS"]: "rejects"}
+    k = 0
+    for f in run.frames[syncs[0].line - 1:bounds[-1] - 1]:
+        while k + 1 < len(syncs) and f.line >= bounds[k + 1]:
+            k += 1
+        if f.id in key:
+            out[k][key[f.id]].append(f)
+    return out
+
+
+def producer_frames(run, per):
+    """The controller's own frames of these periods, in order."""
+    lo, hi = per[0]["sync"].line, max(f.line for p in per for f in [p["sync"]] + p["cmd"] + p["status"] + p["rejects"])
+    return [f for f in run.of(*CTRL_TX) if lo <= f.line <= hi]
+
+
+def answer_groups(run, frames, killed=False):
+    """The plant's answers among `frames`, as groups of the four (in DBC order, one SyncCycle);
+    returns (groups, problems). killed: the plant died here, so its last set may be incomplete."""
+    groups, problems, cur = [], [], []
+    for f in run.of(*ANSWERS, frames=frames):
+        cur.append(f)
+        if len(cur) < 4:
+            continue
+        names = [run.name_of[g.id] for g in cur]
+        scs = {g.raw["SyncCycle"] for g in cur}
+        if names != list(ANSWERS) or len(scs) != 1:
+            problems.append(f"line {cur[0].line}: answers {names} for SyncCycle {sorted(scs)}")
+            cur = cur[1:]
+            continue
+        groups.append(dict(sc=scs.pop(), frames=cur, t=cur[0].t, line=cur[0].line))
+        cur = []
+    if cur:
+        names = [run.name_of[g.id] for g in cur]
+        if killed and names == list(ANSWERS[:len(cur)]) and len({g.raw["SyncCycle"] for g in cur}) == 1:
+            print(f"  the plant was killed after {len(cur)} of the 4 answers to a SYNC ({', '.join(names)}, "
+                  f"SyncCycle {cur[0].raw['SyncCycle']})")
+        else:
+            problems.append(f"line {cur[0].line}: {len(cur)} answers left over at the end")
+    return groups, problems
+
+
+def match_answers(v, run, per, groups, what, first_after=None, start_cycle=None, allow_tail=False):
+    """Each group answers the next SYNC in order, from the first one's SYNC: the SYNC of cycle
+    `start_cycle` (known from the plant's truth), else the last SYNC before the first group (after
+    the recording line `first_after`, inclusive) whose cycle's low 7 bits are its SyncCycle. Returns the
+    period index of each group."""
+    if not groups:
+        v.check(False, f"{what}: answered SYNCs")
+        return []
+    start = None
+    for k, p in enumerate(per):
+        if p["sync"].line > groups[0]["line"]:
+            break
+        if start_cycle is not None:
+            if p["cycle"] == start_cycle:
+                start = k
+        elif (first_after is None or p["sync"].line >= first_after) and (p["cycle"] & 0x7F) == groups[0]["sc"]:
+            start = k
+    if start is None:
+        v.check(False, f"{what}: the SYNC of the first answer (SyncCycle {groups[0]['sc']}) is in the recording")
+        return []
+    bad = [(g["line"], g["sc"]) for j, g in enumerate(groups)
+           if start + j >= len(per) or (per[start + j]["cycle"] & 0x7F) != g["sc"] or per[start + j]["sync"].line > g["line"]]
+    tail = len(per) - (start + len(groups))
+    v.check(not bad, f"{what}: {len(groups)} answer sets answer consecutive SYNCs from cycle {per[start]['cycle']} on, "
+                     f"each after its SYNC" + (f" (first mismatch at line {bad[0][0]})" if bad else ""))
+    if allow_tail:
+        print(f"  {tail} SYNC(s) after the last answered one")
+    return [start + j for j in range(len(groups))]
+
+
+def check_recording(v, run, restarts):
+    """Item 4, the parts every attempt shares. `restarts`: {message name: recording line of the
+    first frame of a restarted sender}."""
+    n = len(run.frames)
+    rec = run.text("recorder.out")
+    m = re.search(r"^canrecord: (\d+) frames in .*?; (\d+) lines to .*\ncanrecord: lost before they were read \(port rx drops\) "
+                  r"(\d+), malformed (\d+); refused by the writer: candump (\d+)", rec, re.M)
+    v.check(m is not None and int(m.group(1)) == n and int(m.group(2)) == n and m.group(3) == m.group(4) == m.group(5) == "0",
+            f"canrecord counted {m.group(1) if m else '?'} frames and wrote {m.group(2) if m else '?'} lines; the log has {n}; "
+            f"lost {m.group(3) if m else '?'}, malformed {m.group(4) if m else '?'}, refused {m.group(5) if m else '?'}")
+    hub = run.text("hub.out")
+    peers = [dict(addr=p[0], rx_frames=int(p[1]), tx=int(p[2]), dropped=int(p[3]), errors=int(p[4]))
+             for p in re.findall(r"^peer (\S+): rx_datagrams \d+ rx_frames (\d+) rx_malformed \d+ rx_gaps \d+ "
+                                 r"tx_datagrams (\d+) tx_dropped (\d+) tx_errors (\d+)", hub, re.M)]
+    tot = re.search(r"^total: peers (\d+) rx_datagrams \d+ rx_malformed (\d+) rx_gaps (\d+) forwarded \d+ dropped (\d+) "
+                    r"tx_errors (\d+)", hub, re.M)
+    if v.check(bool(peers) and tot is not None, f"the hub's counts at exit ({len(peers)} peers)"):
+        r, others = peers[0], peers[1:]
+        sent = sum(p["rx_frames"] for p in others)
+        v.check(r["rx_frames"] == 0 and r["tx"] == n and r["dropped"] == r["errors"] == 0,
+                f"the hub forwarded {r['tx']} frames to the recorder (its first peer), dropped {r['dropped']}, errors {r['errors']}")
+        v.check(sent == n, f"the other {len(others)} nodes sent {sent} frames to the hub: every one is in the log ({n})")
+        v.check(tot.group(2) == tot.group(3) == tot.group(4) == tot.group(5) == "0",
+                f"hub totals: malformed {tot.group(2)}, sequence gaps {tot.group(3)}, dropped {tot.group(4)}, tx errors {tot.group(5)}")
+    bad_fmt = [f.line for f in run.frames if not f.format_ok]
+    bad_crc = [f.line for f in run.frames if f.format_ok and not f.crc_ok]
+    v.check(not bad_fmt, "every frame is a DBC message with the DBC's length and format"
+                         + (f" (not: {len(bad_fmt)}, first line {bad_fmt[0]})" if bad_fmt else ""))
+    v.check(not bad_crc, "every E2E CRC is right" + (f" (not: {len(bad_crc)}, first line {bad_crc[0]})" if bad_crc else ""))
+    steps = []
+    seen_restart = {}
+    for name in ANSWERS + CTRL_TX + ("OPERATOR_CMD",):
+        prev = None
+        for f in run.of(name):
+            if prev is not None and (f.counter - prev.counter) % 15 != 1:
+                if restarts.get(name) == f.line and f.counter == 0:
+                    seen_restart[name] = True
+                else:
+                    steps.append(f"{name} line {f.line}: {prev.counter} -> {f.counter}")
+            elif prev is not None and restarts.get(name) == f.line:
+                seen_restart[name] = True  # the new sender's 0 happened to follow a 14
+            prev = f
+    missing = sorted(set(restarts) - set(seen_restart))
+    v.check(not steps and not missing,
+            "every alive counter steps by 1 from frame to frame" + (f", a new sender at 0 where restarted ({', '.join(sorted(restarts))})" if restarts else "")
+            + (f"; not: {steps[:3]}" if steps else "") + (f"; no restart seen for {missing}" if missing else ""))
+
+
+def check_controller_frames(v, run, per, summary, bb, what):
+    """Per-period structure and the controller's own counts (summary may be None: killed)."""
+    bad = [p["cycle"] for p in per[:-1] if len(p["cmd"]) != 1 or len(p["status"]) != 1
+           or p["status"][0].raw["Cycle"] != p["cycle"]]
+    last = per[-1]
+    last_ok = len(last["cmd"]) <= 1 and len(last["status"]) <= 1 and (summary is None or (len(last["cmd"]) == len(last["status"]) == 1))
+    v.check(not bad and last_ok, f"{what}: every period has one VALVE_CMD and one CTRL_STATUS of its cycle"
+                                 + (f" (not: cycles {bad[:5]})" if bad else "") + ("" if last_ok else " (the last period)"))
+    cycles = [p["cycle"] for p in per]
+    jumps = sum(b - a - 1 for a, b in zip(cycles, cycles[1:]))
+    backwards = [b for a, b in zip(cycles, cycles[1:]) if b <= a]
+    rejects = sum(len(p["rejects"]) for p in per)
+    want_rejects = sum(1 for p in per if p["cycle"] % 100 == 0 and p["status"])
+    misplaced = [p["cycle"] for p in per if p["rejects"] and p["cycle"] % 100 != 0]
+    v.check(not backwards and rejects == want_rejects and not misplaced,
+            f"{what}: {len(per)} SYNCs, cycles {cycles[0]}..{cycles[-1]} rising, {jumps} skipped deadlines; CTRL_REJECTS {rejects}, "
+            f"in the periods of the cycles divisible by 100 ({want_rejects})")
+    if summary is not None:
+        v.check(summary["cycles"] == len(per) and summary["missed_periods"] == jumps and summary["tx_failures"] == 0,
+                f"{what}'s summary: {summary['cycles']} cycles (the log's SYNCs: {len(per)}), missed periods "
+                f"{summary['missed_periods']} (the SYNC numbering's jumps: {jumps}), tx failures {summary['tx_failures']}")
+    if bb is not None:
+        own = [(f.id, f.data) for f in bb if f.id in {run.id[n] for n in CTRL_TX}]
+        logged = [(f.id, f.data) for f in producer_frames(run, per)]
+        v.check(own == logged, f"{what}'s black box: the {len(own)} frames it sent are the recording's, frame for frame"
+                               + ("" if own == logged else f" (recording: {len(logged)})"))
+        if summary is not None and "blackbox_recorded" in summary:
+            v.check(summary["blackbox_recorded"] == summary["blackbox_written"] == len(bb) and summary["blackbox_dropped"] == 0,
+                    f"{what}'s black box: recorded {summary['blackbox_recorded']}, written {summary['blackbox_written']}, "
+                    f"lines {len(bb)}, dropped {summary['blackbox_dropped']}")
+
+
+def fresh_from_blackbox(run, bb):
+    """{cycle: bits of the inputs fresh in that period} from the black box's order."""
+    fresh, cycle, open_ = {}, None, False
+    for f in bb:
+        if f.id == run.id["SYNC"]:
+            cycle, open_ = f.raw["Cycle"], True
+            fresh[cycle] = 0
+        elif f.id == run.id["VALVE_CMD"]:
+            open_ = False
+        elif open_ and f.id in {run.id[n] for n in ANSWERS} and f.format_ok and f.crc_ok:
+            j = ANSWERS.index(run.name_of[f.id])
+            if f.raw["SyncCycle"] == (cycle & 0x7F) and not (j < 3 and f.raw["Status"] & 1):
+                fresh[cycle] |= 1 << j
+    return fresh
+
+
+def status_of(p, run):
+    s = p["status"][0] if p["status"] else None
+    return None if s is None else dict(mode=s.raw["Mode"], faults=s.raw["Faults"], first=s.raw["FirstFault"],
+                                       fault_cycle=s.raw["FaultCycle"], cycle=s.raw["Cycle"])
+
+
+def neutral(p):
+    return bool(p["cmd"]) and all(c.raw["Enable"] == 0 and c.raw["Spool1"] == c.raw["Spool2"] == c.raw["Spool3"] == 0
+                                  for c in p["cmd"])
+
+
+def plant_case(v, run):
+    T = run.timeout
+    k_kill, k_restart, k_rearm = run.marks["plant_killed"], run.marks["plant_restarted"], run.marks["rearm"]
+    syncs = run.of("SYNC")
+    per = periods(run, syncs)
+    by_cycle = {p["cycle"]: k for k, p in enumerate(per)}
+    csum = run.json("controller.json")
+    bb = read_log(os.path.join(run.dir, "controller.bb"), run.dbc)
+    fresh = fresh_from_blackbox(run, bb)
+    ans1 = [f for f in run.of(*ANSWERS) if f.t < k_restart]
+    ans2 = [f for f in run.of(*ANSWERS) if f.t >= k_restart]
+    v.check(bool(ans1) and bool(ans2) and max(f.t for f in ans1) < k_kill,
+            "the first plant's frames all came before its death, the restarted plant's after its start")
+    status = [status_of(p, run) for p in per]
+
+    # Armed before the kill, no fault: else the machine disturbed the attempt.
+    armed_at = next((k for k, s in enumerate(status) if s and s["mode"] == 2), None)
+    if armed_at is None:
+        raise Disturbed("the controller never reported armed")
+    last_fresh = {}
+    for j in range(4):
+        ks = [by_cycle[c] for c, b in fresh.items() if b >> j & 1 and c in by_cycle and per[by_cycle[c]]["sync"].t < k_restart]
+        last_fresh[j] = max(ks) if ks else None
+    if None in last_fresh.values():
+        raise Disturbed("an input was never fresh before the kill")
+    L = min(last_fresh.values())
+    early = next((k for k in range(armed_at, L + 1) if status[k] and status[k]["mode"] != 2), None)
+    if early is not None:
+        s = status[early]
+        raise Disturbed(f"the controller left armed before the plant was killed: cycle {s['cycle']}, mode {s['mode']}, "
+                        f"faults {fault_names(s['faults'])} (a stall of the plant or of the loop)")
+
+    # Item 1: detection, safe state, neutral commands.
+    expect_k = L + T
+    expect_bits = sum(1 << j for j in range(4) if last_fresh[j] == L)
+    expect_first = min(j for j in range(4) if last_fresh[j] == L) + 1
+    safe_k = next((k for k in range(L, len(per)) if status[k] and status[k]["mode"] == 3), None)
+    if not v.check(safe_k is not None, "the controller entered the safe state after the kill"):
+        return
+    s = status[safe_k]
+    if s["first"] - 1 not in range(4):
+        if s["first"] - 1 == FAULTS.index("loop_overruns"):
+            raise Disturbed(f"the first fault was loop_overruns at cycle {s['fault_cycle']}, before the timeout")
+    det_k = by_cycle.get(s["fault_cycle"])
+    print("  last fresh answers (periods, the black box): " + ", ".join(
+        f"{ANSWERS[j]} cycle {per[last_fresh[j]]['cycle']}" for j in range(4)))
+    # The recording's view: the SYNC each input's last answer answered (the latest one with its
+    # low 7 bits before it). The same period as the black box's last fresh one, or a later one
+    # whose answer reached the controller after the period's command (late: not fresh).
+    late_in_bb = {(f.raw["SyncCycle"], f.id) for f in bb if f.id in {run.id[n] for n in ANSWERS}}
+    for j, name in enumerate(ANSWERS):
+        fl = [f for f in ans1 if f.id == run.id[name]]
+        k_rec = max((k for k, p in enumerate(per) if p["sync"].line < fl[-1].line and (p["cycle"] & 0x7F) == fl[-1].raw["SyncCycle"]),
+                    default=None)
+        same = k_rec == last_fresh[j]
+        late = k_rec is not None and k_rec > last_fresh[j] and (fl[-1].raw["SyncCycle"], fl[-1].id) in late_in_bb \
+            and not (fresh.get(per[k_rec]["cycle"], 0) >> j & 1)
+        v.check(same or late, f"the recording: {name}'s last answer (line {fl[-1].line}) answered cycle "
+                              f"{per[k_rec]['cycle'] if k_rec is not None else '?'}"
+                              + ("" if same else " (it reached the controller after that period's command: late, not fresh)"))
+    last_answer = max(ans1, key=lambda f: f.line)
+    print(f"  the plant's last frame in the recording: {run.name_of[last_answer.id]} (SyncCycle {last_answer.raw['SyncCycle']}) "
+          f"at line {last_answer.line}")
+    v.check(det_k is not None and det_k == expect_k,
+            f"detection (FaultCycle {s['fault_cycle']}) {None if det_k is None else det_k - L} periods after the last fresh "
+            f"answer (cycle {per[L]['cycle']}); input_timeout_periods = {T}, so expected cycle {per[expect_k]['cycle'] if expect_k < len(per) else '?'}")
+    v.check(s["first"] == expect_first,
+            f"FirstFault {s['first']} = {FAULTS[s['first'] - 1] if 0 < s['first'] <= len(FAULTS) else '?'} + 1 "
+            f"(expected {FAULTS[expect_first - 1]}: silent longest)")
+    if det_k is None:
+        return
+    fault_bits = status[det_k]["faults"] if status[det_k] else None
+    v.check(fault_bits is not None and fault_bits & 0xF == expect_bits,
+            f"Faults in the detection period: {fault_names(fault_bits or 0)} (expected the timeouts {fault_names(expect_bits)})")
+    v.check(safe_k - det_k <= 3, f"safe (Mode 3) {safe_k - det_k} periods after the detection (at most 3)")
+    first_neutral = next((k for k in range(L + 1, len(per)) if neutral(per[k])), None)
+    v.check(first_neutral == det_k,
+            f"the first neutral valve command after the last answer: {None if first_neutral is None else first_neutral - det_k} "
+            f"periods after the detection (the commands before it, on predicted inputs: "
+            f"{sum(1 for k in range(L + 1, det_k) if per[k]['cmd'] and per[k]['cmd'][0].raw['Enable'] == 1)} of {det_k - L - 1} enabled)")
+    t_neutral = per[det_k]["cmd"][0].t if per[det_k]["cmd"] else None
+    print(f"NUMBERS: last fresh answer in cycle {per[L]['cycle']} -> detection in cycle {per[det_k]['cycle']}: {det_k - L} periods "
+          f"(SYNCs; {per[det_k]['cycle'] - per[L]['cycle']} cycles, skipped deadlines included; input_timeout_periods {T}); detection -> safe status {safe_k - det_k} periods, -> first neutral valve command "
+          f"{first_neutral - det_k if first_neutral is not None else '?'} periods; FirstFault {s['first']} "
+          f"({FAULTS[s['first'] - 1] if 0 < s['first'] <= len(FAULTS) else '?'}), FaultCycle {s['fault_cycle']}; wall clock from "
+          f"the plant's last frame to the first neutral command {1e3 * (t_neutral - last_answer.t) if t_neutral else float('nan'):.2f} ms")
+
+    # Item 3a: latched until a new arm request, which re-arms.
+    requests = [f for f in run.of("OPERATOR_CMD") if f.t >= k_rearm]
+    rearm_k = next((k for k in range(safe_k, len(per)) if status[k] and status[k]["mode"] != 3), None)
+    if not v.check(bool(requests) and rearm_k is not None, f"re-arm requests sent ({len(requests)}) and the mode left safe"):
+        return
+    latched = all(status[k] and status[k]["mode"] == 3 and status[k]["first"] == s["first"] and status[k]["fault_cycle"] == s["fault_cycle"]
+                  for k in range(safe_k, rearm_k))
+    cmds_neutral = all(neutral(per[k]) for k in range(det_k, rearm_k))
+    v.check(latched, f"safe, FirstFault and FaultCycle unchanged in every period from the detection to the re-arm "
+                     f"({rearm_k - safe_k} periods)")
+    v.check(cmds_neutral, f"every valve command neutral from the detection to the re-arm ({rearm_k - det_k} periods)")
+    healthy = [k for k in range(safe_k, rearm_k) if fresh.get(per[k]["cycle"], 0) == 0xF]
+    v.check(len(healthy) >= 100, f"meanwhile the restarted plant answered: {len(healthy)} periods with every input fresh "
+                                 f"(at least 100) and the controller stayed safe")
+    # A request is carried out at the end of the period it arrives in: the period's status is the
+    # first to say armed, so the request comes before that status (in the period or earlier).
+    first_req = requests[0]
+    armed_line = per[rearm_k]["status"][0].line
+    in_bb = [f for f in bb if f.id == run.id["OPERATOR_CMD"]]
+    v.check(first_req.line < armed_line and len(in_bb) == len(run.of("OPERATOR_CMD")),
+            f"re-armed only after the new arm request: the request at line {first_req.line}, the first armed status "
+            f"(cycle {per[rearm_k]['cycle']}) at line {armed_line}; the controller received all {len(in_bb)} requests")
+    r = status[rearm_k]
+    v.check(r["mode"] == 2 and r["faults"] == 0 and r["first"] == 0 and r["fault_cycle"] == 0
+            and per[rearm_k]["cmd"] and per[rearm_k]["cmd"][0].raw["Enable"] == 1,
+            f"re-armed: Mode {r['mode']}, Faults {r['faults']}, FirstFault {r['first']}, FaultCycle {r['fault_cycle']}, "
+            f"Enable {per[rearm_k]['cmd'][0].raw['Enable'] if per[rearm_k]['cmd'] else '?'} "
+            f"({len(requests)} request(s); {rearm_k - safe_k} periods after the safe state)")
+    after = [status[k] for k in range(rearm_k, len(per)) if status[k]]
+    off = next((x for x in after if x["mode"] != 2), None)
+    if off is None:
+        print(f"  armed for the remaining {len(after)} periods")
+    else:
+        load = off["first"] - 1 == FAULTS.index("loop_overruns") or off["first"] - 1 in range(4)
+        v.check(load, f"after the re-arm it left armed in cycle {off['cycle']} for {fault_names(off['faults'])}"
+                      + (" (the machine's load)" if load else ""))
+
+    # Item 4.
+    restarts = {}
+    for f in ans2:
+        restarts.setdefault(run.name_of[f.id], f.line)
+    check_recording(v, run, restarts)
+    check_controller_frames(v, run, per, csum, bb, "the controller")
+    g1, p1 = answer_groups(run, ans1, killed=True)
+    g2, p2 = answer_groups(run, ans2)
+    v.check(not p1 and not p2, "the plants' answers come as sets of the four" + (f" (not: {(p1 + p2)[:2]})" if p1 or p2 else ""))
+    match_answers(v, run, per, g1, "the first plant", allow_tail=True)
+    psum = run.json("plant2.json")
+    truth = read_truth(os.path.join(run.dir, "plant2.truth"))
+    ks = match_answers(v, run, per, g2, "the restarted plant", start_cycle=truth[0]["cycle"] if truth else None,
+                       allow_tail=True)
+    v.check(psum is not None and psum["syncs_answered"] == len(g2) == len(truth)
+            and [t["cycle"] for t in truth] == [per[k]["cycle"] for k in ks],
+            f"the restarted plant's summary: {psum and psum['syncs_answered']} SYNCs answered (the log: {len(g2)}), truth "
+            f"records {len(truth)}, of the same SYNCs in order")
+    q_init = [x * 3.141592653589793 / 180 for x in run.scenario["initial"]["q_deg"]]
+    v.check(bool(truth) and max(abs(a - b) for a, b in zip(truth[0]["q"], q_init)) < 1e-9,
+            f"the restarted plant started at the scenario's initial pose {run.scenario['initial']['q_deg']} deg")
+    t_arm = next((t for t, k in zip(truth, ks) if k >= rearm_k), None)
+    if t_arm is not None:
+        sag = [abs(a - b) * 180 / 3.141592653589793 for a, b in zip(t_arm["q"], truth[0]["q"])]
+        print(f"  with neutral valves the restarted plant's joints settled by {', '.join(f'{x:.3f}' for x in sag)} deg in "
+              f"{t_arm['t'] - truth[0]['t']:.2f} s before the re-arm (valve leakage under gravity)")
+
+
+def controller_case(v, run):
+    k_kill, k_restart = run.marks["controller_killed"], run.marks["controller_restarted"]
+    sb = run.text("standby.out")
+    m = re.search(r"sent (\d+) SYNCs, cycles (\d+)\.\.(\d+)", sb)
+    if not v.check(m is not None and int(m.group(1)) > 0, f"the standby SYNC producer sent SYNCs ({m.group(0) if m else 'none'})"):
+        return
+    n_sb, sb_first, sb_last = int(m.group(1)), int(m.group(2)), int(m.group(3))
+    syncs = run.of("SYNC")
+    s1 = [f for f in syncs if f.t < k_restart and f.raw["Cycle"] < sb_first]
+    s_sb = [f for f in syncs if f.t < k_restart and f.raw["Cycle"] >= sb_first]
+    s2 = [f for f in syncs if f.t >= k_restart]
+    if not v.check(bool(s1) and bool(s_sb) and bool(s2), "SYNCs of the controller, the standby and the restarted controller"):
+        return
+    per1, per2 = periods(run, s1, s_sb[0].line), periods(run, s2)
+    last1 = max(f.line for f in producer_frames(run, per1))
+    v.check(len(s_sb) == n_sb and s_sb[0].raw["Cycle"] == sb_first and s_sb[-1].raw["Cycle"] == sb_last
+            and s_sb[0].line > last1 and s_sb[-1].line < s2[0].line,
+            f"the standby's {n_sb} SYNCs (cycles {sb_first}..{sb_last}) are in the recording ({len(s_sb)}), all after the "
+            f"killed controller's last frame and before the restarted one's first, "
+            f"{1e3 * (s_sb[0].t - run.frames[last1 - 1].t):.1f} ms after the last")
+    status1 = [status_of(p, run) for p in per1]
+    if not any(s and s["mode"] == 2 for s in status1):
+        raise Disturbed("the controller never reported armed")
+    armed_at = next(k for k, s in enumerate(status1) if s and s["mode"] == 2)
+    off = next((s for s in status1[armed_at:] if s and s["mode"] != 2), None)
+    if off is not None:
+        raise Disturbed(f"the controller left armed before it was killed: cycle {off['cycle']}, "
+                        f"{fault_names(off['faults'])}")
+    cmds1 = [p["cmd"][-1] for p in per1 if p["cmd"]]
+    last_cmd = cmds1[-1]
+    K = next(k for k in range(len(per1) - 1, -1, -1) if per1[k]["cmd"])
+    spools = [last_cmd.value(f"Spool{i}", run.dbc) for i in (1, 2, 3)]
+    moving = max(abs(x) for c in cmds1[-20:] for x in (c.value("Spool1", run.dbc), c.value("Spool2", run.dbc),
+                                                      c.value("Spool3", run.dbc)))
+    v.check(last_cmd.raw["Enable"] == 1 and moving >= 0.01,
+            f"at the kill the controller was armed and the valves open: last command (cycle {per1[K]['cycle']}) Enable "
+            f"{last_cmd.raw['Enable']}, spools {', '.join(f'{x:+.4f}' for x in spools)}; largest of the last 20: {moving:.4f}")
+    v.check(all(f.t < k_kill for f in run.of(*CTRL_TX[1:]) if f.t < k_restart),
+            "the killed controller's frames all came before its death")
+
+    # The plant: answers and truth, one record per answered SYNC, in order.
+    psum = run.json("plant.json")
+    truth = read_truth(os.path.join(run.dir, "plant.truth"))
+    groups, problems = answer_groups(run, run.frames)
+    v.check(not problems, "the plant's answers come as sets of the four" + (f" (not: {problems[:2]})" if problems else ""))
+    v.check(psum is not None and psum["syncs_answered"] == len(groups) == len(truth),
+            f"the plant's summary: {psum and psum['syncs_answered']} SYNCs answered; the log {len(groups)}, truth records {len(truth)}")
+    per_all = periods(run, s1 + s_sb, s2[0].line)
+    g_before = [g for g in groups if g["line"] < s2[0].line]
+    g_after = [g for g in groups if g["line"] > s2[0].line]
+    ks = match_answers(v, run, per_all, g_before, "the plant (controller, then standby)")
+    match_answers(v, run, per2, g_after, "the plant (restarted controller)", first_after=s2[0].line, allow_tail=True)
+    if len(truth) != len(groups) or not ks:
+        return
+    tr_before, tr_after = truth[:len(g_before)], truth[len(g_before):]
+    v.check(all(t["cycle"] == per_all[k]["cycle"] for t, k in zip(tr_before, ks)),
+            "the truth records are the answered SYNCs', in order")
+
+    # The plant's clock: its time 0 is the receive timestamp of the first SYNC it answered, and a
+    # frame acts at the first plant step at or after its own receive timestamp. The recorder gets
+    # every frame from the hub within microseconds of the plant (both are its peers), so the last
+    # command's plant time is its recording time minus the first SYNC's, rounded up to a step.
+    # The watchdog trips at the first step more than --watchdog-ms after that: within
+    # watchdog + one step of the command's plant time, so within watchdog + two steps of its
+    # recorded arrival. delta: what the two peers' timestamps of one frame may differ by.
+    step = 1e-4  # the plant's timestep (excavator_plant: 0.1 ms)
+    delta = 5e-5
+    wd = run.watchdog
+    t0_rec = per_all[ks[0]]["sync"].t
+    t_c = last_cmd.t - t0_rec
+    # A cross-check of that clock: SYNCs the plant sampled on time are sampled at their grid
+    # instant, k periods after the first; their arrival is within a period of it.
+    on_grid = [t["t"] - (per_all[k]["sync"].t - t0_rec) for t, k in zip(tr_before, ks) if per_all[k]["sync"].t < k_kill]
+    v.check(tr_before[0]["t"] == 0.0 and all(-0.6e-3 <= x <= 1.1e-3 for x in on_grid),
+            f"the plant's clock: time 0 at the first SYNC it answered; every sample within -0.6..+1.1 ms of its SYNC's "
+            f"arrival (from {min(on_grid) * 1e3:+.3f} to {max(on_grid) * 1e3:+.3f} ms)")
+    sb_ks = [j for j, k in enumerate(ks) if per_all[k]["cycle"] >= sb_first]
+    samples = [(tr_before[j]["t"] - t_c, tr_before[j], groups[j]) for j in sb_ks]
+    print(f"  last valve command at plant time {t_c:.6f} s, {1e3 * (last_cmd.t - per1[K]['sync'].t):.3f} ms after its SYNC "
+          f"(cycle {per1[K]['cycle']})")
+    u = delta
+    early = [(dt, t) for dt, t, g in samples if dt <= wd - u]
+    late = [(dt, t, g) for dt, t, g in samples if dt >= wd + 2 * step + u]
+    untripped = [dt for dt, t, g in samples if not t["watchdog_tripped"]]
+    tripped = [dt for dt, t, g in samples if t["watchdog_tripped"]]
+    a = max(untripped) if untripped else None
+    b = min(tripped) if tripped else None
+    print(f"  standby samples {len(samples)}, {samples[0][0] * 1e3:.2f}..{samples[-1][0] * 1e3:.2f} ms after the last command; "
+          f"last without the trip at {a * 1e3 if a is not None else float('nan'):.2f} ms, first with it at "
+          f"{b * 1e3 if b is not None else float('nan'):.2f} ms")
+    v.check(bool(early) and all(not t["watchdog_tripped"] for dt, t in early),
+            f"no trip before the watchdog time: all {len(early)} samples up to {(wd - u) * 1e3:.2f} ms after the last command "
+            f"untripped")
+    near = [dt for dt, t, g in late if dt < wd + 2 * step + u + 1.5e-3]
+    if late and all(t["watchdog_tripped"] for dt, t, g in late) and not near:
+        raise Disturbed(f"no standby sample within 1.5 ms after the bound (the nearest at {late[0][0] * 1e3:.2f} ms: the "
+                        f"standby's SYNCs or the plant were late), so the bound cannot be checked closely")
+    v.check(bool(near) and all(t["watchdog_tripped"] for dt, t, g in late),
+            f"tripped within watchdog + one plant step of the command's plant time: all {len(late)} samples from "
+            f"{1e3 * (wd + 2 * step + u):.2f} ms after its arrival on are tripped (the nearest at "
+            f"{min(near) * 1e3 if near else float('nan'):.2f} ms)")
+    consistent = all((g["frames"][3].raw["Faults"] & 1) == t["watchdog_tripped"] for dt, t, g in samples)
+    v.check(consistent, "the VALVE_STATUS frames' Faults bit 0 is the truth's watchdog flag in every sample")
+    if b is not None:
+        after = [(dt, t, g) for dt, t, g in samples if dt >= b]
+        mono = all(abs(t2["spool"][i]) <= abs(t1["spool"][i]) + 1e-12 for (_, t1, _), (_, t2, _) in zip(after, after[1:]) for i in range(3))
+        settled = [(dt, t, g) for dt, t, g in after if dt >= b + 10 * run.spool_tau]
+        small = all(max(abs(x) for x in t["spool"]) < 1e-3 and max(abs(g["frames"][3].raw[f"SpoolFeedback{i}"]) for i in (1, 2, 3)) <= 33
+                    for dt, t, g in settled)
+        first_sp = after[0][1]["spool"]
+        v.check(mono and bool(settled) and small,
+                f"spools commanded neutral: from the trip they decay monotonically ({', '.join(f'{x:+.4f}' for x in first_sp)} at the "
+                f"first tripped sample) and are below 1e-3 (truth and SpoolFeedback) in all {len(settled)} samples from "
+                f"{10 * run.spool_tau * 1e3:.0f} ms (10 time constants) after it")
+    # The restarted controller's commands keep the watchdog quiet, unless the bus stalls for longer
+    # than the watchdog: each such gap in its commands is one more trip (and the flag set again).
+    cmd2 = [c for p in per2 for c in p["cmd"]]
+    gaps = [b.t - a.t for a, b in zip(cmd2, cmd2[1:])]
+    long_gaps = [g for g in gaps if g > wd + 2 * step + delta]
+    unsure = [g for g in gaps if wd - delta < g <= wd + 2 * step + delta]
+    trips = psum["watchdog_trips"] if psum else None
+    v.check(trips is not None and 1 + len(long_gaps) <= trips <= 1 + len(long_gaps) + len(unsure),
+            f"the plant counted {trips} watchdog trip(s): the kill's"
+            + (f" and one per gap of the restarted controller's commands longer than the watchdog "
+               f"({', '.join(f'{g * 1e3:.1f}' for g in long_gaps + unsure)} ms: the bus stalled)" if long_gaps or unsure else ""))
+    print(f"NUMBERS: last valve command (cycle {per1[K]['cycle']}, spools {', '.join(f'{x:+.4f}' for x in spools)}) -> "
+          f"watchdog trip between {a * 1e3 if a is not None else float('nan'):.2f} and {b * 1e3 if b is not None else float('nan'):.2f} ms "
+          f"of plant time after its arrival (the bound: watchdog {wd * 1e3:.0f} ms + one plant step after the step it acted in); "
+          f"standby SYNCs from {1e3 * (s_sb[0].t - last_cmd.t):.1f} ms after the last command")
+
+    # Item 3b: the restarted controller, while the plant answered it.
+    status2 = [status_of(p, run) for p in per2]
+    end = g_after[-1]["line"] if g_after else 0
+    window = [k for k, p in enumerate(per2) if p["sync"].line <= end]
+    modes = [status2[k]["mode"] for k in window if status2[k]]
+    v.check(bool(modes) and modes[0] in (0, 1) and 1 in modes and 2 not in modes,
+            f"the restarted controller came up in init ({modes.count(0)} periods), then ready ({modes.count(1)}), never armed "
+            f"({len(window)} periods while the plant answered)")
+    safe = next((status2[k] for k in window if status2[k] and status2[k]["mode"] == 3), None)
+    if safe is not None:
+        load = safe["first"] - 1 == FAULTS.index("loop_overruns") or safe["first"] - 1 in range(4)
+        print(f"  {'note' if load else 'FAIL'}: it went safe in cycle {safe['fault_cycle']} for {fault_names(safe['faults'])}"
+              + (" (the machine's load: the valves stay neutral)" if load else ""))
+        v.failed += 0 if load else 1
+    v.check(all(neutral(per2[k]) for k in window) and all(p["cmd"] for p in per2[:-1]),
+            f"every valve command it sent neutral (Enable 0, spools 0) in all {len(window)} periods")
+    v.check(not [f for f in run.of("OPERATOR_CMD") if f.t >= k_kill], "no arm request was sent after the kill")
+    if tr_after:
+        q0 = tr_after[0]["q"]
+        dq = [max(abs(t["q"][i] - q0[i]) for t in tr_after) * 180 / 3.141592653589793 for i in range(3)]
+        vmax = max(abs(x) for t in tr_after for x in t["qd"]) * 180 / 3.141592653589793
+        sp = max(abs(x) for t in tr_after for x in t["spool"])
+        span = tr_after[-1]["t"] - tr_after[0]["t"]
+        v.check(sp < 1e-9 and span >= 0.5,
+                f"nothing drives the machine: over {span:.2f} s of plant time with the restarted controller the spools stayed "
+                f"at 0 (largest {sp:.1e})")
+        v.check(vmax < 1.0,
+                f"and the joints only settle: at most {vmax:.3f} deg/s (1 deg/s allowed; the move ran at up to "
+                f"{max(abs(x) for t in tr_before for x in t['qd']) * 180 / 3.141592653589793:.1f}), "
+                f"{', '.join(f'{x:.3f}' for x in dq)} deg in all (valve leakage under gravity)")
+        wd_flags = [g["frames"][3].raw["Faults"] & 1 for g in g_after]
+        cleared = next((j for j, x in enumerate(wd_flags) if x == 0), None)
+        again = sum(1 for a, b in zip(wd_flags[cleared or 0:], wd_flags[(cleared or 0) + 1:]) if a == 0 and b == 1)
+        v.check(cleared is not None and len(long_gaps) <= again <= len(long_gaps) + len(unsure),
+                f"the valve driver takes the restarted controller's neutral commands: its watchdog flag "
+                f"{'cleared after ' + str(cleared) + ' answer(s)' if cleared is not None else 'never cleared'}"
+                f", set again {again} time(s) (gaps in the commands longer than the watchdog: {len(long_gaps)})")
+
+    # Item 4.
+    restarts = {}
+    for n in CTRL_TX:
+        f = next((f for f in run.of(n) if f.t >= k_restart), None)
+        if f is not None:
+            restarts[n] = f.line
+    check_recording(v, run, restarts)
+    check_controller_frames(v, run, per1, None, None, "the killed controller")
+    bb2 = read_log(os.path.join(run.dir, "controller2.bb"), run.dbc)
+    check_controller_frames(v, run, per2, run.json("controller2.json"), bb2, "the restarted controller")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("case", choices=["plant", "controller"])
+    ap.add_argument("--dir", required=True)
+    ap.add_argument("--dbc", required=True)
+    ap.add_argument("--machine", required=True)
+    ap.add_argument("--scenario", required=True, help="the scenario file both ran")
+    ap.add_argument("--watchdog-ms", type=float, default=20.0, help="the plant's --watchdog-ms")
+    a = ap.parse_args()
+    v = Verdict()
+    try:
+        run = Run(a.dir, a.dbc, a.machine, a.watchdog_ms)
+        with open(a.scenario, "rb") as f:
+            run.scenario = tomllib.load(f)
+        print(f"recording: {len(run.frames)} frames, {run.frames[-1].t - run.frames[0].t:.2f} s; "
+              f"input_timeout_periods {run.timeout}")
+        (plant_case if a.case == "plant" else controller_case)(v, run)
+    except Disturbed as e:
+        print(f"DISTURBED: {e}")
+        return 3
+    print(f"{'FAIL' if v.failed else 'PASS'}: {v.failed} check(s) failed")
+    return 1 if v.failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,126 @@
+#pragma once
+// The controller node on a test bench of its own: sensor, operator and reader codecs around one
+// ControllerNode (black box: frames in, frames out). Shared by the node and supervisor tests.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "controller_node.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+#include "machine_params_toml.hpp"
+#include "scenario.hpp"
+
+namespace exc::test {
+
+using exc::protocol::Frame;
+using exc::protocol::Reject;
+
+struct Bench {
+  // guard_barriers: the supervisor's barrier fault on, whatever the scenario file says.
+  explicit Bench(const std::string& scenario = "case1_horizontal", bool guard_barriers = false)
+      : scenario_file(scenario), guard(guard_barriers) {}
+  std::string scenario_file;
+  bool guard;
+  exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
+  exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+  exc::Scenario sc = [this] {
+    exc::Scenario s = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/" + scenario_file + ".toml", machine);
+    if (guard) s.barrier_fault = true;
+    return s;
+  }();
+  exc::ControllerNode node{machine, dbc, sc, 1e-3};
+  exc::protocol::FrameCodec sensors{dbc};   // the encoder and valve-driver nodes
+  exc::protocol::FrameCodec operator_{dbc};  // the operator panel
+  exc::protocol::FrameCodec reader{dbc};     // decodes what the controller sends
+
+  std::uint32_t counts(double q) const {
+    return static_cast<std::uint32_t>(std::lround((q + std::numbers::pi) / machine.sensors.encoder_resolution()));
+  }
+  Frame encoder(int j, double q) {
+    exc::protocol::EncoderMsg e;
+    e.position_counts = counts(q);
+    e.sync_cycle = node.cycle();  // an answer to the SYNC of this period
+    Frame f;
+    EXPECT_TRUE(sensors.encode(j, e, f));
+    return f;
+  }
+  Frame valve_status(double p_cap = 5e6, double p_rod = 3e6, std::uint8_t faults = 0) {
+    exc::protocol::ValveStatusMsg v;
+    v.faults = faults;
+    v.sync_cycle = node.cycle();
+    for (std::size_t i = 0; i < 3; ++i) {
+      v.p_cap_counts[i] = static_cast<std::uint16_t>(std::lround(p_cap / machine.sensors.pressure_resolution()));
+      v.p_rod_counts[i] = static_cast<std::uint16_t>(std::lround(p_rod / machine.sensors.pressure_resolution()));
+    }
+    Frame f;
+    EXPECT_TRUE(sensors.encode(v, f));
+    return f;
+  }
+  // The valve status of a machine at rest at q: chamber pressures whose forces hold it against
+  // gravity (u = Ja^-T G, rod side at 3 MPa), so the observers see a machine in equilibrium.
+  Frame valve_status_at_rest(const exc::Vec3& q, std::uint8_t faults = 0) {
+    const exc::ExcavatorModel model(machine);
+    const exc::Vec3 g = model.gravity(q);
+    const exc::Mat3 ja = model.actuator_jacobian(q);
+    exc::protocol::ValveStatusMsg v;
+    v.faults = faults;
+    v.sync_cycle = node.cycle();
+    const double res = machine.sensors.pressure_resolution();
+    for (std::size_t i = 0; i < 3; ++i) {
+      const auto& c = machine.cylinders[i];
+      const auto k = static_cast<Eigen::Index>(i);
+      const double u = g[k] / ja(k, k);
+      const double p_rod = 3e6, p_cap = (u + p_rod * c.area_rod()) / c.area_cap();
+      v.p_cap_counts[i] = static_cast<std::uint16_t>(std::lround(std::clamp(p_cap, 0.0, 25e6) / res));
+      v.p_rod_counts[i] = static_cast<std::uint16_t>(std::lround(p_rod / res));
+    }
+    Frame f;
+    EXPECT_TRUE(sensors.encode(v, f));
+    return f;
+  }
+  Frame request(std::uint8_t req, std::uint8_t controller = 0, std::uint8_t contour = 0) {
+    exc::protocol::OperatorCmdMsg m;
+    m.request = req;
+    m.controller_select = controller;
+    m.contour_select = contour;
+    Frame f;
+    EXPECT_TRUE(operator_.encode(m, f));
+    return f;
+  }
+  // One period with every answer; returns the decoded valve command.
+  exc::protocol::ValveCmdMsg period(bool all_inputs = true) {
+    node.begin_cycle();
+    for (int j = 0; j < 3; ++j)
+      if (all_inputs || j != 1) node.on_frame(encoder(j, sc.q_initial[j]));
+    node.on_frame(valve_status());
+    const auto& out = node.end_cycle();
+    exc::protocol::Decoded d;
+    for (std::size_t i = 0; i < out.count; ++i)
+      if (reader.decode(out.frames[i], d) == Reject::kNone && d.kind == exc::protocol::MessageKind::kValveCmd)
+        return d.valve_cmd;
+    ADD_FAILURE() << "no valve command sent";
+    return {};
+  }
+  // What the node sent in one period, decoded.
+  struct Sent {
+    bool has_cmd = false, has_status = false;
+    exc::protocol::ValveCmdMsg cmd;
+    exc::protocol::CtrlStatusMsg status;
+  };
+  Sent decode(const exc::ControllerNode::Outgoing& out) {
+    Sent s;
+    exc::protocol::Decoded d;
+    for (std::size_t i = 0; i < out.count; ++i) {
+      if (reader.decode(out.frames[i], d) != Reject::kNone) continue;
+      if (d.kind == exc::protocol::MessageKind::kValveCmd) s.has_cmd = true, s.cmd = d.valve_cmd;
+      if (d.kind == exc::protocol::MessageKind::kCtrlStatus) s.has_status = true, s.status = d.ctrl_status;
+    }
+    return s;
+  }
+};
+
+}  // namespace exc::test

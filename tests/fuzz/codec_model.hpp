@@ -1,0 +1,569 @@
+#pragma once
+// The frame codec's documented behaviour (protocol/frame_codec.hpp) as a reference model, and a
+// checker that runs the real codec beside it: shared by fuzz_frame_codec (the project's DBC,
+// arbitrary frames and sequences) and fuzz_dbc (arbitrary DBCs that bind a codec).
+// The model is written against the DBC (MessageDef, SignalDef) and the header's rules, not
+// against the codec's internals; any disagreement aborts with the input described.
+//
+// Invariants checked on every decoded frame:
+//  - the reject reason is the first failing check in the header's order (unknown id, format,
+//    length, CRC, alive counter against the model's E2E state, signal ranges);
+//  - out.kind is the message the frame's id claims (kCount for an unknown id, RTR or error frame);
+//  - decode reads nothing beyond len: the same frame with every byte from len on inverted gives
+//    the same result (on a second codec with the same history);
+//  - an accepted frame's values are those of its raw fields (raw * factor + offset, integers as
+//    documented), finite and within the DBC's [min, max] give or take half a raw step;
+//  - strict (the project's DBC): an accepted frame re-encodes (a second codec: encode advances
+//    its own counter) to the same raw value in every signal the typed messages carry.
+// And on every encode: the result the header documents (refused values: false, `out` untouched,
+// counter not advanced; else the DBC's id, flags and length, the sender's counter, a good CRC),
+// and what a fresh decoder reads back from it.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <string_view>
+#include <type_traits>
+
+#include "can_frame.hpp"
+#include "dbc.hpp"
+#include "frame_codec.hpp"
+
+namespace exc::fuzz {
+
+using protocol::Decoded;
+using protocol::Frame;
+using protocol::MessageDef;
+using protocol::MessageKind;
+using protocol::Reject;
+using protocol::SignalDef;
+
+inline constexpr std::size_t kKinds = static_cast<std::size_t>(MessageKind::kCount);
+
+// The input being run, for the failure report (set by each target's entry point).
+struct CurrentInput {
+  const char* target = "fuzz";
+  const std::uint8_t* data = nullptr;
+  std::size_t size = 0;
+};
+inline CurrentInput g_input;
+
+[[noreturn]] inline void fail(const std::string& what) {
+  std::fprintf(stderr, "%s: invariant broken: %s\n  input (%zu bytes):", g_input.target, what.c_str(), g_input.size);
+  for (std::size_t i = 0; i < g_input.size && i < 256; ++i) std::fprintf(stderr, " %02x", g_input.data[i]);
+  std::fprintf(stderr, "%s\n", g_input.size > 256 ? " ..." : "");
+  std::abort();
+}
+
+inline std::string describe(const Frame& f) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "frame id 0x%X len %u flags 0x%02X:", static_cast<unsigned>(f.id),
+                static_cast<unsigned>(f.len), static_cast<unsigned>(f.flags));
+  std::string s = buf;
+  for (std::size_t i = 0; i < 64 && i < f.len; ++i) {
+    std::snprintf(buf, sizeof buf, " %02x", static_cast<unsigned>(f.data[i]));
+    s += buf;
+  }
+  return s;
+}
+
+// The DBC message behind each MessageKind (the typed messages of frame_codec.hpp, in enum order).
+inline constexpr std::array<const char*, kKinds> kMessageNames = {
+    "OPERATOR_CMD", "SYNC", "ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS"};
+
+// ---------------------------------------------------------------------------------------------
+// Bits and CRC, written out again (the codec's own helpers are what is under test).
+
+inline std::uint64_t ref_bits(const std::uint8_t* d, unsigned start, unsigned length) {
+  std::uint64_t v = 0;
+  for (unsigned i = 0; i < length; ++i) v |= static_cast<std::uint64_t>((d[(start + i) / 8] >> ((start + i) % 8)) & 1u) << i;
+  return v;
+}
+inline std::int64_t ref_raw(const SignalDef& s, const std::uint8_t* d) {
+  std::uint64_t v = ref_bits(d, s.start_bit, s.length);
+  if (s.is_signed && s.length < 64 && ((v >> (s.length - 1)) & 1u)) v |= ~std::uint64_t{0} << s.length;
+  return static_cast<std::int64_t>(v);
+}
+// CRC-8 SAE J1850 (0x1D, init 0xFF, xor-out 0xFF) over data ID low, high, then bytes 1..len-1.
+inline std::uint8_t ref_crc(std::uint16_t data_id, const std::uint8_t* p, std::size_t len) {
+  std::uint8_t crc = 0xFF;
+  auto step = [&crc](std::uint8_t b) {
+    crc ^= b;
+    for (int i = 0; i < 8; ++i) crc = static_cast<std::uint8_t>((crc & 0x80u) ? (crc << 1) ^ 0x1Du : crc << 1);
+  };
+  step(static_cast<std::uint8_t>(data_id & 0xFFu));
+  step(static_cast<std::uint8_t>(data_id >> 8));
+  for (std::size_t i = 1; i < len; ++i) step(p[i]);
+  return static_cast<std::uint8_t>(crc ^ 0xFFu);
+}
+
+// A raw value is accepted when the bit field can hold it and its physical value lies within
+// [min, max] give or take less than half a raw step (header). In raw units: strictly inside
+// (a - 1/2, b + 1/2), a and b the raw images of min and max. Raw values beyond 2^53 (fields of
+// 54 bits and more) are never accepted: doubles stop holding every integer there
+// (frame_codec.cpp caps the range).
+inline bool raw_accepted(const SignalDef& s, std::int64_t raw) {
+  constexpr std::int64_t kExact = std::int64_t{1} << 53;
+  if (raw > kExact || raw < -kExact) return false;
+  if (s.length < 64) {
+    const std::int64_t lo = s.is_signed ? -(std::int64_t{1} << (s.length - 1)) : 0;
+    const std::int64_t hi = s.is_signed ? (std::int64_t{1} << (s.length - 1)) - 1 : (std::int64_t{1} << s.length) - 1;
+    if (raw < lo || raw > hi) return false;
+  } else if (!s.is_signed && raw < 0) {
+    return false;
+  }
+  const double a = (s.min - s.offset) / s.factor, b = (s.max - s.offset) / s.factor;
+  const double x = static_cast<double>(raw);
+  return x > std::min(a, b) - 0.5 && x < std::max(a, b) + 0.5;
+}
+inline double phys_of(const SignalDef& s, std::int64_t raw) { return static_cast<double>(raw) * s.factor + s.offset; }
+inline double half_step(const SignalDef& s) { return 0.5 * std::abs(s.factor); }
+// Rounding slack for comparisons in physical units.
+inline double slack(const SignalDef& s) {
+  return 1e-9 * (std::abs(s.min) + std::abs(s.max) + std::abs(s.offset) + std::abs(s.factor)) + 1e-300;
+}
+inline bool near_band_edge(const SignalDef& s, double v) {
+  const double h = half_step(s), e = 1e3 * slack(s);
+  return std::abs(v - (s.min - h)) <= e || std::abs(v - (s.max + h)) <= e;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The typed messages' fields and the signals they carry.
+
+enum class Mode : std::uint8_t {
+  kPhys,      // physical value; encode refuses it outside [min, max] +- half a step
+  kRaw,       // raw counts (encode uses them as they are)
+  kSaturate,  // physical value; encode saturates to [min, max] (only NaN and infinity refused)
+  kLowBits,   // raw counts of which encode sends the low `mask` bits (a SYNC's cycle)
+};
+enum class Type : std::uint8_t { kBool, kU8, kU16, kU32, kDouble };
+
+struct Field {
+  const char* signal;
+  Mode mode;
+  Type type;
+  double (*get)(const Decoded&);
+  void (*set)(Decoded&, double);                 // v already representable in the member's type
+  double (*get_phys)(const Decoded&) = nullptr;  // kRaw: the physical value decode also fills
+  std::uint64_t mask = 0;                        // kLowBits
+};
+
+// Fields of members the typed messages may or may not have yet (the frame map grows): each is
+// in the table only when Decoded has it, so the target builds and checks either way.
+#define EXC_FUZZ_FIELD(sig, mode, type, member)                                                                    \
+  Field {                                                                                                          \
+    sig, Mode::mode, Type::type, [](const Decoded& d) { return static_cast<double>(static_cast<const D&>(d).member); }, \
+        [](Decoded& d, double v) {                                                                                 \
+          static_cast<D&>(d).member = static_cast<std::remove_reference_t<decltype(static_cast<D&>(d).member)>>(v); \
+        }                                                                                                          \
+  }
+#define EXC_FUZZ_RAW_FIELD(sig, type, member, phys_member)                                                         \
+  Field {                                                                                                          \
+    sig, Mode::kRaw, Type::type, [](const Decoded& d) { return static_cast<double>(static_cast<const D&>(d).member); }, \
+        [](Decoded& d, double v) {                                                                                 \
+          static_cast<D&>(d).member = static_cast<std::remove_reference_t<decltype(static_cast<D&>(d).member)>>(v); \
+        },                                                                                                         \
+        [](const Decoded& d) { return static_cast<const D&>(d).phys_member; }                                      \
+  }
+
+inline constexpr std::size_t kMaxFields = 16;
+struct MessageFields {
+  std::size_t n = 0;
+  std::array<Field, kMaxFields> f{};
+};
+
+template <typename D>
+std::array<MessageFields, kKinds> build_message_fields() {
+  std::array<MessageFields, kKinds> m{};
+  auto add = [&m](MessageKind k, Field f) {
+    MessageFields& mf = m[static_cast<std::size_t>(k)];
+    mf.f[mf.n++] = f;
+  };
+  constexpr std::array<MessageKind, 3> kEncoders{MessageKind::kEncBoom, MessageKind::kEncArm, MessageKind::kEncBucket};
+  add(MessageKind::kOperatorCmd, EXC_FUZZ_FIELD("Request", kPhys, kU8, op.request));
+  add(MessageKind::kOperatorCmd, EXC_FUZZ_FIELD("ControllerSelect", kPhys, kU8, op.controller_select));
+  add(MessageKind::kOperatorCmd, EXC_FUZZ_FIELD("ContourSelect", kPhys, kU8, op.contour_select));
+  add(MessageKind::kSync, EXC_FUZZ_FIELD("Cycle", kPhys, kU32, sync.cycle));
+  for (MessageKind k : kEncoders) {
+    add(k, EXC_FUZZ_FIELD("Status", kPhys, kU8, enc.status));
+    add(k, EXC_FUZZ_RAW_FIELD("Position", kU32, enc.position_counts, enc.position_rad));
+  }
+  add(MessageKind::kValveStatus, EXC_FUZZ_FIELD("Faults", kPhys, kU8, valve_status.faults));
+  add(MessageKind::kValveStatus, EXC_FUZZ_FIELD("SpoolFeedback1", kPhys, kDouble, valve_status.spool_feedback[0]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_FIELD("SpoolFeedback2", kPhys, kDouble, valve_status.spool_feedback[1]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_FIELD("SpoolFeedback3", kPhys, kDouble, valve_status.spool_feedback[2]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_RAW_FIELD("PressureCap1", kU16, valve_status.p_cap_counts[0], valve_status.p_cap_pa[0]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_RAW_FIELD("PressureRod1", kU16, valve_status.p_rod_counts[0], valve_status.p_rod_pa[0]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_RAW_FIELD("PressureCap2", kU16, valve_status.p_cap_counts[1], valve_status.p_cap_pa[1]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_RAW_FIELD("PressureRod2", kU16, valve_status.p_rod_counts[1], valve_status.p_rod_pa[1]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_RAW_FIELD("PressureCap3", kU16, valve_status.p_cap_counts[2], valve_status.p_cap_pa[2]));
+  add(MessageKind::kValveStatus, EXC_FUZZ_RAW_FIELD("PressureRod3", kU16, valve_status.p_rod_counts[2], valve_status.p_rod_pa[2]));
+  add(MessageKind::kValveCmd, EXC_FUZZ_FIELD("Enable", kPhys, kBool, valve_cmd.enable));
+  add(MessageKind::kValveCmd, EXC_FUZZ_FIELD("Spool1", kPhys, kDouble, valve_cmd.spool[0]));
+  add(MessageKind::kValveCmd, EXC_FUZZ_FIELD("Spool2", kPhys, kDouble, valve_cmd.spool[1]));
+  add(MessageKind::kValveCmd, EXC_FUZZ_FIELD("Spool3", kPhys, kDouble, valve_cmd.spool[2]));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Mode", kPhys, kU8, ctrl_status.mode));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("ControllerKind", kPhys, kU8, ctrl_status.controller_kind));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Contour", kPhys, kU8, ctrl_status.contour));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Faults", kPhys, kU16, ctrl_status.faults));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Cycle", kPhys, kU32, ctrl_status.cycle));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("ExecTime", kSaturate, kDouble, ctrl_status.exec_time_s));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("WakeLatency", kSaturate, kDouble, ctrl_status.wake_latency_s));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Overruns", kSaturate, kU16, ctrl_status.overruns));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("RejectedTotal", kSaturate, kU16, ctrl_status.rejected_total));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("MaxExecTime", kSaturate, kDouble, ctrl_status.max_exec_time_s));
+  // counts[r - 1] for Reject r, in the enum's order (not the DBC's)
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("UnknownId", kSaturate, kU16, ctrl_rejects.counts[0]));
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("WrongFormat", kSaturate, kU16, ctrl_rejects.counts[1]));
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("WrongLength", kSaturate, kU16, ctrl_rejects.counts[2]));
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("BadCrc", kSaturate, kU16, ctrl_rejects.counts[3]));
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("RepeatedCounter", kSaturate, kU16, ctrl_rejects.counts[4]));
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("SkippedCounter", kSaturate, kU16, ctrl_rejects.counts[5]));
+  add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("OutOfRange", kSaturate, kU16, ctrl_rejects.counts[6]));
+  // Newer members: answers carry the low 7 bits of the SYNC's cycle they answer.
+  if constexpr (requires(D d) { d.enc.sync_cycle; }) {
+    for (MessageKind k : kEncoders) {
+      Field f = EXC_FUZZ_FIELD("SyncCycle", kLowBits, kU32, enc.sync_cycle);
+      f.mask = 0x7F;
+      add(k, f);
+    }
+  }
+  if constexpr (requires(D d) { d.valve_status.sync_cycle; }) {
+    Field f = EXC_FUZZ_FIELD("SyncCycle", kLowBits, kU32, valve_status.sync_cycle);
+    f.mask = 0x7F;
+    add(MessageKind::kValveStatus, f);
+  }
+  if constexpr (requires(D d) { d.ctrl_status.first_fault; })
+    add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("FirstFault", kPhys, kU8, ctrl_status.first_fault));
+  if constexpr (requires(D d) { d.ctrl_status.fault_cycle; })
+    add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("FaultCycle", kPhys, kU32, ctrl_status.fault_cycle));
+  return m;
+}
+#undef EXC_FUZZ_FIELD
+#undef EXC_FUZZ_RAW_FIELD
+
+inline const std::array<MessageFields, kKinds>& message_fields() {
+  static const std::array<MessageFields, kKinds> t = build_message_fields<Decoded>();
+  return t;
+}
+
+inline double type_max(Type t) {
+  switch (t) {
+    case Type::kBool: return 1;
+    case Type::kU8: return 255;
+    case Type::kU16: return 65535;
+    case Type::kU32: return 4294967295.0;
+    case Type::kDouble: break;
+  }
+  return 0;
+}
+
+// What decode must put in an integer member for a raw value: bool: raw != 0; else the physical
+// value rounded (u.integer<T>: static_cast<T>(llround(phys))). Returns false where that is not
+// defined well enough to compare (phys beyond what llround takes).
+inline bool expected_member(const SignalDef& s, const Field& f, std::int64_t raw, double& out) {
+  const double p = phys_of(s, raw);
+  // kLowBits: encode sends raw counts, decode gives the physical value; the two agree (and the
+  // header defines the value) only for counts within the mask on a (1, 0) scale.
+  if (f.mode == Mode::kLowBits &&
+      (raw < 0 || static_cast<std::uint64_t>(raw) > f.mask || s.factor != 1 || s.offset != 0))
+    return false;
+  if (f.mode == Mode::kRaw || f.mode == Mode::kLowBits) {
+    switch (f.type) {
+      case Type::kU8: out = static_cast<double>(static_cast<std::uint8_t>(raw)); return true;
+      case Type::kU16: out = static_cast<double>(static_cast<std::uint16_t>(raw)); return true;
+      case Type::kU32: out = static_cast<double>(static_cast<std::uint32_t>(raw)); return true;
+      default: out = static_cast<double>(raw); return true;
+    }
+  }
+  switch (f.type) {
+    case Type::kBool: out = raw != 0 ? 1 : 0; return true;
+    case Type::kDouble: out = p; return true;
+    default: break;
+  }
+  if (!(std::abs(p) < 9e18)) return false;
+  const long long r = std::llround(p);
+  switch (f.type) {
+    case Type::kU8: out = static_cast<std::uint8_t>(r); return true;
+    case Type::kU16: out = static_cast<std::uint16_t>(r); return true;
+    case Type::kU32: out = static_cast<std::uint32_t>(r); return true;
+    default: return false;
+  }
+}
+
+inline bool encode_kind(protocol::FrameCodec& c, MessageKind k, const Decoded& d, Frame& out) {
+  switch (k) {
+    case MessageKind::kOperatorCmd: return c.encode(d.op, out);
+    case MessageKind::kSync: return c.encode(d.sync, out);
+    case MessageKind::kEncBoom: return c.encode(0, d.enc, out);
+    case MessageKind::kEncArm: return c.encode(1, d.enc, out);
+    case MessageKind::kEncBucket: return c.encode(2, d.enc, out);
+    case MessageKind::kValveStatus: return c.encode(d.valve_status, out);
+    case MessageKind::kValveCmd: return c.encode(d.valve_cmd, out);
+    case MessageKind::kCtrlStatus: return c.encode(d.ctrl_status, out);
+    case MessageKind::kCtrlRejects: return c.encode(d.ctrl_rejects, out);
+    case MessageKind::kCount: break;
+  }
+  return false;
+}
+
+inline std::uint8_t dbc_flags(const MessageDef& m) {
+  return static_cast<std::uint8_t>((m.extended ? protocol::kFrameExtended : 0) | (m.fd ? protocol::kFrameFd : 0) |
+                                   (m.brs ? protocol::kFrameBrs : 0));
+}
+
+// ---------------------------------------------------------------------------------------------
+
+class CodecChecker {
+ public:
+  // strict: the DBC is the project's (every range fits its bit field, the typed messages' values
+  // re-encode exactly); otherwise only what holds for any DBC that binds a codec.
+  CodecChecker(const protocol::Dbc& dbc, protocol::E2eConfig e2e, bool strict)
+      : e2e_(e2e), strict_(strict), a_(dbc, e2e), b_(dbc, e2e), tx_(dbc, e2e), rx_fresh_(dbc, e2e), reencode_(dbc, e2e) {
+    for (std::size_t k = 0; k < kKinds; ++k) {
+      msg_[k].def = dbc.find(kMessageNames[k]);
+      if (msg_[k].def == nullptr) fail(std::string("codec bound without message ") + kMessageNames[k]);
+      for (std::size_t i = 0; i < message_fields()[k].n; ++i) {
+        const SignalDef* s = msg_[k].def->find(message_fields()[k].f[i].signal);
+        if (s == nullptr) fail(std::string("codec bound without signal ") + kMessageNames[k] + "." + message_fields()[k].f[i].signal);
+        msg_[k].field_sig[i] = s;
+      }
+    }
+  }
+
+  const MessageDef& def(MessageKind k) const { return *msg_[static_cast<std::size_t>(k)].def; }
+  // The receiver's last accepted counter (the model's), for building in-sequence frames.
+  std::uint8_t rx_last(MessageKind k) const { return msg_[static_cast<std::size_t>(k)].rx_last; }
+
+  void reset_e2e() {
+    a_.reset_e2e();
+    b_.reset_e2e();
+    for (Msg& m : msg_) {
+      m.rx_seen = false;
+      m.rx_last = 0;
+    }
+  }
+
+  // Decodes f on the two receivers (the second with every byte from len on inverted) and checks
+  // them against the model, which advances its E2E state like the header says.
+  Reject feed(const Frame& f) {
+    Frame g = f;
+    for (std::size_t i = std::min<std::size_t>(f.len, 64); i < 64; ++i) g.data[i] = static_cast<std::uint8_t>(~f.data[i]);
+    Decoded da, db;
+    da.kind = db.kind = MessageKind::kOperatorCmd;  // decode must overwrite it
+    const Reject ra = a_.decode(f, da);
+    const Reject rb = b_.decode(g, db);
+    MessageKind want_kind = MessageKind::kCount;
+    const Reject want = model_decode(f, want_kind);
+    if (ra >= Reject::kCount) fail("decode returned no Reject value; " + describe(f));
+    if (ra != want)
+      fail(std::string("decode says ") + protocol::reject_name(ra) + ", the header's rules " + protocol::reject_name(want) +
+           "; " + describe(f));
+    if (rb != ra) fail("decode read beyond len: another result with other bytes after len; " + describe(f));
+    if (da.kind != want_kind || db.kind != want_kind)
+      fail("out.kind is not the message the id claims (kCount for an unknown id); " + describe(f));
+    if (ra != Reject::kNone) return ra;
+    check_accepted(f, da, db);
+    return ra;
+  }
+
+  // Encodes the values in `values` (the members of message k, per message_fields()) on the
+  // sender codec and checks the result; an encoded frame goes to the receivers too (feed).
+  // joint >= 0: the encoder form encode(joint, values.enc, out) with that joint (k ignored).
+  void encode_and_check(MessageKind k, const Decoded& values, int joint = -1) {
+    Frame out;
+    out.id = 0xDEADu;
+    out.len = 77;
+    out.flags = 0x5A;
+    out.timestamp_ns = 12345;
+    for (std::size_t i = 0; i < 64; ++i) out.data[i] = static_cast<std::uint8_t>(0xC3 ^ i);
+    const Frame before = out;
+    bool ok = false;
+    if (joint >= 0) {
+      ok = tx_.encode(joint, values.enc, out);
+      if (joint > 2) {  // no such encoder: nothing to send
+        if (ok) fail("encode(joint " + std::to_string(joint) + ", ...) accepted a joint outside 0..2");
+        check_untouched(out, before, "an encoder with joint > 2");
+        return;
+      }
+      k = static_cast<MessageKind>(static_cast<int>(MessageKind::kEncBoom) + joint);
+    } else {
+      ok = encode_kind(tx_, k, values, out);
+    }
+    const std::size_t ki = static_cast<std::size_t>(k);
+    Msg& m = msg_[ki];
+    const MessageFields& mf = message_fields()[ki];
+    bool want = true, ambiguous = false;
+    for (std::size_t i = 0; i < mf.n; ++i) {
+      const SignalDef& s = *m.field_sig[i];
+      const double v = mf.f[i].get(values);
+      switch (mf.f[i].mode) {
+        case Mode::kPhys:
+          if (!std::isfinite(v) || v < s.min - half_step(s) || v > s.max + half_step(s)) want = false;
+          if (std::isfinite(v) && near_band_edge(s, v)) ambiguous = true;
+          break;
+        case Mode::kRaw:
+          if (!raw_accepted(s, static_cast<std::int64_t>(v))) want = false;
+          break;
+        case Mode::kLowBits:
+          if (!raw_accepted(s, static_cast<std::int64_t>(static_cast<std::uint64_t>(v) & mf.f[i].mask))) want = false;
+          break;
+        case Mode::kSaturate:
+          if (!std::isfinite(v)) want = false;
+          break;
+      }
+    }
+    if (!ambiguous && ok != want)
+      fail(std::string("encode of ") + kMessageNames[ki] +
+           (ok ? " accepted values the header says it refuses" : " refused values within the DBC's ranges"));
+    if (!ok) {
+      check_untouched(out, before, kMessageNames[ki]);
+      return;
+    }
+    // Accepted: the DBC's frame, the sender's counter, a good CRC.
+    const MessageDef& d = *m.def;
+    if (out.id != d.id || out.len != d.size || out.flags != dbc_flags(d) || out.timestamp_ns != 0)
+      fail(std::string("encoded ") + kMessageNames[ki] + " does not carry the DBC's id, length and flags; " + describe(out));
+    if ((out.data[1] & 0x0Fu) != m.tx_counter)
+      fail(std::string("encoded ") + kMessageNames[ki] + " carries counter " + std::to_string(out.data[1] & 0x0Fu) +
+           ", the sender's next is " + std::to_string(m.tx_counter) + " (0..14, advanced only by a sent frame)");
+    m.tx_counter = static_cast<std::uint8_t>((m.tx_counter + 1) % 15);
+    if (out.data[0] != ref_crc(d.e2e_data_id, out.data.data(), out.len))
+      fail(std::string("encoded ") + kMessageNames[ki] + " has a bad CRC; " + describe(out));
+    // A fresh receiver takes it and reads the values back (within half a step, strict).
+    rx_fresh_.reset_e2e();
+    Decoded back;
+    const Reject r = rx_fresh_.decode(out, back);
+    if (r != Reject::kNone)
+      fail(std::string("a fresh decoder refuses what encode made of ") + kMessageNames[ki] + ": " + protocol::reject_name(r) +
+           "; " + describe(out));
+    if (strict_) {
+      for (std::size_t i = 0; i < mf.n; ++i) {
+        const SignalDef& s = *m.field_sig[i];
+        const double v = mf.f[i].get(values), got = mf.f[i].get(back);
+        const bool good =
+            mf.f[i].mode == Mode::kLowBits                             ? got == static_cast<double>(static_cast<std::uint64_t>(v) & mf.f[i].mask)
+            : (mf.f[i].mode == Mode::kRaw || mf.f[i].type == Type::kBool) ? got == v
+                                                                        : std::abs(got - std::clamp(v, s.min, s.max)) <= half_step(s) + slack(s);
+        if (!good)
+          fail(std::string("encode/decode of ") + kMessageNames[ki] + "." + s.name + ": " + num(v) + " came back as " +
+               num(got) + " (more than half a step from the value clamped to [" + num(s.min) + ", " + num(s.max) + "])");
+      }
+    }
+    feed(out);
+  }
+
+ private:
+  struct Msg {
+    const MessageDef* def = nullptr;
+    std::array<const SignalDef*, kMaxFields> field_sig{};
+    bool rx_seen = false;
+    std::uint8_t rx_last = 0;
+    std::uint8_t tx_counter = 0;
+  };
+
+  static void check_untouched(const Frame& out, const Frame& before, const char* what) {
+    if (std::memcmp(out.data.data(), before.data.data(), out.data.size()) != 0 || out.id != before.id ||
+        out.len != before.len || out.flags != before.flags || out.timestamp_ns != before.timestamp_ns)
+      fail(std::string("a refused encode of ") + what + " changed `out`");
+  }
+
+  static std::string num(double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", v);
+    return b;
+  }
+
+  // The header's checks, in its order, against the DBC and the model's E2E state.
+  Reject model_decode(const Frame& f, MessageKind& kind) {
+    kind = MessageKind::kCount;
+    if (f.flags & (protocol::kFrameRtr | protocol::kFrameError)) return Reject::kUnknownId;
+    const bool ext = (f.flags & protocol::kFrameExtended) != 0;
+    std::size_t k = 0;
+    while (k < kKinds && !(msg_[k].def->id == f.id && msg_[k].def->extended == ext)) ++k;
+    if (k == kKinds) return Reject::kUnknownId;
+    kind = static_cast<MessageKind>(k);
+    Msg& m = msg_[k];
+    const MessageDef& d = *m.def;
+    if (f.fd() != d.fd) return Reject::kWrongFormat;
+    if (f.len != d.size) return Reject::kWrongLength;
+    if (f.data[0] != ref_crc(d.e2e_data_id, f.data.data(), f.len)) return Reject::kBadCrc;
+    const auto rx = static_cast<std::uint8_t>(f.data[1] & 0x0Fu);
+    if (rx == 15) return Reject::kOutOfRange;  // no step defined; state unchanged
+    if (m.rx_seen) {
+      const int delta = (rx - m.rx_last + 15) % 15;
+      if (delta == 0) return Reject::kRepeatedCounter;
+      if (delta > std::max<int>(e2e_.max_delta_counter, 7)) return Reject::kRepeatedCounter;  // behind: an old frame
+      m.rx_last = rx;  // a skipped counter re-synchronises
+      if (delta > e2e_.max_delta_counter) return Reject::kSkippedCounter;
+    } else {
+      m.rx_seen = true;
+      m.rx_last = rx;
+    }
+    // Every signal but the CRC (byte 0, checked above) within its range.
+    for (const SignalDef& s : d.signals)
+      if (s.name != "CRC" && !raw_accepted(s, ref_raw(s, f.data.data()))) return Reject::kOutOfRange;
+    return Reject::kNone;
+  }
+
+  void check_accepted(const Frame& f, const Decoded& da, const Decoded& db) {
+    const std::size_t k = static_cast<std::size_t>(da.kind);
+    const Msg& m = msg_[k];
+    const MessageDef& d = *m.def;
+    for (const SignalDef& s : d.signals) {
+      if (s.name == "CRC") continue;
+      const double p = phys_of(s, ref_raw(s, f.data.data()));
+      if (!std::isfinite(p) || p < s.min - half_step(s) - slack(s) || p > s.max + half_step(s) + slack(s))
+        fail(std::string("accepted ") + d.name + "." + s.name + " = " + num(p) + " is not finite within [" + num(s.min) + ", " +
+             num(s.max) + "] +- half a step; " + describe(f));
+    }
+    const MessageFields& mf = message_fields()[k];
+    for (std::size_t i = 0; i < mf.n; ++i) {
+      const Field& fl = mf.f[i];
+      const SignalDef& s = *m.field_sig[i];
+      const std::int64_t raw = ref_raw(s, f.data.data());
+      const double a = fl.get(da), b = fl.get(db);
+      if (std::memcmp(&a, &b, sizeof a) != 0)
+        fail(std::string("decode read beyond len: ") + d.name + "." + s.name + " differs with other bytes after len; " + describe(f));
+      double want = 0;
+      if (expected_member(s, fl, raw, want) && !(a == want))
+        fail(std::string("decoded ") + d.name + "." + s.name + " = " + num(a) + ", its raw value " + std::to_string(raw) +
+             " gives " + num(want) + "; " + describe(f));
+      if (fl.get_phys != nullptr) {
+        const double pa = fl.get_phys(da), pb = fl.get_phys(db);
+        if (std::memcmp(&pa, &pb, sizeof pa) != 0)
+          fail(std::string("decode read beyond len: ") + d.name + "." + s.name + " (physical) differs; " + describe(f));
+        if (!(pa == phys_of(s, raw)))
+          fail(std::string("decoded ") + d.name + "." + s.name + " physical value " + num(pa) + " is not raw * factor + offset = " +
+               num(phys_of(s, raw)) + "; " + describe(f));
+      }
+    }
+    if (!strict_) return;
+    // Re-encode on a codec of its own (encode advances the sender's counter: compare signals,
+    // not bytes) and read the raw fields back.
+    Frame out;
+    if (!encode_kind(reencode_, da.kind, da, out))
+      fail(std::string("an accepted ") + d.name + " does not re-encode; " + describe(f));
+    for (std::size_t i = 0; i < mf.n; ++i) {
+      const SignalDef& s = *m.field_sig[i];
+      const std::int64_t r0 = ref_raw(s, f.data.data()), r1 = ref_raw(s, out.data.data());
+      if (r0 != r1)
+        fail(std::string("an accepted ") + d.name + " re-encodes " + s.name + " as raw " + std::to_string(r1) + ", not " +
+             std::to_string(r0) + "; " + describe(f));
+    }
+  }
+
+  protocol::E2eConfig e2e_;
+  bool strict_;
+  protocol::FrameCodec a_, b_;  // the two receivers (same history, different bytes after len)
+  protocol::FrameCodec tx_;     // the sender of encode_and_check
+  protocol::FrameCodec rx_fresh_;  // reads encode_and_check's frames back
+  protocol::FrameCodec reencode_;  // re-encodes accepted frames (strict)
+  std::array<Msg, kKinds> msg_{};
+};
+
+}  // namespace exc::fuzz

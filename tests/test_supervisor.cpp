@@ -1,0 +1,473 @@
+// The safety supervisor, each fault through the controller node's public interface (frames in,
+// frames out): detected in the period it occurs, the valve command of that very period neutral,
+// the status frame naming the fault and its cycle, latched until a later explicit re-arm.
+// The pure class is tested directly where the bus cannot produce the condition (non-finite
+// values, a singular Jacobian).
+#include <gtest/gtest.h>
+
+#include <linux/can/error.h>
+
+#include "controller_node_bench.hpp"
+#include "supervisor.hpp"
+
+namespace {
+
+using exc::Fault;
+using exc::NodeMode;
+using exc::fault_bit;
+using exc::test::Bench;
+using exc::protocol::Frame;
+
+// One period with the inputs the test chooses; encoder joint j at q[j].
+struct Period {
+  std::uint8_t inputs = 0x0F;  // bit j: encoder j answers; bit 3: the valve driver answers
+  exc::Vec3 q;
+  std::uint8_t valve_faults = 0;
+  std::uint64_t overruns = 0;  // cumulative, as the loop shell reports them
+};
+
+struct Rig {
+  Bench b;
+  // Hold pose (joint PD on encoder differences): the bench's frames do not move, so neither do
+  // the estimates, and each test sees only the fault it makes. The barrier tests use Case 1.
+  explicit Rig(const std::string& scenario = "hold_pose") : b(scenario, /*guard_barriers=*/true) {}
+  Bench::Sent period(const Period& p) {
+    b.node.begin_cycle();
+    for (int j = 0; j < 3; ++j)
+      if (p.inputs & (1u << j)) b.node.on_frame(b.encoder(j, p.q[j]));
+    if (p.inputs & 0x08) b.node.on_frame(b.valve_status_at_rest(p.q, p.valve_faults));
+    exc::LoopTiming t;
+    t.overruns = p.overruns;
+    return b.decode(b.node.end_cycle(t));
+  }
+  Period nominal() const { return Period{0x0F, b.sc.q_initial, 0, 0}; }
+  Bench::Sent period() { return period(nominal()); }
+  void arm() {
+    period();  // init -> ready
+    b.node.on_frame(b.request(1));
+    const auto s = period();
+    ASSERT_EQ(b.node.mode(), NodeMode::kArmed);
+    ASSERT_TRUE(s.cmd.enable);
+  }
+  // The period's output says: safe, valves neutral, this fault first, found at this cycle.
+  void expect_safe(const Bench::Sent& s, Fault f, std::uint32_t cycle) {
+    EXPECT_EQ(b.node.mode(), NodeMode::kSafe);
+    ASSERT_TRUE(s.has_cmd && s.has_status);
+    EXPECT_FALSE(s.cmd.enable);
+    for (double v : s.cmd.spool) EXPECT_EQ(v, 0.0);
+    EXPECT_EQ(s.status.mode, 3);
+    EXPECT_TRUE(s.status.faults & fault_bit(f)) << exc::fault_name(f);
+    EXPECT_EQ(s.status.first_fault, static_cast<unsigned>(f) + 1) << exc::fault_name(f);
+    EXPECT_EQ(s.status.fault_cycle, cycle);
+    EXPECT_GE(b.node.supervisor().counters().detected[static_cast<std::size_t>(f)], 1u);
+  }
+};
+
+TEST(Supervisor, FaultNamesAreDistinctSnakeCase) {
+  for (std::size_t i = 0; i < exc::kFaultCount; ++i) {
+    const std::string n = exc::fault_name(static_cast<Fault>(i));
+    EXPECT_NE(n, "?");
+    for (char c : n) EXPECT_TRUE((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_') << n;
+    for (std::size_t k = 0; k < i; ++k) EXPECT_NE(n, exc::fault_name(static_cast<Fault>(k)));
+  }
+}
+
+TEST(Supervisor, InitMonitorsNothingUntilEveryInputHasAnswered) {
+  Rig r;
+  Period silent = r.nominal();
+  silent.inputs = 0;
+  for (int k = 0; k < 50; ++k) {
+    const auto s = r.period(silent);
+    EXPECT_EQ(s.status.mode, 0);
+    EXPECT_FALSE(s.cmd.enable);
+  }
+  EXPECT_EQ(r.b.node.supervisor().latched(), 0);
+  // The valve driver's watchdog flag is expected before our first command has reached it.
+  Period first = r.nominal();
+  first.valve_faults = 1;
+  r.period(first);
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kReady);
+}
+
+// Each input: input_timeout_periods - 1 periods without it are bridged, one more is the fault.
+TEST(Supervisor, InputTimeoutAfterTheConfiguredMissedPeriods) {
+  const Fault faults[] = {Fault::kEncBoomTimeout, Fault::kEncArmTimeout, Fault::kEncBucketTimeout,
+                          Fault::kValveStatusTimeout};
+  for (unsigned input = 0; input < 4; ++input) {
+    SCOPED_TRACE(exc::fault_name(faults[input]));
+    Rig r;
+    r.arm();
+    const int n = r.b.machine.supervisor.input_timeout_periods;
+    ASSERT_GE(n, 2);
+    Period p = r.nominal();
+    p.inputs = static_cast<std::uint8_t>(0x0F & ~(1u << input));
+    for (int k = 1; k < n; ++k) {
+      const auto s = r.period(p);
+      EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed) << k << " missed";
+      EXPECT_TRUE(s.cmd.enable);
+    }
+    const std::uint32_t cycle = r.b.node.cycle();
+    r.expect_safe(r.period(p), faults[input], cycle);
+    EXPECT_EQ(r.b.node.supervisor().counters().longest_gap[input], static_cast<std::uint32_t>(n));
+  }
+}
+
+// Gaps shorter than the timeout, however many, are no fault: the count restarts at each answer.
+TEST(Supervisor, ShortGapsAreBridgedIndefinitely) {
+  Rig r;
+  r.arm();
+  const int n = r.b.machine.supervisor.input_timeout_periods;
+  Period gap = r.nominal();
+  gap.inputs = 0x0D;  // the arm encoder silent
+  for (int k = 0; k < 100; ++k) {
+    for (int i = 1; i < n; ++i) r.period(gap);
+    r.period();
+  }
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+}
+
+TEST(Supervisor, E2eErrorsBeyondTheWindowsToleranceAreAFault) {
+  Rig r;
+  r.arm();
+  const auto& cfg = r.b.machine.supervisor;
+  // A third node's ENC_BOOM frames with a bad CRC: rejected without touching the receiver's
+  // counter state, so the real answers keep arriving whole.
+  exc::protocol::FrameCodec intruder{r.b.dbc};
+  auto corrupt = [&] {
+    exc::protocol::EncoderMsg e;
+    e.sync_cycle = r.b.node.cycle();
+    Frame f;
+    EXPECT_TRUE(intruder.encode(0, e, f));
+    f.data[2] ^= 0x04;
+    return f;
+  };
+  // e2e_max_errors in one window: tolerated.
+  for (int k = 0; k < cfg.e2e_max_errors; ++k) {
+    r.b.node.on_frame(corrupt());
+    r.period();
+  }
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+  // After a whole window the old errors have left it: the same number again is still tolerated.
+  for (int k = 0; k < cfg.e2e_window_periods; ++k) r.period();
+  for (int k = 0; k < cfg.e2e_max_errors; ++k) {
+    r.b.node.on_frame(corrupt());
+    r.period();
+  }
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+  // One more inside the window is the fault.
+  r.b.node.on_frame(corrupt());
+  const std::uint32_t cycle = r.b.node.cycle();
+  r.expect_safe(r.period(), Fault::kE2eErrors, cycle);
+  EXPECT_EQ(r.b.node.supervisor().counters().e2e_window_peak, static_cast<std::uint32_t>(cfg.e2e_max_errors + 1));
+  EXPECT_EQ(r.b.node.counters().rejected[static_cast<std::size_t>(exc::protocol::Reject::kBadCrc)],
+            static_cast<std::uint64_t>(2 * cfg.e2e_max_errors + 1));
+}
+
+TEST(Supervisor, ValveDriverFaultFlagsAreAFault) {
+  for (int flag : {1, 2, 4}) {  // watchdog tripped, spool position, pressure sensor
+    SCOPED_TRACE(static_cast<int>(flag));
+    Rig r;
+    r.arm();
+    Period p = r.nominal();
+    p.valve_faults = static_cast<std::uint8_t>(flag);
+    const std::uint32_t cycle = r.b.node.cycle();
+    r.expect_safe(r.period(p), Fault::kValveDriverFault, cycle);
+  }
+}
+
+Frame error_frame(std::uint32_t cls, std::uint8_t data1 = 0) {
+  Frame f;
+  f.flags = exc::protocol::kFrameError;
+  f.id = cls;
+  f.len = 8;
+  f.data[1] = data1;
+  return f;
+}
+
+TEST(Supervisor, BusOffAndErrorPassiveAreFaultsWarningsAreNot) {
+  {
+    Rig r;
+    r.arm();
+    r.b.node.on_frame(error_frame(CAN_ERR_CRTL, CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING));
+    r.b.node.on_frame(error_frame(CAN_ERR_PROT));
+    r.period();
+    EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+    EXPECT_EQ(r.b.node.counters().error_frames, 2u);
+    r.b.node.on_frame(error_frame(CAN_ERR_BUSOFF));
+    const std::uint32_t cycle = r.b.node.cycle();
+    r.expect_safe(r.period(), Fault::kBusOff, cycle);
+  }
+  for (int passive : {CAN_ERR_CRTL_RX_PASSIVE, CAN_ERR_CRTL_TX_PASSIVE}) {
+    Rig r;
+    r.arm();
+    r.b.node.on_frame(error_frame(CAN_ERR_CRTL, static_cast<std::uint8_t>(passive)));
+    const std::uint32_t cycle = r.b.node.cycle();
+    r.expect_safe(r.period(), Fault::kErrorPassive, cycle);
+  }
+}
+
+TEST(Supervisor, ABurstOfLoopOverrunsIsAFault) {
+  Rig r;
+  r.arm();
+  const auto& cfg = r.b.machine.supervisor;
+  Period p = r.nominal();
+  p.overruns = static_cast<std::uint64_t>(cfg.overrun_max_periods);  // all at once: tolerated
+  r.period(p);
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+  for (int k = 0; k < cfg.overrun_window_periods; ++k) r.period(p);  // no new ones; the window empties
+  p.overruns += static_cast<std::uint64_t>(cfg.overrun_max_periods);
+  r.period(p);
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+  p.overruns += 1;  // one more within the window
+  const std::uint32_t cycle = r.b.node.cycle();
+  r.expect_safe(r.period(p), Fault::kLoopOverruns, cycle);
+}
+
+// The envelope, checked on the measurement with the hold-pose scenario's joint PD (no barrier).
+TEST(Supervisor, AJointBeyondItsRangeLessTheMarginIsAFault) {
+  Rig r;
+  r.arm();
+  const exc::ExcavatorModel model(r.b.machine);
+  const double edge = model.joint_upper_limits()[2] - r.b.machine.supervisor.joint_limit_margin;
+  // The bucket encoder walks to the envelope's edge at 0.5 rad/s (below its speed limit): armed
+  // until the first period beyond it.
+  Period p = r.nominal();
+  while (r.b.node.mode() == NodeMode::kArmed) {
+    p.q[2] += 0.5e-3;
+    const std::uint32_t cycle = r.b.node.cycle();
+    const auto s = r.period(p);
+    const bool beyond = r.b.node.last_measurement().q[2] > edge;
+    EXPECT_EQ(r.b.node.mode() == NodeMode::kSafe, beyond) << r.b.node.last_measurement().q[2] << " vs " << edge;
+    if (beyond) r.expect_safe(s, Fault::kJointLimit, cycle);
+    ASSERT_LT(p.q[2], edge + 0.01);
+  }
+}
+
+TEST(Supervisor, TheTipOutsideTheWorkspaceBoxIsAFault) {
+  Rig r("hold_pose");
+  const exc::ExcavatorModel model(r.b.machine);
+  const exc::Vec3 lo = model.joint_lower_limits(), hi = model.joint_upper_limits();
+  const double margin = r.b.machine.supervisor.joint_limit_margin + 0.01;
+  const auto& box_x = r.b.machine.limits.tip_box_x;
+  const auto& box_y = r.b.machine.limits.tip_box_y;
+  // A pose inside every joint range whose tip is outside the box (searched on a grid).
+  std::optional<exc::Vec3> outside;
+  for (int i = 0; i <= 20 && !outside; ++i)
+    for (int k = 0; k <= 20 && !outside; ++k) {
+      exc::Vec3 q = r.b.sc.q_initial;
+      q[0] = lo[0] + margin + (hi[0] - lo[0] - 2 * margin) * i / 20.0;
+      q[1] = lo[1] + margin + (hi[1] - lo[1] - 2 * margin) * k / 20.0;
+      const exc::Vec3 tip = model.forward_kinematics(q);
+      if (tip[0] < box_x[0] || tip[0] > box_x[1] || tip[1] < box_y[0] || tip[1] > box_y[1]) outside = q;
+    }
+  ASSERT_TRUE(outside.has_value()) << "no pose inside the joint ranges reaches outside the tip box";
+  r.arm();
+  Period p = r.nominal();
+  p.q = *outside;
+  const std::uint32_t cycle = r.b.node.cycle();
+  const auto s = r.period(p);
+  // The jump there trips the speed check too (a later fault number): the tip is named first.
+  EXPECT_EQ(s.status.faults & fault_bit(Fault::kJointLimit), 0);
+  r.expect_safe(s, Fault::kTipWorkspace, cycle);
+}
+
+TEST(Supervisor, AJointSpeedEstimateAboveItsLimitIsAFault) {
+  Rig r("hold_pose");
+  r.arm();
+  const double limit = r.b.machine.limits.joint_speed_limit[2];
+  // The bucket encoder moves at 1.5 times its speed limit; the supervisor's speed (encoder
+  // differences through a 5 ms filter) follows within a few periods.
+  Period p = r.nominal();
+  for (int k = 0; k < 100 && r.b.node.mode() == NodeMode::kArmed; ++k) {
+    p.q[2] += 1.5 * limit * 1e-3;
+    const std::uint32_t cycle = r.b.node.cycle();
+    const auto s = r.period(p);
+    if (r.b.node.mode() == NodeMode::kSafe) {
+      r.expect_safe(s, Fault::kJointSpeed, cycle);
+      EXPECT_LT(k, 30);
+    }
+  }
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kSafe);
+}
+
+// Case 1's proposed law: every channel is a barrier. The measured boom drifts off the contour at
+// 0.05 rad/s (the tip at about 0.1 m/s, below every speed limit): the first period with
+// |eps_i| >= b_i is the fault, answered with neutral valves in that period.
+TEST(Supervisor, CrossingABarrierIsAFaultOnBarrierChannelsOnly) {
+  {
+    Rig r("case1_horizontal");  // proposed
+    r.arm();
+    Period p = r.nominal();
+    for (int k = 0; k < 2000 && r.b.node.mode() == NodeMode::kArmed; ++k) {
+      p.q[0] += 0.05e-3;
+      const std::uint32_t cycle = r.b.node.cycle();
+      const auto s = r.period(p);
+      const auto& tm = r.b.node.telemetry();
+      bool crossed = false;
+      for (int i = 0; i < 3; ++i) crossed = crossed || std::abs(tm.eps[i]) >= tm.bound[i];
+      EXPECT_EQ(r.b.node.mode() == NodeMode::kSafe, crossed) << k;
+      if (crossed) r.expect_safe(s, Fault::kBarrierCrossed, cycle);  // the evidence stays in the telemetry
+    }
+    EXPECT_EQ(r.b.node.mode(), NodeMode::kSafe);
+  }
+  {
+    // ESOC: a barrier on eps_n only. The bucket angle turns away at 0.2 rad/s with the tip held
+    // on the line (inverse kinematics): eps_phi passes b_phi (a PD channel), no fault.
+    Rig r("case1_horizontal");
+    r.period();
+    r.b.node.on_frame(r.b.request(1, 3));
+    r.period();
+    ASSERT_EQ(r.b.node.mode(), NodeMode::kArmed);
+    const exc::ExcavatorModel model(r.b.machine);
+    exc::Vec3 pose = model.forward_kinematics(r.b.sc.q_initial);
+    Period p = r.nominal();
+    bool passed = false;
+    for (int k = 0; k < 1000 && !passed; ++k) {
+      pose[2] += 0.2e-3;
+      const auto q = model.inverse_kinematics(pose);
+      ASSERT_TRUE(q.has_value());
+      p.q = *q;
+      r.period(p);
+      const auto& tm = r.b.node.telemetry();
+      ASSERT_LT(std::abs(tm.eps[0]), tm.bound[0]);
+      passed = std::abs(tm.eps[2]) >= tm.bound[2];
+    }
+    EXPECT_TRUE(passed);
+    EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+  }
+}
+
+// No automatic restart: a request before or in the fault's period is refused; while the
+// condition holds a request is refused; after it, a new request re-arms and clears the latch.
+TEST(Supervisor, OnlyANewExplicitRequestReArms) {
+  Rig r;
+  r.arm();
+  const int n = r.b.machine.supervisor.input_timeout_periods;
+  Period lost = r.nominal();
+  lost.inputs = 0x0E;  // the boom encoder gone
+  for (int k = 1; k < n; ++k) r.period(lost);
+  r.b.node.on_frame(r.b.request(1));  // a request in the fault's period (still armed): refused
+  EXPECT_EQ(r.b.node.last_refusal(), exc::RequestRefusal::kNotReady);
+  r.period(lost);
+  ASSERT_EQ(r.b.node.mode(), NodeMode::kSafe);
+  EXPECT_FALSE(r.b.node.arm_requested());
+  for (int k = 0; k < 20; ++k) {
+    const auto s = r.period();  // the encoder is back: still safe, nothing moves
+    EXPECT_EQ(s.status.mode, 3);
+    EXPECT_FALSE(s.cmd.enable);
+    EXPECT_EQ(s.status.first_fault, static_cast<unsigned>(Fault::kEncBoomTimeout) + 1);
+  }
+  r.b.node.on_frame(r.b.request(2));  // disarm does not clear a fault
+  r.period();
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kSafe);
+  // A request while the condition holds is refused.
+  r.b.node.on_frame(r.b.request(1));
+  r.period(lost);
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kSafe);
+  EXPECT_EQ(r.b.node.last_refusal(), exc::RequestRefusal::kInputsIncomplete);
+  // Re-armed by a new request once every input is healthy; the latch clears.
+  r.b.node.on_frame(r.b.request(1));
+  const auto s = r.period();
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+  EXPECT_TRUE(s.cmd.enable);
+  EXPECT_EQ(s.status.faults, 0);
+  EXPECT_EQ(s.status.first_fault, 0);
+  EXPECT_EQ(r.b.node.supervisor().counters().rearms, 1u);
+}
+
+TEST(Supervisor, ARequestIsRefusedWhileAWindowIsStillOverItsTolerance) {
+  Rig r;
+  r.arm();
+  const auto& cfg = r.b.machine.supervisor;
+  exc::protocol::FrameCodec intruder{r.b.dbc};
+  for (int k = 0; k <= cfg.e2e_max_errors; ++k) {
+    Frame f;
+    ASSERT_TRUE(intruder.encode(1, exc::protocol::EncoderMsg{}, f));
+    f.data[0] ^= 0xFF;
+    r.b.node.on_frame(f);
+    r.period();
+  }
+  ASSERT_EQ(r.b.node.mode(), NodeMode::kSafe);
+  ASSERT_EQ(r.b.node.supervisor().latched(), fault_bit(Fault::kE2eErrors));
+  r.b.node.on_frame(r.b.request(1));
+  r.period();
+  EXPECT_EQ(r.b.node.last_refusal(), exc::RequestRefusal::kFaultActive);
+  for (int k = 0; k < cfg.e2e_window_periods; ++k) r.period();
+  r.b.node.on_frame(r.b.request(1));
+  r.period();
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed);
+}
+
+// Answers to another SYNC (delayed or replayed) are never used, counted, and their absence is the
+// timeout.
+TEST(Supervisor, AnswersToAnotherSyncAreNotUsed) {
+  Rig r;
+  r.arm();
+  const exc::Vec3 q0 = r.b.node.last_measurement().q;
+  r.b.node.begin_cycle();
+  exc::protocol::EncoderMsg e;
+  e.position_counts = r.b.counts(q0[0] + 0.1);
+  e.sync_cycle = r.b.node.cycle() - 1;  // the previous period's SYNC
+  Frame f;
+  ASSERT_TRUE(r.b.sensors.encode(0, e, f));
+  r.b.node.on_frame(f);
+  r.b.node.on_frame(r.b.encoder(1, q0[1]));
+  r.b.node.on_frame(r.b.encoder(2, q0[2]));
+  r.b.node.on_frame(r.b.valve_status());
+  EXPECT_FALSE(r.b.node.inputs_complete());
+  r.b.node.end_cycle();
+  EXPECT_EQ(r.b.node.counters().late_answers, 1u);
+  EXPECT_NEAR(r.b.node.last_measurement().q[0], q0[0], 1e-3);
+}
+
+// The pure class: the conditions the bus cannot produce.
+TEST(Supervisor, NonFiniteAndSingularCycleOutputsAreFaults) {
+  for (bool singular : {false, true}) {
+    exc::Supervisor s(exc::SupervisorConfig{});
+    exc::SupervisorInputs in;
+    in.fresh = 0x0F;
+    s.check_inputs(in, 0);
+    ASSERT_EQ(s.mode(), exc::SupervisorMode::kReady);
+    ASSERT_EQ(s.arm(in, true, exc::Vec3::Zero(), exc::Vec3::Zero()), exc::ArmRefusal::kNone);
+    exc::SupervisorOutputs o;
+    EXPECT_EQ(s.check_outputs(o, 5), 0);
+    (singular ? o.singular : o.non_finite) = true;
+    const Fault want = singular ? Fault::kSingularJacobian : Fault::kNonFinite;
+    EXPECT_EQ(s.check_outputs(o, 6), fault_bit(want));
+    EXPECT_EQ(s.mode(), exc::SupervisorMode::kSafe);
+    EXPECT_EQ(s.first_fault(), static_cast<unsigned>(want) + 1);
+    EXPECT_EQ(s.fault_cycle(), 6u);
+  }
+  // A NaN speed estimate fails the speed check too (no comparison with NaN passes).
+  exc::Supervisor s(exc::SupervisorConfig{});
+  exc::SupervisorInputs in;
+  in.fresh = 0x0F;
+  s.check_inputs(in, 0);
+  s.arm(in, true, exc::Vec3::Zero(), exc::Vec3::Zero());
+  exc::SupervisorOutputs o;
+  o.qd[1] = std::nan("");
+  EXPECT_TRUE(s.check_outputs(o, 1) & fault_bit(Fault::kJointSpeed));
+}
+
+// Several faults in one period: all latched, the first by number named.
+TEST(Supervisor, SimultaneousFaultsAreAllLatched) {
+  exc::Supervisor s(exc::SupervisorConfig{});
+  exc::SupervisorInputs in;
+  in.fresh = 0x0F;
+  s.check_inputs(in, 0);
+  in.bus_off = true;
+  in.error_passive = true;
+  in.valve_faults = 2;
+  EXPECT_EQ(s.check_inputs(in, 9),
+            fault_bit(Fault::kBusOff) | fault_bit(Fault::kErrorPassive) | fault_bit(Fault::kValveDriverFault));
+  EXPECT_EQ(s.first_fault(), static_cast<unsigned>(Fault::kValveDriverFault) + 1);
+  in.bus_off = in.error_passive = false;
+  in.valve_faults = 0;
+  in.fresh = 0x07;
+  for (int k = 0; k < 5; ++k) s.check_inputs(in, 10 + static_cast<std::uint32_t>(k));
+  EXPECT_TRUE(s.latched() & fault_bit(Fault::kValveStatusTimeout));
+  EXPECT_EQ(s.first_fault(), static_cast<unsigned>(Fault::kValveDriverFault) + 1);  // the first stays first
+  EXPECT_EQ(s.fault_cycle(), 9u);
+}
+
+}  // namespace
