@@ -112,7 +112,9 @@ TEST(Scenario, AContouringStartOutsideItsBoundIsRefused) {
     exc::parse_scenario(text, "start.toml", params());
     FAIL() << "accepted";
   } catch (const exc::ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("|eps_normal(0)| = 0.025"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bounds.normal_mm[0] (b0): |eps_n(0)| = 25 mm >= b_n(0) = 20 mm"),
+              std::string::npos)
+        << e.what();
   }
   EXPECT_THROW(exc::parse_scenario(ss.str(), "x.toml", params(), "joint_pd"), exc::ConfigError)
       << "joint_pd cannot follow a contour";

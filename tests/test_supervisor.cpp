@@ -87,6 +87,11 @@ TEST(Supervisor, InitMonitorsNothingUntilEveryInputHasAnswered) {
   first.valve_faults = 1;
   r.period(first);
   EXPECT_EQ(r.b.node.mode(), NodeMode::kReady);
+  r.period(first);  // still expected: no status without it yet (our first command may still be on its way)
+  EXPECT_EQ(r.b.node.mode(), NodeMode::kReady);
+  r.period();       // the driver has our commands: from now on the flag is a fault
+  const std::uint32_t cycle = r.b.node.cycle();
+  r.expect_safe(r.period(first), Fault::kValveDriverFault, cycle);
 }
 
 // Each input: input_timeout_periods - 1 periods without it are bridged, one more is the fault.

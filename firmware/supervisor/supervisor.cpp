@@ -72,7 +72,11 @@ std::uint16_t Supervisor::check_inputs(const SupervisorInputs& in, std::uint32_t
   const auto over = static_cast<std::uint32_t>(std::min<std::uint64_t>(overruns_.add(missed), UINT32_MAX));
   counters_.overrun_window_peak = std::max(counters_.overrun_window_peak, over);
   if (over > static_cast<std::uint32_t>(cfg_.overrun_max_periods)) found |= fault_bit(Fault::kLoopOverruns);
-  if ((in.fresh & 0x08) && in.valve_faults) found |= fault_bit(Fault::kValveDriverFault);
+  // The driver's watchdog flag (bit 0) stays set until our first command has reached it: expected
+  // until a status without it has come (after a restart of either node, too).
+  if ((in.fresh & 0x08) && !(in.valve_faults & 1u)) driver_commanded_ = true;
+  const unsigned valve = (in.fresh & 0x08) ? (driver_commanded_ ? in.valve_faults : in.valve_faults & ~1u) : 0u;
+  if (valve) found |= fault_bit(Fault::kValveDriverFault);
   if (in.bus_off) found |= fault_bit(Fault::kBusOff);
   if (in.error_passive) found |= fault_bit(Fault::kErrorPassive);
 

@@ -141,6 +141,7 @@ class Supervisor {
   std::uint16_t latched_ = 0;
   std::uint16_t active_ = 0;  // conditions found in this period's checks
   std::uint8_t first_fault_ = 0;
+  bool driver_commanded_ = false;  // a valve status without the watchdog flag has come
   std::uint32_t fault_cycle_ = 0;
   std::array<std::uint32_t, 4> gap_{};  // consecutive periods without each input
   // Sliding sums over the last N periods: a ring of per-period counts (fixed size).

@@ -11,7 +11,7 @@ if(EXC_BUILD_PLANT)
   # exc_refusal(NAME PROGRAM target STATUS rc MATCHES regex [NOT regex...] [EDIT file sed-expr]
   #             [HUB_PORT port [EXPECT_JOIN]] ARGS ...): refuses.sh on the program (see there).
   # Square brackets must pair up in every argument (CMake's lists do not split inside them).
-  # Hub ports 29670-29689.
+  # Hub ports 29700-29719.
   function(exc_refusal name)
     cmake_parse_arguments(PARSE_ARGV 1 R "EXPECT_JOIN" "PROGRAM;STATUS;MATCHES;HUB_PORT" "NOT;EDIT;ARGS")
     set(opts)
@@ -49,36 +49,36 @@ if(EXC_BUILD_PLANT)
   set(no_can "--bus socketcan:nosuchcan0: socketcan:nosuchcan0 \\([a-z ]+\\): (cannot open a CAN_RAW socket for interface 'nosuchcan0' \\(Address family not supported by protocol\\): this kernel has no AF_CAN|no CAN interface 'nosuchcan0' \\(No such device\\))")
 
   # The check of the check: a controller that opens the bus before it fails is caught by the hub.
-  exc_refusal(cli_refusal_hub_sees_a_program_that_opened_the_bus PROGRAM excavator_controller HUB_PORT 29670 EXPECT_JOIN
+  exc_refusal(cli_refusal_hub_sees_a_program_that_opened_the_bus PROGRAM excavator_controller HUB_PORT 29700 EXPECT_JOIN
               STATUS 2 MATCHES "cannot create the black-box log"
-              ARGS --case 1 --bus udp:127.0.0.1:29670 --mode lockstep --blackbox /nonexistent/dir/bb.log)
+              ARGS --case 1 --bus udp:127.0.0.1:29700 --mode lockstep --blackbox /nonexistent/dir/bb.log)
 
   # excavator_controller: bad files and options exit 2 before the bus is opened (the hub sees no
   # node); a bus that does not exist exits 2 naming it.
-  exc_refusal(cli_controller_refuses_an_infeasible_start PROGRAM excavator_controller HUB_PORT 29671
+  exc_refusal(cli_controller_refuses_an_infeasible_start PROGRAM excavator_controller HUB_PORT 29701
               STATUS 2 MATCHES "${off_contour_says}" EDIT ${case1} "${off_contour}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29671 --mode lockstep)
-  exc_refusal(cli_controller_refuses_an_unknown_scenario_key PROGRAM excavator_controller HUB_PORT 29672
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29701 --mode lockstep)
+  exc_refusal(cli_controller_refuses_an_unknown_scenario_key PROGRAM excavator_controller HUB_PORT 29702
               STATUS 2 MATCHES "${unknown_key_says}" EDIT ${case1} "${unknown_key}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29672 --mode lockstep)
-  exc_refusal(cli_controller_refuses_an_out_of_range_gain PROGRAM excavator_controller HUB_PORT 29673
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29702 --mode lockstep)
+  exc_refusal(cli_controller_refuses_an_out_of_range_gain PROGRAM excavator_controller HUB_PORT 29703
               STATUS 2 MATCHES "${big_gain_says}" EDIT ${case1} "${big_gain}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29673 --mode lockstep)
-  exc_refusal(cli_controller_refuses_a_zero_move_time PROGRAM excavator_controller HUB_PORT 29674
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29703 --mode lockstep)
+  exc_refusal(cli_controller_refuses_a_zero_move_time PROGRAM excavator_controller HUB_PORT 29704
               STATUS 2 MATCHES "${zero_move_time_says}" EDIT ${case1} "${zero_move_time}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29674 --mode lockstep)
-  exc_refusal(cli_controller_refuses_an_unknown_machine_key PROGRAM excavator_controller HUB_PORT 29675
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29704 --mode lockstep)
+  exc_refusal(cli_controller_refuses_an_unknown_machine_key PROGRAM excavator_controller HUB_PORT 29705
               STATUS 2 MATCHES "${machine_unknown_key_says}" EDIT ${machine} "${machine_unknown_key}"
-              ARGS --case 1 --machine @EDITED@ --bus udp:127.0.0.1:29675 --mode lockstep)
-  exc_refusal(cli_controller_refuses_a_zero_machine_time_constant PROGRAM excavator_controller HUB_PORT 29676
+              ARGS --case 1 --machine @EDITED@ --bus udp:127.0.0.1:29705 --mode lockstep)
+  exc_refusal(cli_controller_refuses_a_zero_machine_time_constant PROGRAM excavator_controller HUB_PORT 29706
               STATUS 2 MATCHES "${machine_zero_time_constant_says}" EDIT ${machine} "${machine_zero_time_constant}"
-              ARGS --case 1 --machine @EDITED@ --bus udp:127.0.0.1:29676 --mode lockstep)
-  exc_refusal(cli_controller_refuses_a_nan_sample_offset PROGRAM excavator_controller HUB_PORT 29677
+              ARGS --case 1 --machine @EDITED@ --bus udp:127.0.0.1:29706 --mode lockstep)
+  exc_refusal(cli_controller_refuses_a_nan_sample_offset PROGRAM excavator_controller HUB_PORT 29707
               STATUS 2 MATCHES "--sample-offset-us: nan is not a finite number in \\[10, 900\\]"
-              ARGS --case 1 --bus udp:127.0.0.1:29677 --sample-offset-us nan)
-  exc_refusal(cli_controller_refuses_a_zero_lockstep_timeout PROGRAM excavator_controller HUB_PORT 29678
+              ARGS --case 1 --bus udp:127.0.0.1:29707 --sample-offset-us nan)
+  exc_refusal(cli_controller_refuses_a_zero_lockstep_timeout PROGRAM excavator_controller HUB_PORT 29708
               STATUS 2 MATCHES "--lockstep-timeout-s: 0 is not in \\[0\\.01, 600\\]"
-              ARGS --case 1 --bus udp:127.0.0.1:29678 --mode lockstep --lockstep-timeout-s 0)
+              ARGS --case 1 --bus udp:127.0.0.1:29708 --mode lockstep --lockstep-timeout-s 0)
   exc_refusal(cli_controller_refuses_an_infinite_spin PROGRAM excavator_controller
               STATUS 2 MATCHES "--spin-us: inf is not a finite number in \\[0, 500\\]" ARGS --case 1 --spin-us inf)
   exc_refusal(cli_controller_refuses_a_nan_duration PROGRAM excavator_controller
@@ -100,18 +100,18 @@ if(EXC_BUILD_PLANT)
               STATUS 2 MATCHES "--bus: bus 'x!y': expected socketcan:<if>" ARGS --case 1 --bus x!y --mode lockstep)
 
   # excavator_plant: the same before it opens the bus or builds the plant.
-  exc_refusal(cli_plant_refuses_an_infeasible_start PROGRAM excavator_plant HUB_PORT 29679
+  exc_refusal(cli_plant_refuses_an_infeasible_start PROGRAM excavator_plant HUB_PORT 29709
               STATUS 2 MATCHES "${off_contour_says}" EDIT ${case1} "${off_contour}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29679 --mode lockstep)
-  exc_refusal(cli_plant_refuses_an_unknown_scenario_key PROGRAM excavator_plant HUB_PORT 29680
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29709 --mode lockstep)
+  exc_refusal(cli_plant_refuses_an_unknown_scenario_key PROGRAM excavator_plant HUB_PORT 29710
               STATUS 2 MATCHES "${unknown_key_says}" EDIT ${case1} "${unknown_key}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29680 --mode lockstep)
-  exc_refusal(cli_plant_refuses_a_zero_machine_time_constant PROGRAM excavator_plant HUB_PORT 29681
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29710 --mode lockstep)
+  exc_refusal(cli_plant_refuses_a_zero_machine_time_constant PROGRAM excavator_plant HUB_PORT 29711
               STATUS 2 MATCHES "${machine_zero_time_constant_says}" EDIT ${machine} "${machine_zero_time_constant}"
-              ARGS --case 1 --machine @EDITED@ --bus udp:127.0.0.1:29681 --mode lockstep)
-  exc_refusal(cli_plant_refuses_a_zero_watchdog PROGRAM excavator_plant HUB_PORT 29682
+              ARGS --case 1 --machine @EDITED@ --bus udp:127.0.0.1:29711 --mode lockstep)
+  exc_refusal(cli_plant_refuses_a_zero_watchdog PROGRAM excavator_plant HUB_PORT 29712
               STATUS 2 MATCHES "--watchdog-ms: 0 is not in \\[1, 1000\\]"
-              ARGS --case 1 --bus udp:127.0.0.1:29682 --watchdog-ms 0)
+              ARGS --case 1 --bus udp:127.0.0.1:29712 --watchdog-ms 0)
   exc_refusal(cli_plant_refuses_a_nan_watchdog PROGRAM excavator_plant
               STATUS 2 MATCHES "--watchdog-ms: nan is not a finite number in \\[1, 1000\\]" ARGS --case 1 --watchdog-ms nan)
   exc_refusal(cli_plant_refuses_a_negative_idle_timeout PROGRAM excavator_plant
@@ -129,9 +129,9 @@ if(EXC_BUILD_PLANT)
   # excavator_bench: refused before it starts the hub or any process (it says "bus ..." then).
   exc_refusal(cli_bench_refuses_an_infeasible_start PROGRAM excavator_bench NOT "excavator_bench: bus " "\\[excavator_[a-z]+\\]"
               STATUS 2 MATCHES "${off_contour_says}" EDIT ${case1} "${off_contour}"
-              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29683)
+              ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29713)
   exc_refusal(cli_bench_refuses_an_out_of_range_gain PROGRAM excavator_bench NOT "excavator_bench: bus "
-              STATUS 2 MATCHES "${big_gain_says}" EDIT ${case1} "${big_gain}" ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29688)
+              STATUS 2 MATCHES "${big_gain_says}" EDIT ${case1} "${big_gain}" ARGS --scenario @EDITED@ --bus udp:127.0.0.1:29718)
   exc_refusal(cli_bench_refuses_a_nan_spin PROGRAM excavator_bench NOT "excavator_bench: bus "
               STATUS 2 MATCHES "--spin-us: nan is not a finite number in \\[0, 500\\]" ARGS --case 1 --spin-us nan)
   exc_refusal(cli_bench_refuses_a_negative_actuation_offset PROGRAM excavator_bench NOT "excavator_bench: bus "
@@ -146,7 +146,7 @@ if(EXC_BUILD_PLANT)
               STATUS 2 MATCHES "port '0' is not in 1\\.\\.65535" ARGS --case 1 --bus udp:127.0.0.1:0)
   # A UDP address the bench's own hub cannot listen on: refused before the plant or controller start.
   exc_refusal(cli_bench_refuses_a_udp_address_it_cannot_listen_on PROGRAM excavator_bench NOT "\\[excavator_[a-z]+\\]"
-              STATUS 2 MATCHES "--bus udp:192\\.0\\.2\\.1:29684: the UDP bus hub did not start" ARGS --case 1 --bus udp:192.0.2.1:29684)
+              STATUS 2 MATCHES "--bus udp:192\\.0\\.2\\.1:29714: the UDP bus hub did not start" ARGS --case 1 --bus udp:192.0.2.1:29714)
 
   # excavator_sim (in process, no bus) and excavator_replay.
   exc_refusal(cli_sim_refuses_an_infeasible_start PROGRAM excavator_sim
@@ -174,18 +174,18 @@ if(EXC_BUILD_PLANT)
 
   # The userspace bus's hub, and the log tools on a bus that does not exist.
   exc_refusal(cli_hub_refuses_a_nan_drop_probability PROGRAM udp_bus_hub
-              STATUS 2 MATCHES "--drop-probability: nan is not a probability in \\[0, 1\\]" ARGS --listen 127.0.0.1:29685 --drop-probability nan)
+              STATUS 2 MATCHES "--drop-probability: nan is not a probability in \\[0, 1\\]" ARGS --listen 127.0.0.1:29715 --drop-probability nan)
   exc_refusal(cli_hub_refuses_an_address_it_cannot_listen_on PROGRAM udp_bus_hub NOT "listening"
-              STATUS 2 MATCHES "cannot listen on 192\\.0\\.2\\.1:29686" ARGS --listen 192.0.2.1:29686)
+              STATUS 2 MATCHES "cannot listen on 192\\.0\\.2\\.1:29716" ARGS --listen 192.0.2.1:29716)
   exc_refusal(cli_canrecord_refuses_a_missing_socketcan_interface PROGRAM canrecord NOT "recording"
               STATUS 2 MATCHES "--bus socketcan:nosuchcan0: socketcan:nosuchcan0 \\(canrecord\\): .*nosuchcan0"
               ARGS --bus socketcan:nosuchcan0 -o /dev/null)
   exc_refusal(cli_canrecord_refuses_a_bare_interface_name PROGRAM canrecord
               STATUS 2 MATCHES "--bus: bus 'vcan9': .*\\(did you mean socketcan:vcan9\\?\\)" ARGS --bus vcan9 -o /dev/null)
   exc_refusal(cli_canrecord_refuses_a_nan_duration PROGRAM canrecord
-              STATUS 2 MATCHES "--duration: nan is not a number" ARGS --bus udp:127.0.0.1:29687 -o /dev/null --duration nan)
+              STATUS 2 MATCHES "--duration: nan is not a number" ARGS --bus udp:127.0.0.1:29717 -o /dev/null --duration nan)
   exc_refusal(cli_canrecord_refuses_a_negative_count PROGRAM canrecord
-              STATUS 2 MATCHES "--count: Value -1 not in range 0" ARGS --bus udp:127.0.0.1:29687 -o /dev/null --count -1)
+              STATUS 2 MATCHES "--count: Value -1 not in range 0" ARGS --bus udp:127.0.0.1:29717 -o /dev/null --count -1)
   exc_refusal(cli_canplay_refuses_a_missing_socketcan_interface PROGRAM canplay NOT "sent [1-9]"
               STATUS 2 MATCHES "--bus socketcan:nosuchcan0: socketcan:nosuchcan0 \\(canplay\\): .*nosuchcan0"
               ARGS -I ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log --bus socketcan:nosuchcan0)
@@ -194,7 +194,7 @@ if(EXC_BUILD_PLANT)
               ARGS -I ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log --bus udp:127.0.0.1:0)
   exc_refusal(cli_canplay_refuses_a_nan_speed PROGRAM canplay
               STATUS 2 MATCHES "--speed: nan is not a number"
-              ARGS -I ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log --bus udp:127.0.0.1:29687 --speed nan)
+              ARGS -I ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log --bus udp:127.0.0.1:29717 --speed nan)
   exc_refusal(cli_candiff_refuses_a_nan_tolerance PROGRAM candiff
               STATUS 2 MATCHES "--tolerance-us: nan is not a number"
               ARGS ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log ${PROJECT_SOURCE_DIR}/tests/golden/case1_proposed.log

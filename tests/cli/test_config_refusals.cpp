@@ -6,7 +6,8 @@
 //  - the times that must be positive (durations, move and ramp times, time constants) refuse 0;
 //  - a contouring scenario whose initial pose puts an error on or past its bound at t = 0 is
 //    refused at load, naming the bound's key, |eps_i(0)| and b_i(0); and it is refused exactly
-//    where the controller node itself would refuse to arm (kBadStart): the same check.
+//    where the controller node itself would refuse to arm (kBadStart): the same check; and a
+//    --task-frame override after the load cannot change that verdict.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -305,6 +306,21 @@ TEST(InfeasibleStart, IsRefusedAtLoadNamingTheBoundAndTheValues) {
   EXPECT_NE(problems[1].find(">= b_t(0) = 50 mm"), std::string::npos) << problems[1];
   EXPECT_EQ(problems[2].rfind("bounds.orientation_rad[0] (b0): |eps_phi(0)| = 0.15", 0), 0u) << problems[2];
   EXPECT_NE(problems[2].find(" rad >= b_phi(0) = 0.1 rad"), std::string::npos) << problems[2];
+}
+
+// The check runs at load with the file's [controller].task_frame; --task-frame may switch it
+// afterwards (resolve_scenario). At t = 0 both frames are the first leg's, so the verdict cannot
+// change; were that ever not so, resolve_scenario would have to check the start again.
+TEST(InfeasibleStart, TheTaskFrameOverrideCannotChangeTheVerdict) {
+  int contours = 0;
+  for (const auto& f : scenario_files()) {
+    const exc::Scenario sc = exc::load_scenario(f, machine());
+    if (!sc.follows_contour()) continue;
+    ++contours;
+    const exc::ContourSample ref = sc.contour.at(0.0);
+    EXPECT_EQ(ref.theta, ref.frame_theta) << f;
+  }
+  EXPECT_GE(contours, 3);
 }
 
 // The controller node on its own: sensor and operator codecs around one ControllerNode.

@@ -36,6 +36,8 @@
 #endif
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size);
+// Optional, as in libFuzzer: the target's start-up, before the first input.
+extern "C" __attribute__((weak)) int LLVMFuzzerInitialize(int* argc, char*** argv);
 
 // Sanitizer reports end in abort() (GCC's runtimes do not call the death callback), so that the
 // SIGABRT handler below saves the input; stack traces for UBSan too. The environment's
@@ -225,6 +227,7 @@ int main(int argc, char** argv) {
 #ifdef EXC_FUZZ_HAVE_DEATH_CALLBACK
   __sanitizer_set_death_callback(save_crash);
 #endif
+  if (LLVMFuzzerInitialize != nullptr) LLVMFuzzerInitialize(&argc, &argv);
   std::vector<Bytes> seeds;
   for (const auto& p : inputs) {
     seeds.push_back(slurp(p));

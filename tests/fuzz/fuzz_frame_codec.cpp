@@ -176,6 +176,13 @@ void run(const std::uint8_t* data, std::size_t size) {
 
 }  // namespace
 
+// The DBC before the first input: a DBC that does not load is no finding (libFuzzer takes an
+// exit during an input for one).
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  project_dbc();
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   g_input = {"fuzz_frame_codec", data, size};
   run(data, size);

@@ -106,10 +106,16 @@ bool try_parse(const std::string& text, const std::string& override_name, Scenar
 
 }  // namespace
 
+// The machine before the first input: one that does not load is no finding (libFuzzer takes an
+// exit during an input for one).
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  machine();
+  return 0;
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   g_config_input = {"fuzz_scenario", text};
-  machine();
   Scenario sc;
   if (!try_parse(text, {}, sc)) return 0;
   check_scenario(sc);
