@@ -93,9 +93,11 @@ struct Decoded {
 
 struct E2eConfig {
   // Largest accepted step of the alive counter (AUTOSAR MaxDeltaCounter); 1 = no loss tolerated.
-  // 2: one lost frame costs that frame only (with 1 the next, good one is rejected too, so every
-  // loss doubles into a two-period gap and sooner reaches the supervisor's input timeout).
-  std::uint8_t max_delta_counter = 2;
+  // 3: up to two frames lost in a row cost those frames only (with a smaller step the next, good
+  // frame is rejected too, so the gap grows by one period and reaches the supervisor's 3-period
+  // input timeout at two losses in a row: once per ~10 s per channel at 1 % loss). Three or more
+  // lost in a row are the timeout's to judge.
+  std::uint8_t max_delta_counter = 3;
 };
 
 namespace detail {

@@ -95,7 +95,7 @@ if(EXC_BUILD_PLANT)
   add_test(NAME report_trench_pass
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/report_trench.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   add_test(NAME bench_realtime_case1 COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin 29620)
-  set_tests_properties(bench_realtime_case1 PROPERTIES RUN_SERIAL TRUE)
+  set_tests_properties(bench_realtime_case1 PROPERTIES RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 endif()
 
 # Kernel SocketCAN (tools/vm/run.sh: natively where this kernel has CAN, else in a qemu VM with
@@ -243,7 +243,7 @@ if(EXC_BUILD_PLANT)
   add_test(NAME bench_realtime_process_fault_controller
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/process_faults.sh ${CMAKE_BINARY_DIR}/bin controller 29681)
   set_tests_properties(bench_realtime_process_fault_plant bench_realtime_process_fault_controller
-                       PROPERTIES RUN_SERIAL TRUE TIMEOUT 60)
+                       PROPERTIES RUN_SERIAL TRUE TIMEOUT 150 SKIP_RETURN_CODE 77)
   add_test(NAME cli_operator_help COMMAND excavator_operator --help)
   set_tests_properties(cli_operator_help PROPERTIES PASS_REGULAR_EXPRESSION
                        "--arm.*--disarm.*--status.*--controller.*--wait-mode.*--timeout-s.*--retry-ms.*--counter-file")

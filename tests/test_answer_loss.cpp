@@ -1,6 +1,6 @@
 // Lost sensor answers (the plant's whole answer to a SYNC, seeded and reproducible) on the
 // in-process bus: the controller predicts the missing joints and keeps every bound at 1 % loss
-// in both cases and at 3 % in Case 1.
+// in both cases, and at 3 % in Case 1 with the supervisor's input timeout out of the way.
 #include <gtest/gtest.h>
 
 #include "lockstep_runner.hpp"
@@ -9,8 +9,9 @@
 
 namespace {
 
-exc::RunSummary run(const char* file, double loss) {
-  const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+exc::RunSummary run(const char* file, double loss, int input_timeout_periods = 0) {
+  exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+  if (input_timeout_periods > 0) m.supervisor.input_timeout_periods = input_timeout_periods;
   const exc::Scenario sc = exc::load_scenario(std::string(EXC_SOURCE_DIR) + file, m, "proposed");
   exc::RunOptions o;
   o.answer_loss = loss;
@@ -33,13 +34,20 @@ TEST(AnswerLoss, OnePercentKeepsEveryBoundInBothCases) {
   expect_inside(run("/scenarios/case2_slope45.toml", 0.01), "case 2, 1 % lost");
 }
 
+// The law's bridging of lost answers, not the supervisor, is under test here. With the machine's
+// 3-period input timeout, 3 % whole-answer loss loses three in a row about once in 37 s
+// (0.03^3 per period), and the supervisor stops the run, as it must (this seed: at 6.0 s, on
+// enc_boom_timeout); so the timeout is set beyond any run of losses, and the stop is checked.
 TEST(AnswerLoss, ThreePercentKeepsEveryBoundInCase1) {
-  expect_inside(run("/scenarios/case1_horizontal.toml", 0.03), "case 1, 3 % lost");
+  expect_inside(run("/scenarios/case1_horizontal.toml", 0.03, 1000), "case 1, 3 % lost, no input timeout");
+  const exc::RunSummary s = run("/scenarios/case1_horizontal.toml", 0.03);
+  ASSERT_TRUE(s.safe);
+  EXPECT_EQ(s.first_fault, static_cast<std::uint8_t>(exc::Fault::kEncBoomTimeout) + 1);
 }
 
 // The loss is real: the controller flagged the periods it had to predict. Each lost answer costs
-// its period only (the E2E check tolerates one lost frame: the next answer's counters, one value
-// further on, are accepted), so 5 % of 2000 periods: 100, binomial sigma 9.7; 5 sigma each side.
+// its period only (the E2E check tolerates two lost frames in a row: the next answer's counters,
+// up to three values further on, are accepted), so 5 % of 2000 periods: 100, binomial sigma 9.7; 5 sigma each side.
 TEST(AnswerLoss, LostAnswersAreSeen) {
   const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
   exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", m, "proposed");

@@ -161,7 +161,8 @@ TEST(ControllerNode, BadFramesRejectedByReasonNeverActedOn) {
   repeated.data[0] = exc::protocol::e2e_crc(4481, repeated.data.data(), repeated.len);
   offer(repeated, Reject::kRepeatedCounter);
 
-  b.encoder(0, moved);  // two frames the controller never sees (one is tolerated): the next skips
+  b.encoder(0, moved);  // three frames the controller never sees (two are tolerated): the next skips
+  b.encoder(0, moved);
   b.encoder(0, moved);
   offer(b.encoder(0, moved), Reject::kSkippedCounter);
 

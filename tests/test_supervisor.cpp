@@ -24,6 +24,7 @@ struct Period {
   exc::Vec3 q;
   std::uint8_t valve_faults = 0;
   std::uint64_t overruns = 0;  // cumulative, as the loop shell reports them
+  std::uint32_t skipped = 0;   // deadlines the shell skipped before this period
 };
 
 struct Rig {
@@ -32,7 +33,7 @@ struct Rig {
   // the estimates, and each test sees only the fault it makes. The barrier tests use Case 1.
   explicit Rig(const std::string& scenario = "hold_pose") : b(scenario, /*guard_barriers=*/true) {}
   Bench::Sent period(const Period& p) {
-    b.node.begin_cycle();
+    b.node.begin_cycle(b.node.cycle() + p.skipped);
     for (int j = 0; j < 3; ++j)
       if (p.inputs & (1u << j)) b.node.on_frame(b.encoder(j, p.q[j]));
     if (p.inputs & 0x08) b.node.on_frame(b.valve_status_at_rest(p.q, p.valve_faults));
@@ -40,7 +41,7 @@ struct Rig {
     t.overruns = p.overruns;
     return b.decode(b.node.end_cycle(t));
   }
-  Period nominal() const { return Period{0x0F, b.sc.q_initial, 0, 0}; }
+  Period nominal() const { return Period{0x0F, b.sc.q_initial, 0, 0, 0}; }
   Bench::Sent period() { return period(nominal()); }
   void arm() {
     period();  // init -> ready
@@ -293,6 +294,33 @@ TEST(Supervisor, AJointSpeedEstimateAboveItsLimitIsAFault) {
     }
   }
   EXPECT_EQ(r.b.node.mode(), NodeMode::kSafe);
+}
+
+// A loop that skipped deadlines (a stalled ECU) sees the joints move over the whole time it was
+// away: the speed is that motion over that time, not over one period. The bucket at 0.8 times
+// its limit, with an 8 ms stall every 200 periods: no fault (over one period it would read 6.4
+// times the limit, and the filtered speed 1.07 times); at 1.5 times the limit the same pattern
+// is the fault.
+TEST(Supervisor, SkippedDeadlinesAreTimeTheJointsMovedIn) {
+  for (const double factor : {0.8, 1.5}) {
+    Rig r("hold_pose");
+    r.arm();
+    const double limit = r.b.machine.limits.joint_speed_limit[2];
+    Period p = r.nominal();
+    for (int k = 0; k < 400 && r.b.node.mode() == NodeMode::kArmed; ++k) {
+      p.skipped = (k % 200 == 50) ? 7 : 0;
+      p.overruns += p.skipped;
+      p.q[2] += factor * limit * 1e-3 * (1 + p.skipped);
+      r.period(p);
+    }
+    if (factor < 1.0) {
+      EXPECT_EQ(r.b.node.mode(), NodeMode::kArmed) << "first fault " << int(r.b.node.supervisor().first_fault()) - 1;
+      EXPECT_GE(r.b.node.cycle(), 400u + 2 * 7);
+    } else {
+      EXPECT_EQ(r.b.node.mode(), NodeMode::kSafe);
+      EXPECT_TRUE(r.b.node.supervisor().latched() & fault_bit(Fault::kJointSpeed));
+    }
+  }
 }
 
 // Case 1's proposed law: every channel is a barrier. The measured boom drifts off the contour at

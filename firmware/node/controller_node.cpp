@@ -256,6 +256,7 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
     if (why == ArmRefusal::kNone) {
       cycle_run_->reset(meas_);
       speed_monitor_.reset(meas_.q);
+      speed_cycle_ = cycle_;
       ++counters_.arms;
     } else {
       last_refusal_ = why == ArmRefusal::kInputsIncomplete ? RequestRefusal::kInputsIncomplete
@@ -282,7 +283,9 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
     if (!complete) last_out_.flags |= kFlagPredictedInput;
     SupervisorOutputs o;
     o.q = meas_.q;
-    o.qd = speed_monitor_.update(meas_.q, Vec3::Zero()).qd_hat;
+    // Over the periods since the last sample: skipped deadlines are time the joints moved in.
+    o.qd = speed_monitor_.update_over(meas_.q, static_cast<double>(cycle_ - speed_cycle_) * period_);
+    speed_cycle_ = cycle_;
     o.tip = model_.forward_kinematics(meas_.q);
     o.eps = last_out_.control.eps;
     o.bound = last_out_.control.bound;

@@ -149,6 +149,7 @@ class ControllerNode {
   bool period_bus_off_ = false, period_error_passive_ = false;
   std::uint64_t last_overruns_ = 0;
   std::uint32_t cycle_ = 0;
+  std::uint32_t speed_cycle_ = 0;  // the period of the speed monitor's last sample
   std::uint8_t fresh_ = 0;
   Measurement meas_;
   CycleOutput last_out_;

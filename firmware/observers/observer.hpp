@@ -25,7 +25,7 @@ class Observer {
 class DifferenceVelocityEstimator final : public Observer {
  public:
   DifferenceVelocityEstimator(double period, double time_constant) noexcept
-      : dt_(period), a_(period / (time_constant + period)) {}
+      : dt_(period), tau_(time_constant), a_(period / (time_constant + period)) {}
   void reset(const Vec3& q) noexcept override {
     q_prev_ = q;
     qd_.setZero();
@@ -35,9 +35,17 @@ class DifferenceVelocityEstimator final : public Observer {
     q_prev_ = q;
     return {qd_, Vec3::Zero()};
   }
+  // The same over `elapsed` s since the last sample (a loop that skipped deadlines: the angles
+  // moved over the whole time, not over one period).
+  Vec3 update_over(const Vec3& q, double elapsed) noexcept {
+    if (!(elapsed > 0.0)) return qd_;
+    qd_ += elapsed / (tau_ + elapsed) * ((q - q_prev_) / elapsed - qd_);
+    q_prev_ = q;
+    return qd_;
+  }
 
  private:
-  double dt_, a_;
+  double dt_, tau_, a_;
   Vec3 q_prev_ = Vec3::Zero(), qd_ = Vec3::Zero();
 };
 

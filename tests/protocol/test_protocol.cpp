@@ -591,7 +591,7 @@ TEST(ProtocolE2e, AliveCounterWrapsFrom14To0AndEveryFrameIsAccepted) {
 
 TEST(ProtocolE2e, RepeatedAndSkippedCountersAreRejectedAndTheReceiverResynchronises) {
   FrameCodec tx(project_dbc()), rx(project_dbc(), E2eConfig{1});  // strict: no loss tolerated
-  Frame f[6];
+  Frame f[10];
   for (auto& fr : f) ASSERT_TRUE(tx.encode(SyncMsg{7}, fr));
   Decoded d;
   EXPECT_EQ(rx.decode(f[0], d), Reject::kNone);  // first frame: accepted whatever its counter
@@ -605,11 +605,12 @@ TEST(ProtocolE2e, RepeatedAndSkippedCountersAreRejectedAndTheReceiverResynchroni
   rx.reset_e2e();
   EXPECT_EQ(rx.decode(f[3], d), Reject::kNone);
 
-  FrameCodec tolerant(project_dbc());  // the default: one lost frame tolerated
-  EXPECT_EQ(E2eConfig{}.max_delta_counter, 2);
+  FrameCodec tolerant(project_dbc());  // the default: two lost frames in a row tolerated
+  EXPECT_EQ(E2eConfig{}.max_delta_counter, 3);
   EXPECT_EQ(tolerant.decode(f[0], d), Reject::kNone);
-  EXPECT_EQ(tolerant.decode(f[2], d), Reject::kNone);  // one lost: within max_delta_counter 2
-  EXPECT_EQ(tolerant.decode(f[5], d), Reject::kSkippedCounter);
+  EXPECT_EQ(tolerant.decode(f[2], d), Reject::kNone);  // one lost
+  EXPECT_EQ(tolerant.decode(f[5], d), Reject::kNone);  // two lost: within max_delta_counter 3
+  EXPECT_EQ(tolerant.decode(f[9], d), Reject::kSkippedCounter);  // three lost
 }
 
 TEST(ProtocolE2e, EveryCorruptedBitIsABadCrc) {

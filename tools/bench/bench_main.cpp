@@ -8,6 +8,7 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <bit>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -271,11 +272,17 @@ int main(int argc, char** argv) {
     }
     exc::RunMetrics metrics(sc, output_dir.empty() ? nullptr : &csv);
     std::uint64_t joined = 0, unmatched = 0, unarmed = 0;
+    // The errors are judged while armed; the supervisor's stop comes from the periods after it
+    // (a safe period's error is not the controller's: its valves are neutral).
+    bool was_armed = false;
+    const exc::ControllerTelemetry* first_safe = nullptr;
     for (const auto& c : tl) {
       if (c.mode != static_cast<std::uint8_t>(exc::NodeMode::kArmed)) {
         ++unarmed;  // real time: the periods before the arm request arrived
+        if (was_armed && !first_safe && c.mode == static_cast<std::uint8_t>(exc::NodeMode::kSafe)) first_safe = &c;
         continue;
       }
+      was_armed = true;
       const auto it = by_cycle.find(c.cycle);
       if (it == by_cycle.end()) {
         ++unmatched;
@@ -286,6 +293,14 @@ int main(int argc, char** argv) {
     }
     exc::RunSummary s = metrics.finish(1e-3);
     s.wall_s = wall;
+    if (first_safe) {
+      s.safe = true;
+      s.safe_at_s = first_safe->t;
+      s.faults = tl.back().faults;
+      if (first_safe->faults)
+        s.first_fault = static_cast<std::uint8_t>(std::countr_zero(static_cast<unsigned>(first_safe->faults)) + 1);
+      s.unarmed_cycles = static_cast<std::uint64_t>(&tl.back() - first_safe) + 1;
+    }
     std::cerr << "excavator_bench: " << joined << " periods joined (controller telemetry " << tl.size()
               << ", plant truth " << tr.size() << ", not armed " << unarmed << ", without truth " << unmatched << ")\n";
     std::string js = exc::summary_json(sc, s);

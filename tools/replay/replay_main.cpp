@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   exc::ScenarioChoice choice;
   std::string log_path, output_path;
   std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
-  int max_delta_counter = 2;
+  int max_delta_counter = 3;
   bool skip_bad = false, quiet = false, json = false;
   app.add_option("log", log_path, "The black-box log")->required();
   exc::add_scenario_options(app, choice);
