@@ -3,7 +3,8 @@
 # preset (warnings as errors) and runs the whole GoogleTest suite through ctest, the SocketCAN
 # tests and the kernel-vcan bench among them (in the qemu VM where this kernel has no CAN), then
 # the aarch64 ECU build and its tests under qemu-user, then the suite again under AddressSanitizer
-# + UndefinedBehaviorSanitizer, and the tests where threads meet under ThreadSanitizer.
+# + UndefinedBehaviorSanitizer, the tests where threads meet under ThreadSanitizer, and the
+# libFuzzer targets for 30 s each.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/setup.sh
@@ -44,4 +45,8 @@ cmake --preset tsan
 cmake --build --preset tsan -j "$(nproc)"
 ctest --preset tsan -j "$(nproc)"
 no_sanitizer_reports build/tsan
+# libFuzzer (clang-14, ASan + UBSan): each target for a bounded time from its seed corpus and the
+# live config files; a crash fails the stage and its input is kept in tests/fuzz/corpus_<target>/.
+stage "libFuzzer targets, 30 s each"
+bash tools/fuzz.sh all 30
 stage "done"

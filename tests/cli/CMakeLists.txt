@@ -11,7 +11,7 @@ if(EXC_BUILD_PLANT)
   # exc_refusal(NAME PROGRAM target STATUS rc MATCHES regex [NOT regex...] [EDIT file sed-expr]
   #             [HUB_PORT port [EXPECT_JOIN]] ARGS ...): refuses.sh on the program (see there).
   # Square brackets must pair up in every argument (CMake's lists do not split inside them).
-  # Hub ports 29700-29719.
+  # Hub ports 29700-29720.
   function(exc_refusal name)
     cmake_parse_arguments(PARSE_ARGV 1 R "EXPECT_JOIN" "PROGRAM;STATUS;MATCHES;HUB_PORT" "NOT;EDIT;ARGS")
     set(opts)
@@ -201,4 +201,10 @@ if(EXC_BUILD_PLANT)
                    --timestamps --tolerance-us nan)
   exc_refusal(cli_busload_refuses_a_nan_bitrate PROGRAM busload
               STATUS 2 MATCHES "--bitrate: nan is not a positive bit rate" ARGS --bitrate nan)
+  exc_refusal(cli_operator_refuses_a_nan_timeout PROGRAM excavator_operator HUB_PORT 29719
+              STATUS 2 MATCHES "--timeout-s: nan is not a finite number in \\[0\\.01, 600\\]"
+              ARGS --bus udp:127.0.0.1:29719 --status --timeout-s nan)
+  exc_refusal(cli_sync_standby_refuses_a_nan_period PROGRAM excavator_sync_standby HUB_PORT 29720
+              STATUS 2 MATCHES "--period-ms: nan is not a finite number in \\[0\\.1, 1000\\]"
+              ARGS --bus udp:127.0.0.1:29720 --period-ms nan)
 endif()

@@ -122,6 +122,22 @@ TEST(FuzzFindings, TomlReadersRefuseTheCharactersTomlPlusPlusMishandles) {
   EXPECT_NE(exc::toml_unsafe_text("a = 1\nb = 2\nc = \"\xC2\xB0\"\n").find("line 3: character U+00B0"), std::string::npos);
 }
 
+// toml++ 3.3.0 asserts (a debug build aborts) that a table header's name starts with a key
+// character or a quote (the g++ corpus replay under ASan found "[   # source..."): refused first.
+TEST(FuzzFindings, TomlReadersRefuseATableHeaderTomlPlusPlusAssumesAway) {
+  const exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
+  for (const char* in : {"[   # comment\na = 1\n", "a = 1\n[\n", "[=]\n", "  [[ #x]]\n", "[\r\n"}) {
+    SCOPED_TRACE(in);
+    const std::string bad = exc::toml_unsafe_text(in);
+    EXPECT_NE(bad.find("a table header's name must start with"), std::string::npos) << bad;
+    EXPECT_NE(error_of_machine(in).find(bad), std::string::npos);
+    EXPECT_THROW((void)exc::parse_scenario(in, "s.toml", machine), ConfigError);
+  }
+  EXPECT_NE(exc::toml_unsafe_text("a = 1\n\n [ #\n").find("line 3:"), std::string::npos);
+  // A line that starts with '[' inside a multi-line array is an element, not a header.
+  EXPECT_EQ(exc::toml_unsafe_text("a = [\n  [1, 2],\n  [ \"x\" ],\n  [ [3] ],\n  [{b = 1}],\n  [-1, +2, .5],\n]\n[t]\n"), "");
+}
+
 TEST(FuzzFindings, TheGuardKeepsCommentLinesAndCharactersTomlPlusPlusHandles) {
   const std::string machine = slurp(exc::default_machine_params_path());
   ASSERT_FALSE(machine.empty());

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "bus_cli.hpp"
+#include "cli_checks.hpp"
 #include "controller_node.hpp"
 #include "dbc.hpp"
 #include "frame_codec.hpp"
@@ -81,10 +82,10 @@ int main(int argc, char** argv) {
       ->excludes(status_opt);
   double timeout_s = 3.0, retry_ms = 50.0;
   app.add_option("--timeout-s", timeout_s, "Longest wait for --wait-mode or --status")
-      ->check(CLI::Range(0.01, 600.0))
+      ->check(exc::cli::finite_range(0.01, 600.0))
       ->capture_default_str();
   app.add_option("--retry-ms", retry_ms, "With --wait-mode: the gap between requests")
-      ->check(CLI::Range(1.0, 10000.0))
+      ->check(exc::cli::finite_range(1.0, 10000.0))
       ->capture_default_str();
   app.add_option("--counter-file", counter_file,
                  "Keeps the alive counter between invocations: read (if it exists) for the first request,\n"
@@ -93,7 +94,7 @@ int main(int argc, char** argv) {
   app.add_option("--alive-counter", alive_counter, "Alive counter of the first request when no --counter-file holds one")
       ->check(CLI::Range(0, 14))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  EXC_CLI_PARSE(app, argc, argv);
   if (!arm && !disarm && !status) {
     std::cerr << "excavator_operator: give --arm, --disarm or --status (see --help)\n";
     return 2;

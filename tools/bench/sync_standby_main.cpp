@@ -18,6 +18,7 @@
 #include <string>
 
 #include "bus_cli.hpp"
+#include "cli_checks.hpp"
 #include "dbc.hpp"
 #include "frame_codec.hpp"
 #include "rt_clock.hpp"
@@ -47,20 +48,20 @@ int main(int argc, char** argv) {
   double silence_ms = 3.0, period_ms = 1.0, wait_s = 60.0;
   unsigned periods = 100;
   app.add_option("--silence-ms", silence_ms, "Take over after this long without a SYNC")
-      ->check(CLI::Range(0.5, 10000.0))
+      ->check(exc::cli::finite_range(0.5, 10000.0))
       ->capture_default_str();
-  app.add_option("--period-ms", period_ms, "SYNC period (the controller's)")->check(CLI::Range(0.1, 1000.0))->capture_default_str();
+  app.add_option("--period-ms", period_ms, "SYNC period (the controller's)")->check(exc::cli::finite_range(0.1, 1000.0))->capture_default_str();
   app.add_option("--periods", periods, "Periods to cover once taken over (deadlines skipped when late count too)")
       ->check(CLI::Range(1u, 10000000u))
       ->capture_default_str();
   app.add_option("--wait-s", wait_s, "Give up when no SYNC, or no silence, comes within this long")
-      ->check(CLI::Range(0.1, 3600.0))
+      ->check(exc::cli::finite_range(0.1, 3600.0))
       ->capture_default_str();
   bool on_sigusr1 = false;
   app.add_flag("--on-sigusr1", on_sigusr1,
                "Take over only after SIGUSR1 has come (e.g. sent when the producer has been killed), so that a\n"
                "producer that is only late (a stall longer than --silence-ms) is not taken over");
-  CLI11_PARSE(app, argc, argv);
+  EXC_CLI_PARSE(app, argc, argv);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   {

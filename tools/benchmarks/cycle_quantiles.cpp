@@ -9,6 +9,7 @@
 #include <ctime>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "node_cycle_fixture.hpp"
 
 namespace {
@@ -35,7 +36,7 @@ int main(int argc, char** argv) {
   CLI::App app("Per-period latency quantiles of the whole controller period (no bus), in ns, as JSON on stdout.");
   long cycles = 1000000;
   app.add_option("-n,--cycles", cycles, "Periods to time")->check(CLI::Range(100L, 100000000L))->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  EXC_CLI_PARSE(app, argc, argv);
   try {
     exc::bench::NodeCycleFixture fx;
     std::vector<long long> t(static_cast<std::size_t>(cycles)), empty(static_cast<std::size_t>(cycles));
