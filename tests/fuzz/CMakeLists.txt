@@ -63,7 +63,13 @@ foreach(lib exc_machine_params exc_machine_params_types exc_scenario exc_firmwar
   target_include_directories(exc_fuzz_config PUBLIC ${inc})
 endforeach()
 target_link_libraries(exc_fuzz_config PUBLIC Eigen3::Eigen)
+# toml++ compiled in here (header-only) with its internal assertions off, as in the programs
+# (Debian's release-built library; the ECU's header-only release build): invalid documents break
+# some of them (a table header "[ #", a value cut short), where the shipped parser goes on to
+# report its error. A Debug build would abort there instead, so ASan and UBSan would stop at the
+# assertion rather than check what ships.
 target_compile_definitions(exc_fuzz_config PUBLIC TOML_HEADER_ONLY=1)
+target_compile_options(exc_fuzz_config PUBLIC -include ${CMAKE_CURRENT_SOURCE_DIR}/toml_assertions_off.hpp)
 target_compile_options(exc_fuzz_config PRIVATE ${exc_fuzz_cflags})
 exc_target_defaults(exc_fuzz_config)
 
