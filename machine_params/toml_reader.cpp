@@ -243,24 +243,6 @@ std::string toml_unsafe_text(std::string_view s) {
     if (line_start && b != ' ' && b != '\t' && b != '\r') {
       line_start = false;
       comment_line = b == '#';
-      if (b == '[') {
-        // toml++ 3.3.0 assumes (TOML_ASSERT_ASSUME in parse_key: an abort in a debug build, a
-        // __builtin_assume under clang) that a table header's name starts with a key character
-        // or a quote. A line may also start with '[' inside a multi-line array, so what can
-        // start an array's element ('+', '.', '[', '{') passes; toml++ then reports the error
-        // itself, but for a header "[+", "[." or "[{" (still an abort in a debug build).
-        std::size_t j = i + 1;
-        if (j < s.size() && s[j] == '[') ++j;
-        while (j < s.size() && (s[j] == ' ' || s[j] == '\t')) ++j;
-        const char n = j < s.size() ? s[j] : ']';
-        const bool key_start = n == ']' || n == '"' || n == '\'' || n == '_' || n == '-' || n == '+' || n == '.' ||
-                               n == '[' || n == '{' || (n >= '0' && n <= '9') || (n >= 'a' && n <= 'z') ||
-                               (n >= 'A' && n <= 'Z');
-        if (!key_start)
-          return "TOML syntax error at line " + std::to_string(line) +
-                 ": a table header's name must start with a letter, a digit, '_', '-' or a quote (the TOML reader, "
-                 "toml++ 3.3.0, has undefined behaviour on anything else there)";
-      }
     }
     if (b < 0xC0 || b > 0xF7) continue;  // ASCII, or not the start of a UTF-8 sequence (toml++ refuses those)
     // Decoded leniently: toml++ throws on a malformed sequence before it classifies anything.

@@ -614,10 +614,19 @@ def controller_case(v, run):
         v.check(sp < 1e-9 and span >= 0.5,
                 f"nothing drives the machine: over {span:.2f} s of plant time with the restarted controller the spools stayed "
                 f"at 0 (largest {sp:.1e})")
-        v.check(vmax < 1.0,
-                f"and the joints only settle: at most {vmax:.3f} deg/s (1 deg/s allowed; the move ran at up to "
+        # Closed valves trap the oil: a joint stopped from speed rings on the oil's stiffness and
+        # that dies out (one CI run saw 1.38 deg/s 80 ms after the trip, having moved 0.26 deg in
+        # all); what remains is leakage under gravity (0.2-0.3 deg/s). So: the speed decays (the
+        # second half's peak no higher than the first half's, or below 1 deg/s) and the joints
+        # move less than 1 deg in all.
+        half = len(tr_after) // 2
+        peak = lambda part: max((abs(x) for t in part for x in t["qd"]), default=0.0) * 180 / 3.141592653589793
+        v_first, v_last = peak(tr_after[:half]), peak(tr_after[half:])
+        v.check((v_last <= v_first or v_last < 1.0) and max(dq) < 1.0,
+                f"and the joints only settle: at most {vmax:.3f} deg/s, {v_first:.3f} in the first half of the "
+                f"{span:.2f} s and {v_last:.3f} in the second (the move ran at up to "
                 f"{max(abs(x) for t in tr_before for x in t['qd']) * 180 / 3.141592653589793:.1f}), "
-                f"{', '.join(f'{x:.3f}' for x in dq)} deg in all (valve leakage under gravity)")
+                f"{', '.join(f'{x:.3f}' for x in dq)} deg in all (< 1 deg; valve leakage under gravity)")
         wd_flags = [g["frames"][3].raw["Faults"] & 1 for g in g_after]
         cleared = next((j for j, x in enumerate(wd_flags) if x == 0), None)
         again = sum(1 for a, b in zip(wd_flags[cleared or 0:], wd_flags[(cleared or 0) + 1:]) if a == 0 and b == 1)

@@ -12,8 +12,9 @@
 #   stalled - stopped by the supervisor on a timing fault (an input timeout or loop overruns) with
 #             a stall of at least input_timeout_periods - 1 ms measured in that run (the plant's
 #             longest catch-up, its longest SYNC to actuation, or the controller's latest
-#             wake-up), or a bound broken in such a run: reported and repeated;
-#   anything else (another fault, a stop no stall explains, a rejected frame, a watchdog trip,
+#             wake-up), or a bound broken in such a run, or a valve watchdog trip with a stall of
+#             19 ms or more: reported and repeated;
+#   anything else (another fault, a stop no stall explains, a rejected frame, a watchdog trip no stall explains,
 #             a bound broken with no stall): FAIL at once.
 # Up to five attempts. If every one is stalled, the test is reported SKIPPED (exit 77): the host
 # could not run 5 s in real time, and the bound was not shown on it. Neither the bound nor the
@@ -45,13 +46,16 @@ print("attempt %s: %d periods armed, missed periods %d, incomplete %d, late answ
       % (sys.argv[2], s["cycles"], c["missed_periods"], c["incomplete_periods"], c["late_answers"],
          c["wake_latency_max_s"] * 1e3, p["longest_stall_s"] * 1e3, p["sync_to_actuation_max_s"] * 1e3,
          p["sync_to_actuation_mean_s"] * 1e6, sup["first_fault"], sup["fault_cycle"], v, s["max_abs_eps_n"] * 1e3))
-clean_frames = c["arms"] == 1 and c["rejected_total"] == 0 and p["watchdog_trips"] == 0
-if clean_frames and sup["first_fault"] == "none" and s["cycles"] >= 4900 and v == [0, 0, 0]:
+clean_frames = c["arms"] == 1 and c["rejected_total"] == 0
+if clean_frames and p["watchdog_trips"] == 0 and sup["first_fault"] == "none" and s["cycles"] >= 4900 and v == [0, 0, 0]:
     sys.exit(0)
 timing = sup["first_fault"] in ("enc_boom_timeout", "enc_arm_timeout", "enc_bucket_timeout",
                                 "valve_status_timeout", "loop_overruns")
 explained = stall >= (T - 1) * 1e-3
-if clean_frames and explained and (timing or sup["first_fault"] == "none"):
+# The valve driver's watchdog (the plant's --watchdog-ms, 20 ms, which the bench keeps) trips only
+# when no valid command came for that long: a stall that long explains it.
+explained_trips = p["watchdog_trips"] == 0 or stall >= 19e-3
+if clean_frames and explained and explained_trips and (timing or sup["first_fault"] == "none"):
     print("stalled: the host stalled %.1f ms (input timeout %d periods); repeating" % (stall * 1e3, T))
     sys.exit(3)
 print("FAIL: neither clean nor explained by a stall (first fault %s, longest stall %.1f ms, input timeout %d periods, "

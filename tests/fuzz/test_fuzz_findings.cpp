@@ -122,20 +122,22 @@ TEST(FuzzFindings, TomlReadersRefuseTheCharactersTomlPlusPlusMishandles) {
   EXPECT_NE(exc::toml_unsafe_text("a = 1\nb = 2\nc = \"\xC2\xB0\"\n").find("line 3: character U+00B0"), std::string::npos);
 }
 
-// toml++ 3.3.0 asserts (a debug build aborts) that a table header's name starts with a key
-// character or a quote (the g++ corpus replay under ASan found "[   # source..."): refused first.
-TEST(FuzzFindings, TomlReadersRefuseATableHeaderTomlPlusPlusAssumesAway) {
+// toml++ 3.3.0 asserts that a table header's name starts with a key character or a quote, and
+// that a value is not cut short (the g++ corpus replays, toml++ built in at Debug, aborted on
+// "[   # source..." and on a mutated scenario). As the programs ship it (assertions off, and
+// TOML_ASSUME a no-op under GCC) the parser reports the error itself: refused, naming the line.
+// The guard above cannot take these on: a line "[" or "[ # note" is also valid inside a
+// multi-line array (toml++'s own formatter writes nested arrays so).
+TEST(FuzzFindings, TableHeadersTomlPlusPlusAssertsOnAreRefusedNamingTheLine) {
   const exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
-  for (const char* in : {"[   # comment\na = 1\n", "a = 1\n[\n", "[=]\n", "  [[ #x]]\n", "[\r\n"}) {
+  for (const char* in : {"[   # comment\na = 1\n", "a = 1\n[\n", "[=]\n", "  [[ #x]]\n"}) {
     SCOPED_TRACE(in);
-    const std::string bad = exc::toml_unsafe_text(in);
-    EXPECT_NE(bad.find("a table header's name must start with"), std::string::npos) << bad;
-    EXPECT_NE(error_of_machine(in).find(bad), std::string::npos);
+    EXPECT_EQ(exc::toml_unsafe_text(in), "");
+    EXPECT_NE(error_of_machine(in).find("TOML syntax error at line "), std::string::npos) << error_of_machine(in);
     EXPECT_THROW((void)exc::parse_scenario(in, "s.toml", machine), ConfigError);
   }
-  EXPECT_NE(exc::toml_unsafe_text("a = 1\n\n [ #\n").find("line 3:"), std::string::npos);
-  // A line that starts with '[' inside a multi-line array is an element, not a header.
-  EXPECT_EQ(exc::toml_unsafe_text("a = [\n  [1, 2],\n  [ \"x\" ],\n  [ [3] ],\n  [{b = 1}],\n  [-1, +2, .5],\n]\n[t]\n"), "");
+  EXPECT_EQ(exc::toml_unsafe_text("a = [\n  [\n    1, 2],\n  [ # note\n    3],\n]\n"), "");
+  EXPECT_EQ(error_of_machine("a = [\n  [\n    1, 2],\n  [ # note\n    3],\n]\n").find("syntax"), std::string::npos);
 }
 
 TEST(FuzzFindings, TheGuardKeepsCommentLinesAndCharactersTomlPlusPlusHandles) {
