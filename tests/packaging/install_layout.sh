@@ -14,7 +14,10 @@ for f in excavator_plant excavator_bench excavator_sim canplay; do
   [[ ! -e $root/usr/bin/$f ]] || fail "/usr/bin/$f installed; it is not an ECU program"
 done
 # shellcheck disable=SC2086 # the emulator is a command and its options (empty natively)
-${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --help | grep -q -- "--rt-priority" || fail "installed controller --help"
+# (captured first: grep -q stops reading at the match, and with pipefail the writer's SIGPIPE would
+# fail the pipeline)
+help=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --help) || fail "installed controller --help exited $?"
+grep -q -- "--rt-priority" <<<"$help" || fail "installed controller --help: no --rt-priority in it"
 # The installed paths the unit passes are accepted by the installed controller (it refuses
 # them, e.g. a missing --scenario file, before opening the bus).
 out=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --machine "$root/etc/excavator/machine.toml" \

@@ -125,7 +125,13 @@ command -v "$qemu" >/dev/null || die "$qemu not found: install qemu-system-x86 (
 applets=$([[ -x $busybox ]] && "$busybox" --list 2>/dev/null || true)  # not piped into grep -q: SIGPIPE
 grep -qx cpio <<<"$applets" ||
   die "$busybox is not a static busybox with cpio: install busybox-static (bash tools/setup.sh does)"
-file_is_static() { ! LC_ALL=C readelf -l "$1" 2>/dev/null | grep -q 'Requesting program interpreter'; }
+# (readelf's output captured first: grep -q stops at the match, and with pipefail the writer's
+# SIGPIPE would turn the answer round)
+file_is_static() {
+  local h
+  h=$(LC_ALL=C readelf -l "$1" 2>/dev/null || true)
+  ! grep -q 'Requesting program interpreter' <<<"$h"
+}
 file_is_static "$busybox" || die "$busybox is dynamically linked: install busybox-static (bash tools/setup.sh does)"
 
 cache=${EXC_VM_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/excavator-vm}
