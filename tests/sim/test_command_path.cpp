@@ -104,14 +104,15 @@ void report(const char* what, const Outcome& o) {
 
 // The controller safe with `first` in period onset + `periods`, and the spools neutral at the
 // plant from the same instant (the detecting period's command) or earlier, to the plant step.
-void expect_safe(const Outcome& o, const std::set<Fault>& first, long periods, long neutral_steps, const char* what) {
+void expect_safe(const Outcome& o, const std::set<Fault>& first, long periods, long neutral_steps, const char* what,
+                 long max_neutral_steps = 30) {
   report(what, o);
   ASSERT_TRUE(o.s.safe) << what;
   EXPECT_TRUE(first.count(static_cast<Fault>(o.s.first_fault - 1)))
       << what << ": first fault " << exc::fault_name(static_cast<Fault>(o.s.first_fault - 1));
   EXPECT_EQ(periods_to_safe(o), periods) << what;
   EXPECT_EQ(steps_to_neutral(o), neutral_steps) << what;
-  EXPECT_LE(neutral_steps, 30) << what << ": within 3 periods";
+  EXPECT_LE(neutral_steps, max_neutral_steps) << what << ": within its stated periods";
   EXPECT_LT(o.last_driven_t, kOnset + static_cast<double>(neutral_steps) * kStep + 1e-9) << what << ": a spool driven after neutral";
 }
 
@@ -213,10 +214,14 @@ TEST(CommandPath, RepeatedCommandsAreCountedNeverActedOnTwice) {
 
 TEST(CommandPath, WrongSequence) {
   const Outcome o = run({{"VALVE_CMD:reorder,from_s=1"}});
-  report("VALVE_CMD reordered from 1 s", o);
-  // Each held command arrives behind the next one: older than the last acted on, never acted on.
-  EXPECT_GT(driver_count(o, CommandCount::kStale) + driver_count(o, CommandCount::kRepeated), 0u);
-  EXPECT_EQ(o.s.bound_violations[0], 0u);
+  expect_tolerated(o, "VALVE_CMD reordered from 1 s");
+  // Each held command arrives behind the next one: older than the last acted on, never acted on
+  // (the one held at the end of the run is never delivered).
+  const std::uint64_t undelivered = o.rules[0].seen - o.rules[0].delivered;
+  EXPECT_EQ(driver_count(o, CommandCount::kStale) + driver_count(o, CommandCount::kRepeated) +
+                driver_count(o, CommandCount::kWrongSequence),
+            o.rules[0].reordered - undelivered);
+  EXPECT_EQ(o.driver.acted, o.rules[0].seen - o.rules[0].reordered);
 }
 
 TEST(CommandPath, CorruptedCommands) {
@@ -267,11 +272,14 @@ TEST(AnswerPath, LossDelayStaleAndCorruptionOfEveryAnswerTimeOutIn3Periods) {
   const int n = machine().supervisor.input_timeout_periods;
   // The answers of SYNC 1000 and 1001 missing are bridged; 1002 is the third period: the fault.
   for (const char* rule : {"ENC_ARM:drop,from_s=1", "ENC_ARM:delay,ms=1,from_s=1", "ENC_ARM:delay,ms=2,from_s=1",
-                           "ENC_ARM:delay,ms=5,from_s=1", "ENC_ARM:stale,age=1,from_s=1", "ENC_ARM:stale,age=14,from_s=1",
-                           "ENC_ARM:corrupt,bits=1,from_s=1", "ENC_ARM:corrupt,bits=2,from_s=1",
+                           "ENC_ARM:delay,ms=5,from_s=1", "ENC_ARM:corrupt,bits=1,from_s=1", "ENC_ARM:corrupt,bits=2,from_s=1",
                            "ENC_ARM:corrupt,bits=3,from_s=1", "ENC_ARM:corrupt,bits=4,from_s=1"}) {
     const Outcome o = run({{rule}});
     expect_safe(o, {Fault::kEncArmTimeout}, n - 1, (n - 1) * 10, rule);
+  }
+  for (unsigned age = 1; age <= 14; ++age) {
+    const std::string rule = "ENC_ARM:stale,age=" + std::to_string(age) + ",from_s=1";
+    expect_safe(run({{rule}}), {Fault::kEncArmTimeout}, n - 1, (n - 1) * 10, rule.c_str());
   }
   const Outcome v = run({{"VALVE_STATUS:drop,from_s=1"}});
   expect_safe(v, {Fault::kValveStatusTimeout}, n - 1, (n - 1) * 10, "VALVE_STATUS loss from 1 s");
@@ -290,6 +298,38 @@ TEST(AnswerPath, RepetitionIsCountedAndNeverUsed) {
   report("ENC_BOOM repeated from 1 s (the E2E window judges the rate)", o);
   EXPECT_EQ(o.node.rejected[static_cast<std::size_t>(exc::protocol::Reject::kRepeatedCounter)], o.rules[0].duplicated);
   EXPECT_EQ(o.node.inserted_answers, 0u);  // a repetition is not a second sender
+}
+
+// The classes a single frame cannot tell from the tolerated rate (the E2E window: more than
+// e2e_max_errors rejects in e2e_window_periods): each such frame is refused and never used, and the
+// spools go neutral at the plant in the period the window passes its tolerance, counted exactly.
+TEST(AnswerPath, RateJudgedClassesStopWhenTheWindowPassesItsTolerance) {
+  const long e2e_max = static_cast<long>(machine().supervisor.e2e_max_errors);
+  const long window = static_cast<long>(machine().supervisor.e2e_window_periods);
+  struct RateCase {
+    const char* rule;
+    long first_period;        // periods after the onset of the first refused frame
+    long rejects_per_period;  // frames refused each period from then on
+    Fault fault;
+  };
+  // A repeated or masquerading frame comes right behind the onset period's own; the flood's first
+  // frame half a period after the onset, so it is read in the period after. The window passes
+  // e2e_max in the period whose running count first exceeds it.
+  for (const RateCase& c : {RateCase{"ENC_BOOM:flood,per_ms=2,from_s=1", 1, 2, Fault::kE2eErrors},
+                            RateCase{"ENC_ARM:masquerade,as=ENC_BOOM,from_s=1", 0, 1, Fault::kE2eErrors},
+                            RateCase{"ENC_BOOM:duplicate,from_s=1", 0, 1, Fault::kE2eErrors}}) {
+    const long over = e2e_max + 1;
+    const long periods = c.first_period + (over + c.rejects_per_period - 1) / c.rejects_per_period - 1;
+    ASSERT_LT(periods, window);
+    const Outcome o = run({{c.rule}});
+    expect_safe(o, {c.fault}, periods, periods * 10, c.rule, window * 10);
+    EXPECT_EQ(o.node.inserted_answers, 0u) << c.rule;  // refused by CRC or counter, not a second sender
+  }
+  // Every status swapped with the next: the held one arrives behind its successor, in the period
+  // after its own, and is refused as old; one reject every second period from onset + 1.
+  const Outcome w = run({{"VALVE_STATUS:reorder,from_s=1"}});
+  const long periods = 1 + 2 * e2e_max;
+  expect_safe(w, {Fault::kE2eErrors}, periods, periods * 10, "VALVE_STATUS:reorder,from_s=1", window * 10);
 }
 
 // ---------------------------------------------------------------------------------------------
