@@ -3,6 +3,8 @@
 # black boxes replayed, the recorder's determinism.
 exc_test(test_replay test_replay.cpp)
 target_link_libraries(test_replay PRIVATE exc_replay)
+# A new manifest line (tools/replay/add_golden.sh) re-runs cmake by itself.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/golden/manifest.txt)
 file(STRINGS ${PROJECT_SOURCE_DIR}/tests/golden/manifest.txt golden_lines REGEX "^[a-z]")
 foreach(line IN LISTS golden_lines)
   string(REPLACE "|" ";" parts "${line}")
@@ -21,6 +23,8 @@ set_tests_properties(cli_replay_names_a_missing_log PROPERTIES PASS_REGULAR_EXPR
 if(EXC_BUILD_PLANT)
   add_test(NAME replay_goldens_match_a_fresh_recording
            COMMAND bash ${PROJECT_SOURCE_DIR}/tools/replay/regolden.sh --check --bin ${CMAKE_BINARY_DIR}/bin)
+  add_test(NAME replay_golden_scripts
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/golden_scripts.sh ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR})
   exc_add_udp_test(replay_bench_lockstep_blackbox
                    bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_blackbox_replays.sh ${CMAKE_BINARY_DIR}/bin lockstep @UDP_PORT@)
   exc_add_udp_test(replay_bench_realtime_blackbox
