@@ -17,6 +17,31 @@
 #include "sim/scenario/scenario.hpp"
 #include "sim/scenario/scenario_cli.hpp"
 
+namespace {
+
+// The plant's valve driver at the end of the run, with the keys of excavator_plant's summary.
+nlohmann::ordered_json driver_json(const exc::DriverOutcome& d) {
+  nlohmann::ordered_json j = {{"valve_commands", d.acted},        {"watchdog_trips", d.trips},
+                              {"driver_resets", d.resets},        {"driver_latched_at_end", d.latched},
+                              {"driver_neutral_since_s", d.neutral_since_s}};
+  nlohmann::ordered_json& counts = j["command_counts"];
+  for (std::size_t i = 0; i < d.counts.size(); ++i)
+    counts[exc::protocol::command_count_name(static_cast<exc::protocol::CommandCount>(i))] = d.counts[i];
+  return j;
+}
+
+std::string driver_text(const exc::DriverOutcome& d) {
+  std::string s = "  valve driver: acted on " + std::to_string(d.acted) + " commands, trips " +
+                  std::to_string(d.trips) + ", resets " + std::to_string(d.resets) +
+                  (d.latched ? ", latched at the end" : "") + "; not acted on:";
+  for (std::size_t i = 0; i + 1 < d.counts.size(); ++i)
+    s += std::string(" ") + exc::protocol::command_count_name(static_cast<exc::protocol::CommandCount>(i)) + " " +
+         std::to_string(d.counts[i]);
+  return s + "\n";
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{
       "In-process lockstep simulation of the excavator: the firmware's 1 kHz control cycle drives the\n"
@@ -100,6 +125,8 @@ int main(int argc, char** argv) {
       faults_json = inj->json();
       faults_text = "  faults (seed " + std::to_string(fault_choice.seed) + "):\n" + inj->summary();
     };
+    exc::DriverOutcome driver;
+    opt.on_driver = [&](const exc::DriverOutcome& d) { driver = d; };
     if (!output_dir.empty()) {
       std::filesystem::create_directories(output_dir);
       const std::string path = output_dir + "/" + sc.name + ".csv";
@@ -118,6 +145,7 @@ int main(int argc, char** argv) {
     if (!quiet) std::cerr << "\n";
     nlohmann::ordered_json summary = exc::summary_json(sc, s);
     if (!faults_json.is_null()) summary["faults"] = faults_json;
+    summary["valve_driver"] = driver_json(driver);
     const std::string js = summary.dump();
     if (!output_dir.empty()) {
       csv.close();
@@ -130,7 +158,7 @@ int main(int argc, char** argv) {
     if (json) {
       std::cout << js << "\n";
     } else {
-      std::cout << exc::summary_text(sc, s) << faults_text;
+      std::cout << exc::summary_text(sc, s) << driver_text(driver) << faults_text;
       if (!output_dir.empty()) std::cout << "  wrote " << output_dir << "/" << sc.name << ".{csv,json}\n";
     }
     return 0;

@@ -48,3 +48,8 @@ add_test(NAME cli_sim_inject_reports_the_faults
          COMMAND excavator_sim --case 1 --duration 0.5 --json --quiet --inject ENC_BOOM:corrupt,from_s=0.1,to_s=0.2)
 set_tests_properties(cli_sim_inject_reports_the_faults PROPERTIES PASS_REGULAR_EXPRESSION
                      "\"faults\":\\{.*\"rule\":\"ENC_BOOM:corrupt,bits=1,from_s=0.1,to_s=0.2\".*\"seen\":500,.*\"corrupted\":100,")
+# Five commands lost: the driver's summary says it tripped once and stayed latched (no re-arm).
+add_test(NAME cli_sim_reports_the_valve_driver
+         COMMAND excavator_sim --case 1 --duration 0.6 --json --quiet --inject VALVE_CMD:drop,from_s=0.5,to_s=0.505)
+set_tests_properties(cli_sim_reports_the_valve_driver PROPERTIES PASS_REGULAR_EXPRESSION
+                     "\"valve_driver\":\\{\"valve_commands\":500,\"watchdog_trips\":1,\"driver_resets\":1,\"driver_latched_at_end\":true,")
