@@ -14,10 +14,16 @@ target_include_directories(exc_firmware PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(exc_firmware PUBLIC exc_machine_params_types Eigen3::Eigen)
 exc_target_defaults(exc_firmware)
 
+# Jobs sent at run time: the definition as the bus carries it, its transfer, its contour.
+add_library(exc_job STATIC job/job_definition.cpp)
+target_include_directories(exc_job PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(exc_job PUBLIC exc_firmware exc_protocol)
+exc_target_defaults(exc_job)
+
 # The controller as a bus node (frames in, frames out), configured by a plain ControllerConfig.
 add_library(exc_controller_node STATIC node/controller_node.cpp)
 target_include_directories(exc_controller_node PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(exc_controller_node PUBLIC exc_firmware exc_protocol exc_hal)
+target_link_libraries(exc_controller_node PUBLIC exc_firmware exc_job exc_protocol exc_hal)
 exc_target_defaults(exc_controller_node)
 
 # The loop shells' record of a period (the node's state after end_cycle, for telemetry).

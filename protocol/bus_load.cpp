@@ -67,7 +67,8 @@ unsigned classic_frames_for(unsigned n) noexcept {
 }
 
 // Load of one periodic message = frame time / cycle time; the bus load is the sum (fraction of
-// the bus's time, 1.0 = saturated). Event messages have no period and are left out of the sum.
+// the bus's time, 1.0 = saturated). Event messages have no period and are left out of the sum;
+// those with a minimum gap (GenMsgDelayTime) are budgeted apart, as if sent back to back.
 BusLoad compute_bus_load(const Dbc& dbc, double bitrate, double data_bitrate) {
   if (!(bitrate > 0) || !std::isfinite(bitrate)) throw std::invalid_argument("bit rate must be positive");
   if (!(data_bitrate > 0) || !std::isfinite(data_bitrate)) throw std::invalid_argument("data bit rate must be positive");
@@ -103,6 +104,10 @@ BusLoad compute_bus_load(const Dbc& dbc, double bitrate, double data_bitrate) {
       l.classic_load = l.classic_time_s / period_s;
       r.load += l.load;
       r.classic_load += l.classic_load;
+    } else if (m.min_gap_ms > 0) {
+      l.min_gap_ms = m.min_gap_ms;
+      l.event_load = l.frame_time_s / (m.min_gap_ms * 1e-3);
+      r.event_load += l.event_load;
     }
     r.messages.push_back(std::move(l));
   }

@@ -45,6 +45,8 @@ struct MessageLoad {
   std::uint32_t bits_nominal = 0;  // of which at the nominal rate (classic: all)
   double frame_time_s = 0;
   double load = 0;  // fraction of the bus (frame time / cycle time); 0 for event messages
+  double min_gap_ms = 0;    // event messages: GenMsgDelayTime (0: none given, not budgeted)
+  double event_load = 0;    // event messages: frame time / min gap, their most when sent back to back
   // The same content on classic CAN.
   unsigned classic_frames = 0;
   unsigned classic_frame_bytes = 0;  // bytes of each classic frame
@@ -58,6 +60,8 @@ struct BusLoad {
   std::vector<MessageLoad> messages;  // in DBC order, event messages included
   double load = 0;          // sum over the periodic messages, the map as it is (1.0 = 100 %)
   double classic_load = 0;  // the same content, all classic CAN
+  double event_load = 0;    // event messages at their minimum gap (an upper bound: each at its own)
+  double worst_case() const noexcept { return load + event_load; }
 };
 
 // Throws std::invalid_argument for a non-positive bit rate.

@@ -578,6 +578,10 @@ class Parser {
         m.cycle_time_ms = v->num;
       }
       if (const AttrValue* v = lookup("GenMsgSendType", ObjType::kMessage, raw_id)) m.event = (v->str == "Event");
+      if (const AttrValue* v = lookup("GenMsgDelayTime", ObjType::kMessage, raw_id)) {
+        if (v->num < 0) fail(m.line, "message '" + m.name + "': negative GenMsgDelayTime");
+        m.min_gap_ms = v->num;
+      }
       bool brs = false;
       if (const AttrValue* v = lookup("CANFD_BRS", ObjType::kMessage, raw_id)) brs = (v->str == "1" || v->num != 0);
       if (const AttrValue* v = lookup("VFrameFormat", ObjType::kMessage, raw_id)) {

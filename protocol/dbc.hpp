@@ -36,6 +36,7 @@ struct MessageDef {
   std::uint16_t e2e_data_id = 0;  // E2E_DataID
   std::uint8_t e2e_profile = 0;   // E2E_Profile: 0 none, 1 AUTOSAR profile 01, 5 profile 05
   bool event = false;          // GenMsgSendType Event
+  double min_gap_ms = 0;       // GenMsgDelayTime: the least time between two frames of an event message (0: none given)
   std::size_t line = 0;        // line of the BO_ in the source
 
   const SignalDef* find(std::string_view signal_name) const;

@@ -120,6 +120,29 @@ constexpr auto kCtrlRejectsFields = std::make_tuple(
     saturate("SkippedCounter", &Cr::counts, at(Reject::kSkippedCounter)),
     saturate("OutOfRange", &Cr::counts, at(Reject::kOutOfRange)), saturate("LateAnswers", &Cr::late_answers),
     saturate("Inserted", &Cr::inserted));
+using Jh = JobHeaderMsg;
+using Jp = JobPointsMsg;
+using Ja = JobAckMsg;
+constexpr std::size_t at(JobHeaderField f) { return static_cast<std::size_t>(f); }
+constexpr auto job_step(const char* signal, JobHeaderField f) { return counts(signal, &Jh::steps, &Jh::value, at(f)); }
+constexpr auto kJobHeaderTable = std::make_tuple(
+    phys("JobId", &Jh::job_id), phys("Slot", &Jh::slot), phys("Kind", &Jh::kind), phys("PointCount", &Jh::point_count),
+    phys("DefinitionCrc", &Jh::definition_crc), job_step("StartTime", JobHeaderField::kStartTime),
+    job_step("BucketAngle", JobHeaderField::kBucketAngle), job_step("LineStartX", JobHeaderField::kLineStartX),
+    job_step("LineStartY", JobHeaderField::kLineStartY), job_step("LineSlope", JobHeaderField::kLineSlope),
+    job_step("LineTravel", JobHeaderField::kLineTravel), job_step("LineMoveTime", JobHeaderField::kLineMoveTime),
+    job_step("PathCornerRadius", JobHeaderField::kPathCornerRadius),
+    job_step("PathTransition", JobHeaderField::kPathTransition), job_step("PathSpeed", JobHeaderField::kPathSpeed),
+    job_step("PathRamp", JobHeaderField::kPathRamp));
+constexpr auto kJobPointsTable = std::make_tuple(
+    phys("JobId", &Jp::job_id), phys("Index", &Jp::index), counts("Point1X", &Jp::steps, &Jp::value, 0),
+    counts("Point1Y", &Jp::steps, &Jp::value, 1), counts("Point2X", &Jp::steps, &Jp::value, 2),
+    counts("Point2Y", &Jp::steps, &Jp::value, 3), counts("Point3X", &Jp::steps, &Jp::value, 4),
+    counts("Point3Y", &Jp::steps, &Jp::value, 5), counts("Point4X", &Jp::steps, &Jp::value, 6),
+    counts("Point4Y", &Jp::steps, &Jp::value, 7));
+constexpr auto kJobAckTable =
+    std::make_tuple(phys("JobId", &Ja::job_id), phys("Slot", &Ja::slot), phys("Result", &Ja::result),
+                    phys("Detail", &Ja::detail), phys("StoredJobs", &Ja::stored_jobs));
 
 // The signal names of one message's table, for the binding.
 struct MessageNames {
@@ -146,6 +169,9 @@ constexpr std::array<MessageNames, kKinds> kMessages = {{
     names_of(MessageKind::kValveCmd, "VALVE_CMD", kValveCmdFields),
     names_of(MessageKind::kCtrlStatus, "CTRL_STATUS", kCtrlStatusFields),
     names_of(MessageKind::kCtrlRejects, "CTRL_REJECTS", kCtrlRejectsFields),
+    names_of(MessageKind::kJobHeader, "JOB_HEADER", kJobHeaderTable),
+    names_of(MessageKind::kJobPoints, "JOB_POINTS", kJobPointsTable),
+    names_of(MessageKind::kJobAck, "JOB_ACK", kJobAckTable),
 }};
 constexpr bool in_kind_order() {
   for (std::size_t k = 0; k < kKinds; ++k)
@@ -669,6 +695,15 @@ bool FrameCodec::encode(const CtrlStatusMsg& msg, Frame& out) noexcept {
 bool FrameCodec::encode(const CtrlRejectsMsg& msg, Frame& out) noexcept {
   return encode_fields(MessageKind::kCtrlRejects, kCtrlRejectsFields, msg, out);
 }
+bool FrameCodec::encode(const JobHeaderMsg& msg, Frame& out) noexcept {
+  return encode_fields(MessageKind::kJobHeader, kJobHeaderTable, msg, out);
+}
+bool FrameCodec::encode(const JobPointsMsg& msg, Frame& out) noexcept {
+  return encode_fields(MessageKind::kJobPoints, kJobPointsTable, msg, out);
+}
+bool FrameCodec::encode(const JobAckMsg& msg, Frame& out) noexcept {
+  return encode_fields(MessageKind::kJobAck, kJobAckTable, msg, out);
+}
 
 // ---------------------------------------------------------------------------------------------
 // Decode
@@ -724,6 +759,9 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
     case MessageKind::kValveCmd: unpack(u, kValveCmdFields, out.valve_cmd); break;
     case MessageKind::kCtrlStatus: unpack(u, kCtrlStatusFields, out.ctrl_status); break;
     case MessageKind::kCtrlRejects: unpack(u, kCtrlRejectsFields, out.ctrl_rejects); break;
+    case MessageKind::kJobHeader: unpack(u, kJobHeaderTable, out.job_header); break;
+    case MessageKind::kJobPoints: unpack(u, kJobPointsTable, out.job_points); break;
+    case MessageKind::kJobAck: unpack(u, kJobAckTable, out.job_ack); break;
     case MessageKind::kCount: break;
   }
   return verdict;

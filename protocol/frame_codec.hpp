@@ -15,6 +15,7 @@ namespace exc::protocol {
 
 enum class MessageKind : std::uint8_t {
   kOperatorCmd, kSync, kEncBoom, kEncArm, kEncBucket, kValveStatus, kValveCmd, kCtrlStatus, kCtrlRejects,
+  kJobHeader, kJobPoints, kJobAck,
   kCount
 };
 
@@ -108,6 +109,39 @@ struct CtrlRejectsMsg {
   std::uint16_t inserted = 0;      // second valid-CRC answers of one id to one SYNC
 };
 
+// A job (a contour sent at run time, docs/bus.md): JOB_HEADER, then its points in JOB_POINTS.
+// Geometry travels as the DBC's integer steps (raw values), so that the receiver rebuilds the
+// very numbers the sender wrote (firmware/job/job_definition.hpp); decode also gives the
+// physical values (steps times the DBC's factor) for tools.
+enum class JobHeaderField : std::uint8_t {
+  kStartTime, kBucketAngle, kLineStartX, kLineStartY, kLineSlope, kLineTravel, kLineMoveTime,
+  kPathCornerRadius, kPathTransition, kPathSpeed, kPathRamp, kCount
+};
+inline constexpr std::size_t kJobHeaderFields = static_cast<std::size_t>(JobHeaderField::kCount);
+inline constexpr std::size_t kJobPointsPerFrame = 4;
+struct JobHeaderMsg {
+  std::uint8_t job_id = 0;
+  std::uint8_t slot = 0;         // 1..16: the ContourSelect that chooses it
+  std::uint8_t kind = 0;         // 0 line, 1 path
+  std::uint8_t point_count = 0;  // a path's waypoints (in JOB_POINTS); 0 for a line
+  std::uint32_t definition_crc = 0;
+  std::array<std::int32_t, kJobHeaderFields> steps{};  // indexed by JobHeaderField (encode sends these)
+  std::array<double, kJobHeaderFields> value{};        // decode: steps * factor (the DBC's units)
+};
+struct JobPointsMsg {
+  std::uint8_t job_id = 0;
+  std::uint8_t index = 0;  // 1.. : points 4 (index - 1) + 1 .. 4 index
+  std::array<std::int32_t, 2 * kJobPointsPerFrame> steps{};  // x1, y1, x2, y2, ... (encode sends these)
+  std::array<double, 2 * kJobPointsPerFrame> value{};        // decode: m
+};
+struct JobAckMsg {
+  std::uint8_t job_id = 0;
+  std::uint8_t slot = 0;
+  std::uint8_t result = 0;        // 0 accepted, else a JobResult (firmware/job/job_transfer.hpp)
+  std::uint8_t detail = 0;        // the point, frame or joint the result is about
+  std::uint16_t stored_jobs = 0;  // bit n: slot n + 1 holds a job
+};
+
 // A decoded frame: which message, and its content in the matching member.
 struct Decoded {
   MessageKind kind = MessageKind::kCount;
@@ -118,6 +152,9 @@ struct Decoded {
   ValveCmdMsg valve_cmd;
   CtrlStatusMsg ctrl_status;
   CtrlRejectsMsg ctrl_rejects;
+  JobHeaderMsg job_header;
+  JobPointsMsg job_points;
+  JobAckMsg job_ack;
   bool crc_valid_content = false;  // see FrameCodec::decode
   int joint() const noexcept;  // 0..2 for an encoder message, -1 otherwise
 };
@@ -182,6 +219,9 @@ class FrameCodec {
   bool encode(const ValveCmdMsg& m, Frame& out) noexcept;
   bool encode(const CtrlStatusMsg& m, Frame& out) noexcept;
   bool encode(const CtrlRejectsMsg& m, Frame& out) noexcept;
+  bool encode(const JobHeaderMsg& m, Frame& out) noexcept;
+  bool encode(const JobPointsMsg& m, Frame& out) noexcept;
+  bool encode(const JobAckMsg& m, Frame& out) noexcept;
 
   // Checks and decodes one received frame. On kNone `out` holds the message; on anything else
   // `out.kind` says which message it claimed to be (kCount for an unknown id) and nothing else

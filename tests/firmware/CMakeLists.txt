@@ -48,3 +48,7 @@ exc_add_udp_test(cli_controller_names_an_unwritable_blackbox
                  excavator_controller --case 1 --bus udp:127.0.0.1:@UDP_PORT@ --mode lockstep --blackbox /nonexistent/dir/bb.log)
 set_tests_properties(cli_controller_names_an_unwritable_blackbox PROPERTIES
                      PASS_REGULAR_EXPRESSION "/nonexistent/dir/bb.log: cannot create the black-box log")
+
+# job/: a job's definition through the codec and the assembler, its CRC, its contour.
+exc_test(test_job job/test_job.cpp)
+target_link_libraries(test_job PRIVATE exc_job exc_scenario exc_machine_params)

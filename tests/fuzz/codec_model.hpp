@@ -92,7 +92,8 @@ inline std::string describe(const Frame& f) {
 
 // The DBC message behind each MessageKind (the typed messages of frame_codec.hpp, in enum order).
 inline constexpr std::array<const char*, kKinds> kMessageNames = {
-    "OPERATOR_CMD", "SYNC", "ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS"};
+    "OPERATOR_CMD", "SYNC", "ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS",
+    "JOB_HEADER", "JOB_POINTS", "JOB_ACK"};
 
 // ---------------------------------------------------------------------------------------------
 // Bits and CRC, written out again (the codec's own helpers are what is under test).
@@ -210,7 +211,7 @@ enum class Mode : std::uint8_t {
   kSaturate,  // physical value; encode saturates to [min, max] (only NaN and infinity refused)
   kLowBits,   // raw counts of which encode sends the low `mask` bits (a SYNC's cycle)
 };
-enum class Type : std::uint8_t { kBool, kU8, kU16, kU32, kDouble };
+enum class Type : std::uint8_t { kBool, kU8, kU16, kU32, kI32, kDouble };
 
 struct Field {
   const char* signal;
@@ -326,6 +327,38 @@ std::array<MessageFields, kKinds> build_message_fields() {
   add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("OutOfRange", kSaturate, kU16, ctrl_rejects.counts[6]));
   add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("LateAnswers", kSaturate, kU16, ctrl_rejects.late_answers));
   add(MessageKind::kCtrlRejects, EXC_FUZZ_FIELD("Inserted", kSaturate, kU16, ctrl_rejects.inserted));
+  // Jobs: geometry as raw steps (signed), decode also gives steps x factor.
+  add(MessageKind::kJobHeader, EXC_FUZZ_FIELD("JobId", kPhys, kU8, job_header.job_id));
+  add(MessageKind::kJobHeader, EXC_FUZZ_FIELD("Slot", kPhys, kU8, job_header.slot));
+  add(MessageKind::kJobHeader, EXC_FUZZ_FIELD("Kind", kPhys, kU8, job_header.kind));
+  add(MessageKind::kJobHeader, EXC_FUZZ_FIELD("PointCount", kPhys, kU8, job_header.point_count));
+  add(MessageKind::kJobHeader, EXC_FUZZ_FIELD("DefinitionCrc", kPhys, kU32, job_header.definition_crc));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("StartTime", kI32, job_header.steps[0], job_header.value[0]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("BucketAngle", kI32, job_header.steps[1], job_header.value[1]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("LineStartX", kI32, job_header.steps[2], job_header.value[2]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("LineStartY", kI32, job_header.steps[3], job_header.value[3]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("LineSlope", kI32, job_header.steps[4], job_header.value[4]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("LineTravel", kI32, job_header.steps[5], job_header.value[5]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("LineMoveTime", kI32, job_header.steps[6], job_header.value[6]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("PathCornerRadius", kI32, job_header.steps[7], job_header.value[7]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("PathTransition", kI32, job_header.steps[8], job_header.value[8]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("PathSpeed", kI32, job_header.steps[9], job_header.value[9]));
+  add(MessageKind::kJobHeader, EXC_FUZZ_RAW_FIELD("PathRamp", kI32, job_header.steps[10], job_header.value[10]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_FIELD("JobId", kPhys, kU8, job_points.job_id));
+  add(MessageKind::kJobPoints, EXC_FUZZ_FIELD("Index", kPhys, kU8, job_points.index));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point1X", kI32, job_points.steps[0], job_points.value[0]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point1Y", kI32, job_points.steps[1], job_points.value[1]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point2X", kI32, job_points.steps[2], job_points.value[2]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point2Y", kI32, job_points.steps[3], job_points.value[3]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point3X", kI32, job_points.steps[4], job_points.value[4]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point3Y", kI32, job_points.steps[5], job_points.value[5]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point4X", kI32, job_points.steps[6], job_points.value[6]));
+  add(MessageKind::kJobPoints, EXC_FUZZ_RAW_FIELD("Point4Y", kI32, job_points.steps[7], job_points.value[7]));
+  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("JobId", kPhys, kU8, job_ack.job_id));
+  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Slot", kPhys, kU8, job_ack.slot));
+  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Result", kPhys, kU8, job_ack.result));
+  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Detail", kPhys, kU8, job_ack.detail));
+  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("StoredJobs", kPhys, kU16, job_ack.stored_jobs));
   return m;
 }
 #undef EXC_FUZZ_FIELD
@@ -342,10 +375,12 @@ inline double type_max(Type t) {
     case Type::kU8: return 255;
     case Type::kU16: return 65535;
     case Type::kU32: return 4294967295.0;
+    case Type::kI32: return 2147483647.0;
     case Type::kDouble: break;
   }
   return 0;
 }
+inline double type_min(Type t) { return t == Type::kI32 ? -2147483648.0 : 0.0; }
 
 // What decode must put in an integer member for a raw value: bool: raw != 0; else the physical
 // value rounded (u.integer<T>: static_cast<T>(llround(phys))). Returns false where that is not
@@ -362,6 +397,7 @@ inline bool expected_member(const SignalDef& s, const Field& f, std::int64_t raw
       case Type::kU8: out = static_cast<double>(static_cast<std::uint8_t>(raw)); return true;
       case Type::kU16: out = static_cast<double>(static_cast<std::uint16_t>(raw)); return true;
       case Type::kU32: out = static_cast<double>(static_cast<std::uint32_t>(raw)); return true;
+      case Type::kI32: out = static_cast<double>(static_cast<std::int32_t>(raw)); return true;
       default: out = static_cast<double>(raw); return true;
     }
   }
@@ -391,6 +427,9 @@ inline bool encode_kind(protocol::FrameCodec& c, MessageKind k, const Decoded& d
     case MessageKind::kValveCmd: return c.encode(d.valve_cmd, out);
     case MessageKind::kCtrlStatus: return c.encode(d.ctrl_status, out);
     case MessageKind::kCtrlRejects: return c.encode(d.ctrl_rejects, out);
+    case MessageKind::kJobHeader: return c.encode(d.job_header, out);
+    case MessageKind::kJobPoints: return c.encode(d.job_points, out);
+    case MessageKind::kJobAck: return c.encode(d.job_ack, out);
     case MessageKind::kCount: break;
   }
   return false;

@@ -114,7 +114,7 @@ void exercise_codec(const Dbc& dbc, std::string_view text) {
         const SignalDef& s = *d.find(mf.f[i].signal);
         double x = round == 0 ? s.min : s.max;
         if (round == 2 && i + 1 == mf.n) x = std::numeric_limits<double>::quiet_NaN();
-        if (mf.f[i].type != Type::kDouble) x = std::isfinite(x) ? std::round(std::clamp(x, 0.0, type_max(mf.f[i].type))) : 0.0;
+        if (mf.f[i].type != Type::kDouble) x = std::isfinite(x) ? std::round(std::clamp(x, type_min(mf.f[i].type), type_max(mf.f[i].type))) : 0.0;
         mf.f[i].set(v, x);
       }
       c.encode_and_check(kind, v);

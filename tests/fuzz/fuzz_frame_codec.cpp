@@ -91,7 +91,7 @@ double pick_value(Reader& r, const SignalDef& s, const Field& f) {
   if (f.type == Type::kDouble) return v;
   // Integer members: what the type can hold (the encoder cannot be given anything else).
   if (!std::isfinite(v)) v = 0;
-  v = std::round(std::clamp(v, 0.0, type_max(f.type)));
+  v = std::round(std::clamp(v, type_min(f.type), type_max(f.type)));
   return v;
 }
 

@@ -202,7 +202,8 @@ int cmd_encode_log(const std::string& dbc_path, const std::string& log) {
 
 const char* message_name(MessageKind k) {
   static constexpr const char* names[] = {"OPERATOR_CMD", "SYNC",      "ENC_BOOM",    "ENC_ARM",     "ENC_BUCKET",
-                                          "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS"};
+                                          "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS",
+                                          "JOB_HEADER",   "JOB_POINTS", "JOB_ACK"};
   return k == MessageKind::kCount ? "" : names[static_cast<std::size_t>(k)];
 }
 
@@ -259,6 +260,25 @@ nlohmann::ordered_json values_json(const Decoded& d) {
       v("Inserted", d.ctrl_rejects.inserted);
       break;
     }
+    case MessageKind::kJobHeader: {
+      const JobHeaderMsg& h = d.job_header;
+      static constexpr const char* order[] = {"StartTime",    "BucketAngle", "LineStartX", "LineStartY",
+                                              "LineSlope",    "LineTravel",  "LineMoveTime", "PathCornerRadius",
+                                              "PathTransition", "PathSpeed", "PathRamp"};
+      v("JobId", h.job_id), v("Slot", h.slot), v("Kind", h.kind), v("PointCount", h.point_count);
+      v("DefinitionCrc", h.definition_crc);
+      for (std::size_t i = 0; i < std::size(order); ++i) v(order[i], h.value[i]);
+      break;
+    }
+    case MessageKind::kJobPoints:
+      v("JobId", d.job_points.job_id), v("Index", d.job_points.index);
+      for (std::size_t i = 0; i < d.job_points.value.size(); ++i)
+        v(("Point" + std::to_string(i / 2 + 1) + (i % 2 ? "Y" : "X")).c_str(), d.job_points.value[i]);
+      break;
+    case MessageKind::kJobAck:
+      v("JobId", d.job_ack.job_id), v("Slot", d.job_ack.slot), v("Result", d.job_ack.result);
+      v("Detail", d.job_ack.detail), v("StoredJobs", d.job_ack.stored_jobs);
+      break;
     case MessageKind::kCount: break;
   }
   return s;

@@ -32,18 +32,23 @@ struct Sample {
   ValveCmdMsg valve_cmd;
   CtrlStatusMsg ctrl_status;
   CtrlRejectsMsg ctrl_rejects;
+  JobHeaderMsg job_header;
+  JobPointsMsg job_points;
+  JobAckMsg job_ack;
   std::vector<SignalValue> values;  // own signals (not CRC, AliveCounter)
 };
 
 inline const char* message_name(MessageKind k) {
   static constexpr const char* names[] = {"OPERATOR_CMD", "SYNC",      "ENC_BOOM",    "ENC_ARM",     "ENC_BUCKET",
-                                          "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS"};
+                                          "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS",
+                                          "JOB_HEADER",   "JOB_POINTS", "JOB_ACK"};
   return names[static_cast<std::size_t>(k)];
 }
 
 inline constexpr MessageKind kAllKinds[] = {MessageKind::kOperatorCmd, MessageKind::kSync,       MessageKind::kEncBoom,
                                             MessageKind::kEncArm,      MessageKind::kEncBucket,  MessageKind::kValveStatus,
-                                            MessageKind::kValveCmd,    MessageKind::kCtrlStatus, MessageKind::kCtrlRejects};
+                                            MessageKind::kValveCmd,    MessageKind::kCtrlStatus, MessageKind::kCtrlRejects,
+                                            MessageKind::kJobHeader,   MessageKind::kJobPoints,  MessageKind::kJobAck};
 
 // Raw values of a DBC signal whose physical value is inside [min, max] (computed here on its own,
 // not with the codec's code), within what the bit field holds.
@@ -131,6 +136,38 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       else break;
       return;
     }
+    case MessageKind::kJobHeader: {
+      static constexpr std::string_view order[] = {"StartTime",    "BucketAngle",      "LineStartX",     "LineStartY",
+                                                   "LineSlope",    "LineTravel",       "LineMoveTime",   "PathCornerRadius",
+                                                   "PathTransition", "PathSpeed",      "PathRamp"};
+      for (std::size_t i = 0; i < std::size(order); ++i)
+        if (n == order[i]) {
+          m.job_header.steps[i] = static_cast<std::int32_t>(raw);
+          return;
+        }
+      if (n == "JobId") m.job_header.job_id = u8();
+      else if (n == "Slot") m.job_header.slot = u8();
+      else if (n == "Kind") m.job_header.kind = u8();
+      else if (n == "PointCount") m.job_header.point_count = u8();
+      else if (n == "DefinitionCrc") m.job_header.definition_crc = static_cast<std::uint32_t>(raw);
+      else break;
+      return;
+    }
+    case MessageKind::kJobPoints:
+      if (n == "JobId") m.job_points.job_id = u8();
+      else if (n == "Index") m.job_points.index = u8();
+      else if (n.size() == 7 && n.starts_with("Point") && (n[6] == 'X' || n[6] == 'Y'))
+        m.job_points.steps.at(2 * idx("Point") + (n[6] == 'Y' ? 1 : 0)) = static_cast<std::int32_t>(raw);
+      else break;
+      return;
+    case MessageKind::kJobAck:
+      if (n == "JobId") m.job_ack.job_id = u8();
+      else if (n == "Slot") m.job_ack.slot = u8();
+      else if (n == "Result") m.job_ack.result = u8();
+      else if (n == "Detail") m.job_ack.detail = u8();
+      else if (n == "StoredJobs") m.job_ack.stored_jobs = u16();
+      else break;
+      return;
     case MessageKind::kCount:
       break;
   }
@@ -168,6 +205,9 @@ inline bool encode(FrameCodec& codec, const Sample& m, Frame& f) {
     case MessageKind::kValveCmd: return codec.encode(m.valve_cmd, f);
     case MessageKind::kCtrlStatus: return codec.encode(m.ctrl_status, f);
     case MessageKind::kCtrlRejects: return codec.encode(m.ctrl_rejects, f);
+    case MessageKind::kJobHeader: return codec.encode(m.job_header, f);
+    case MessageKind::kJobPoints: return codec.encode(m.job_points, f);
+    case MessageKind::kJobAck: return codec.encode(m.job_ack, f);
     case MessageKind::kCount: break;
   }
   return false;
@@ -185,6 +225,9 @@ inline Sample from_decoded(const Decoded& d) {
   m.valve_cmd = d.valve_cmd;
   m.ctrl_status = d.ctrl_status;
   m.ctrl_rejects = d.ctrl_rejects;
+  m.job_header = d.job_header;
+  m.job_points = d.job_points;
+  m.job_ack = d.job_ack;
   return m;
 }
 

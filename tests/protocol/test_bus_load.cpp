@@ -96,6 +96,13 @@ TEST(ProtocolBusLoad, ProjectDbcFitsSixtyPercentAsFdButNotAsClassic) {
   //   = 115 + 405 + 675 + 270 + 675 + 5.4 + 1.9 = 2147.3 us per ms = 214.73 %.
   EXPECT_NEAR(100 * l.load, 56.4598, 1e-9);
   EXPECT_NEAR(100 * l.classic_load, 214.73, 1e-9);
+  // The event-driven job messages at their minimum gap of 10 ms (GenMsgDelayTime):
+  //   JOB_HEADER (48 bytes: 389 + 98 + 4 + 21 + 7 = 519 bits, 34 + 103.8 = 137.8 us)
+  //   JOB_POINTS (32 bytes: 105.8 us as VALVE_STATUS), JOB_ACK (12 bytes: 64.8 us as VALVE_CMD)
+  //   = 308.4 us per 10 ms = 3.084 %; with the periodic 59.5438 %.
+  EXPECT_NEAR(100 * l.event_load, 3.084, 1e-9);
+  EXPECT_NEAR(100 * l.worst_case(), 59.5438, 1e-9);
+  EXPECT_LE(l.worst_case(), 0.60);
   EXPECT_LE(l.load, 0.60);
   EXPECT_GT(l.classic_load, 0.60);
   ASSERT_EQ(l.messages.size(), dbc.messages.size());

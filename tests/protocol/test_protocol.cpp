@@ -245,6 +245,9 @@ TEST(ProtocolDbc, ProjectDbcParsesWithTheExpectedMessages) {
                        {"ENC_BUCKET", 0x183, 8, true, 1, 4483, 5, false, 5, "ENC_BUCKET"},
                        {"VALVE_STATUS", 0x191, 32, true, 1, 4497, 5, false, 21, "VALVE_DRIVER"},
                        {"VALVE_CMD", 0x201, 12, true, 1, 4609, 5, false, 8, "CONTROLLER"},
+                       {"JOB_HEADER", 0x300, 48, true, 0, 4864, 5, true, 18, "OPERATOR"},
+                       {"JOB_POINTS", 0x301, 32, true, 0, 4865, 5, true, 12, "OPERATOR"},
+                       {"JOB_ACK", 0x302, 12, true, 0, 4866, 5, true, 7, "CONTROLLER"},
                        {"CTRL_STATUS", 0x701, 32, true, 1, 5889, 5, false, 14, "CONTROLLER"},
                        {"CTRL_REJECTS", 0x702, 24, true, 100, 5890, 5, false, 11, "CONTROLLER"}};
   ASSERT_EQ(dbc.messages.size(), std::size(want));
@@ -958,6 +961,9 @@ TEST(ProtocolNoAllocation, TenThousandEncodesAndDecodesAllocateNothing) {
       case MessageKind::kValveCmd: ok = tx.encode(s.valve_cmd, f); break;
       case MessageKind::kCtrlStatus: ok = tx.encode(s.ctrl_status, f); break;
       case MessageKind::kCtrlRejects: ok = tx.encode(s.ctrl_rejects, f); break;
+      case MessageKind::kJobHeader: ok = tx.encode(s.job_header, f); break;
+      case MessageKind::kJobPoints: ok = tx.encode(s.job_points, f); break;
+      case MessageKind::kJobAck: ok = tx.encode(s.job_ack, f); break;
       default: ok = tx.encode(s.joint, s.enc, f); break;
     }
     encoded += ok;

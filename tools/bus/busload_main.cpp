@@ -75,6 +75,10 @@ int main(int argc, char** argv) {
       std::snprintf(cycle, sizeof cycle, "%.0f", m.cycle_ms);
       std::snprintf(ld, sizeof ld, "%.2f", 100 * m.load);
       std::snprintf(cld, sizeof cld, "%.2f", 100 * m.classic_load);
+    } else if (m.min_gap_ms > 0) {  // budgeted at its minimum gap
+      std::snprintf(cycle, sizeof cycle, "ev>=%.0f", m.min_gap_ms);
+      std::snprintf(ld, sizeof ld, "(%.2f)", 100 * m.event_load);
+      std::snprintf(cld, sizeof cld, "-");
     } else {
       std::snprintf(cycle, sizeof cycle, "event");
       std::snprintf(ld, sizeof ld, "-");
@@ -84,12 +88,16 @@ int main(int argc, char** argv) {
     std::printf("%-6s %-14s %-7s %5u %-16s %9.2f %8s %7s | %7s %9.2f %8s\n", idbuf, m.name.c_str(), format_of(m).c_str(),
                 m.size, bits_of(m).c_str(), 1e6 * m.frame_time_s, cycle, ld, classic.c_str(), 1e6 * m.classic_time_s, cld);
   }
-  const double as_mapped = 100 * load.load, classic = 100 * load.classic_load;
+  const double as_mapped = 100 * load.load, classic = 100 * load.classic_load, events = 100 * load.event_load;
+  const double worst = 100 * load.worst_case();
   std::printf("total (periodic messages): as mapped %.2f %%, all classic CAN %.2f %% (event messages not included)\n",
               as_mapped, classic);
-  const bool pass = as_mapped <= target;
-  std::printf("verdict: %s: worst-case load as mapped %.2f %% %s target %.2f %%; all classic CAN %.2f %% %s\n",
-              pass ? "PASS" : "FAIL", as_mapped, pass ? "<=" : ">", target, classic,
+  std::printf("event messages at their minimum gap (GenMsgDelayTime, each back to back): %.2f %%; "
+              "periodic + events %.2f %%\n", events, worst);
+  const bool pass = worst <= target;
+  std::printf("verdict: %s: worst-case load as mapped (periodic + events) %.2f %% %s target %.2f %%; periodic "
+              "on all classic CAN %.2f %% %s\n",
+              pass ? "PASS" : "FAIL", worst, pass ? "<=" : ">", target, classic,
               classic <= target ? "would fit too" : "would not fit");
   return pass ? 0 : 1;
 }

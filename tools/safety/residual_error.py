@@ -14,7 +14,8 @@ Hamming distance (least w >= 1 with A_w > 0), and the residual error probability
     R(p) = sum_{w>=1} A_w p^w (1-p)^(n-w) = 2^-r sum_j B_j (1-2p)^j - (1-p)^n,
 
 B_j the dual's weight distribution (computed with exact fractions). Lambda = R(p) * frames per
-hour (GenMsgCycleTime), per message and summed. Only the standard library is used.
+hour (GenMsgCycleTime; an event message at its minimum gap, GenMsgDelayTime, as if sent back to
+back), per message and summed. Only the standard library is used.
 
     python3 tools/safety/residual_error.py [--dbc config/excavator.dbc] [--p 1e-2] [--check]
 
@@ -144,6 +145,10 @@ def parse_dbc(path):
             val = enums[attr][int(val)]
         if attr == "GenMsgCycleTime":
             msgs[mid]["cycle_ms"] = float(val)
+        elif attr == "GenMsgSendType":
+            msgs[mid]["event"] = val == "Event"
+        elif attr == "GenMsgDelayTime":
+            msgs[mid]["min_gap_ms"] = float(val)
         elif attr == "VFrameFormat":
             msgs[mid]["fd"] = val.endswith("_FD")
         elif attr == "E2E_Profile":
@@ -181,7 +186,9 @@ def main(argv):
         if m["profile"] not in ("P01", "P05"):
             failures.append(f"{m['name']}: E2E_Profile {m['profile']} (not P01 or P05)")
             continue
-        per_h = 3600e3 / m["cycle_ms"] if m["cycle_ms"] > 0 else 0.0
+        # An event message counts at its minimum gap (GenMsgDelayTime): as if sent back to back.
+        every_ms = m.get("min_gap_ms", 0.0) if m.get("event") else m["cycle_ms"]
+        per_h = 3600e3 / every_ms if every_ms > 0 else 0.0
         now, old = code(m["profile"], m["size"]), code("old", m["size"])
         hd_now, a_now = now.hamming_distance()
         hd_old, a_old = old.hamming_distance()
