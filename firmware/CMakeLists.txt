@@ -6,6 +6,7 @@ add_library(exc_firmware STATIC
   observers/extended_state_observer.cpp
   contouring/channel_laws.cpp
   contouring/contouring_controller.cpp
+  contouring/contour_check.cpp
   control/joint_pd_controller.cpp
   cycle/control_cycle.cpp
   supervisor/supervisor.cpp

@@ -7,8 +7,7 @@
 #include <numbers>
 #include <sstream>
 
-#include <Eigen/LU>
-
+#include "firmware/contouring/contour_check.hpp"
 #include "firmware/contouring/contouring_presets.hpp"
 #include "firmware/model/excavator_model.hpp"
 #include "machine_params/machine_params_toml.hpp"
@@ -100,19 +99,15 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     if (sc.duration > 0 && sc.settle_window > sc.duration) problems.push_back("scenario.settle_window_s exceeds scenario.duration_s");
   }
   const ExcavatorModel model(machine);
-  const Vec3 lo = model.joint_lower_limits(), hi = model.joint_upper_limits();
-  auto pose_problem = [&](const Vec3& q) -> std::string {
-    for (int i = 0; i < 3; ++i)
-      if (!(q[i] > lo[i] + machine.limits.joint_margin && q[i] < hi[i] - machine.limits.joint_margin))
-        return std::string(kJointNames[static_cast<std::size_t>(i)]) + " angle " + fmt(q[i] / kDeg) +
-               " deg is outside the stroke-limited range less the margin (" +
-               fmt((lo[i] + machine.limits.joint_margin) / kDeg) + ".." +
-               fmt((hi[i] - machine.limits.joint_margin) / kDeg) + " deg)";
-    return {};
+  const JointRange range = allowed_joint_range(model, machine.limits);
+  auto range_problem = [&](int joint, double angle) -> std::string {
+    const auto i = static_cast<std::size_t>(joint);
+    return std::string(kJointNames[i]) + " angle " + fmt(angle / kDeg) +
+           " deg is outside the stroke-limited range less the margin (" + fmt(range.lower[joint] / kDeg) + ".." +
+           fmt(range.upper[joint] / kDeg) + " deg)";
   };
   auto check_pose = [&](const Vec3& q, const std::string& key) {
-    const std::string p = pose_problem(q);
-    if (!p.empty()) problems.push_back(key + ": " + p);
+    if (const int i = joint_outside_range(q, range); i >= 0) problems.push_back(key + ": " + range_problem(i, q[i]));
   };
 
   bool have_initial = false;
@@ -165,7 +160,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
         for (const auto& q : pts) w.emplace_back(q[0], q[1]);
         const PathBuildResult b = c.geometry.build(w.data(), w.size(), radius, transition);
         if (!b.ok()) problems.push_back("reference." + path_problem(b, PathGeometry::kMaxWaypoints));
-        if (b.ok() && 1.0 / radius > machine.limits.max_path_curvature)
+        if (b.ok() && !path_corner_within_limit(radius, machine.limits))
           problems.push_back("reference.corner_radius_m = " + fmt(radius) + " is below the machine's limit 1 / " +
                              "limits.max_path_curvature_1_m = " + fmt(1.0 / machine.limits.max_path_curvature) + " m");
         c.profile.length = c.geometry.length();
@@ -179,43 +174,24 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     r.finish();
   }
   if (sc.controller.follows_contour() && problems.empty()) {
-    // Every point of the contour must be reachable inside the joints' ranges and the tip box,
-    // and a path's joint rates within the machine's speed limits.
-    const bool path = sc.controller.reference == ReferenceKind::kPathContour;
-    const int kSamples = path ? 2000 : 200;
-    const double t0 = sc.controller.contour.motion_start(), t1 = sc.controller.contour.motion_end();
-    for (int k = 0; k <= kSamples; ++k) {
-      const double t = t0 + (t1 - t0) * k / kSamples;
-      const ContourSample ref = sc.controller.contour.at(t);
-      const Vec3 r = ref.r;
-      const std::string where = "reference: contour point (" + fmt(r.x()) + ", " + fmt(r.y()) + ") m";
-      if (r.x() < machine.limits.tip_box_x[0] || r.x() > machine.limits.tip_box_x[1] ||
-          r.y() < machine.limits.tip_box_y[0] || r.y() > machine.limits.tip_box_y[1]) {
-        problems.push_back(where + " is outside the tip box of [limits]");
+    // Every point of the contour reachable inside the joints' ranges and the tip box, a path's
+    // joint rates within the speed limits: the firmware's check (the ECU's own), worded here.
+    const ContourCheckResult c = check_contour(model, machine.limits, sc.controller.contour);
+    const std::string where = "reference: contour point (" + fmt(c.r.x()) + ", " + fmt(c.r.y()) + ") m";
+    switch (c.problem) {
+      case ContourProblem::kNone:
+        if (!have_initial) sc.controller.q_initial = c.start_q;
         break;
-      }
-      const auto q = model.inverse_kinematics(r);
-      if (!q) {
-        problems.push_back(where + " with bucket angle " + fmt(r.z() / kDeg) + " deg is out of reach");
+      case ContourProblem::kOutsideTipBox: problems.push_back(where + " is outside the tip box of [limits]"); break;
+      case ContourProblem::kOutOfReach:
+        problems.push_back(where + " with bucket angle " + fmt(c.r.z() / kDeg) + " deg is out of reach");
         break;
-      }
-      const std::string p = pose_problem(*q);
-      if (!p.empty()) {
-        problems.push_back(where + ": " + p);
+      case ContourProblem::kJointRange: problems.push_back(where + ": " + range_problem(c.joint, c.value)); break;
+      case ContourProblem::kJointSpeed:
+        problems.push_back(where + ": the " + std::string(kJointNames[static_cast<std::size_t>(c.joint)]) +
+                           " would turn at " + fmt(std::abs(c.value) / kDeg) +
+                           " deg/s, over limits.joint_speed_limit_deg_s: lower speed_m_s");
         break;
-      }
-      if (path) {
-        const Vec3 qd = model.jacobian(*q).inverse() * ref.r_dot;
-        int over = -1;
-        for (int i = 0; i < 3; ++i)
-          if (std::abs(qd[i]) > machine.limits.joint_speed_limit[static_cast<std::size_t>(i)]) over = i;
-        if (over >= 0) {
-          problems.push_back(where + ": the " + std::string(kJointNames[static_cast<std::size_t>(over)]) + " would turn at " +
-                             fmt(std::abs(qd[over]) / kDeg) + " deg/s, over limits.joint_speed_limit_deg_s: lower speed_m_s");
-          break;
-        }
-      }
-      if (k == 0 && !have_initial) sc.controller.q_initial = *q;
     }
   }
   {

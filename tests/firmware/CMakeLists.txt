@@ -10,6 +10,9 @@ exc_test(test_contouring contouring/test_contouring.cpp)
 target_link_libraries(test_contouring PRIVATE exc_firmware exc_machine_params)
 exc_test(test_path_contour contouring/test_path_contour.cpp)
 target_link_libraries(test_path_contour PRIVATE exc_firmware exc_machine_params)
+# The contour check (reach, joint ranges, tip box, joint speeds), stepped or at once; the loader's.
+exc_test(test_contour_check contouring/test_contour_check.cpp)
+target_link_libraries(test_contour_check PRIVATE exc_firmware exc_machine_params exc_scenario)
 
 if(EXC_BUILD_PLANT)
   # observers/: the SMO and the ESO on the MuJoCo plant and on a recorded closed-loop run.

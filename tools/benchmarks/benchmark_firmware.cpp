@@ -4,6 +4,7 @@
 // BENCHMARKS.md; CI runs each once, briefly, and asserts no timing.
 #include <benchmark/benchmark.h>
 
+#include "firmware/contouring/contour_check.hpp"
 #include "firmware/contouring/contouring_presets.hpp"
 #include "firmware/cycle/control_cycle.hpp"
 #include "tools/benchmarks/dynamic_law.hpp"
@@ -256,6 +257,19 @@ void BM_PathReferenceOnAClothoid(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_PathReferenceOnAClothoid);
+
+// The contour check, whole (firmware/contouring/contour_check.hpp): Case 1's line (201 samples:
+// reference, inverse kinematics, joint ranges) and the trench pass (2001, and J^-1 r_d' each).
+// items/s: samples per second.
+void contour_check(benchmark::State& st, const exc::Contour& c, std::size_t samples) {
+  const exc::ExcavatorModel model(params());
+  for (auto _ : st) benchmark::DoNotOptimize(exc::check_contour(model, params().limits, c));
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(samples));
+}
+void BM_ContourCheck_Line(benchmark::State& st) { contour_check(st, case1_line(), exc::ContourChecker::kLineSamples + 1); }
+BENCHMARK(BM_ContourCheck_Line);
+void BM_ContourCheck_Path(benchmark::State& st) { contour_check(st, trench_path(), exc::ContourChecker::kPathSamples + 1); }
+BENCHMARK(BM_ContourCheck_Path);
 
 // The proposed controller on the trench pass's first corner, moving task frame.
 void BM_ControlCycleStep_ProposedOnACorner(benchmark::State& st) {
