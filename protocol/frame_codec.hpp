@@ -138,7 +138,7 @@ struct JobAckMsg {
   std::uint8_t job_id = 0;
   std::uint8_t slot = 0;
   std::uint8_t result = 0;        // 0 accepted, else a JobResult (firmware/job/job_transfer.hpp)
-  std::uint8_t detail = 0;        // the point, frame or joint the result is about
+  std::uint16_t detail = 0;       // the point, frame or joint the result is about
   std::uint16_t stored_jobs = 0;  // bit n: slot n + 1 holds a job
 };
 

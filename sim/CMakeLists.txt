@@ -6,7 +6,7 @@
 # excavator_controller.
 add_library(exc_scenario STATIC scenario/scenario.cpp)
 target_include_directories(exc_scenario PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(exc_scenario PUBLIC exc_firmware exc_machine_params)
+target_link_libraries(exc_scenario PUBLIC exc_firmware exc_job exc_machine_params)
 exc_target_defaults(exc_scenario)
 
 if(EXC_BUILD_PLANT)

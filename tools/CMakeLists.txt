@@ -47,10 +47,10 @@ exc_target_defaults(excavator_replay)
 add_subdirectory(canlog)
 
 # Bench helpers without the plant (they build for the ECU too): the operator node from a shell
-# (arm, disarm, status) and a standby SYNC producer (tests/bench/process_faults.sh).
+# (arm, disarm, status, jobs) and a standby SYNC producer (tests/bench/process_faults.sh).
 foreach(tool operator sync_standby)
   add_executable(excavator_${tool} bench/${tool}_main.cpp)
-  target_link_libraries(excavator_${tool} PRIVATE exc_controller_loop exc_machine_params CLI11::CLI11)
+  target_link_libraries(excavator_${tool} PRIVATE exc_controller_loop exc_scenario exc_machine_params CLI11::CLI11)
   exc_target_defaults(excavator_${tool})
 endforeach()
 

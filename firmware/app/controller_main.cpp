@@ -89,6 +89,8 @@ nlohmann::ordered_json summary_json(const exc::ControllerNode& node, const exc::
   j["late_answers"] = c.late_answers;
   j["inserted_answers"] = c.inserted_answers;
   j["operator_frames"] = c.operator_frames;
+  j["jobs"] = {{"frames", c.job_frames}, {"accepted", c.jobs_accepted}, {"refused", c.jobs_refused},
+               {"answers_lost", c.job_acks_lost}, {"stored", node.stored_jobs()}, {"active", node.active_job()}};
   j["estops"] = c.estops;
   j["driver_stale_periods"] = node.supervisor().counters().driver_stale_periods;
   j["longest_operator_gap_periods"] = node.supervisor().counters().longest_operator_gap;
@@ -141,6 +143,10 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
               static_cast<unsigned long long>(sv.counters().driver_stale_periods),
               static_cast<unsigned long long>(c.inserted_answers), static_cast<unsigned long long>(c.operator_frames),
               sv.counters().longest_operator_gap, static_cast<unsigned long long>(c.estops));
+  std::printf("  jobs: %llu frames, %llu accepted, %llu refused, %llu answers lost; stored slots 0x%04x, active %u\n",
+              static_cast<unsigned long long>(c.job_frames), static_cast<unsigned long long>(c.jobs_accepted),
+              static_cast<unsigned long long>(c.jobs_refused), static_cast<unsigned long long>(c.job_acks_lost),
+              static_cast<unsigned>(node.stored_jobs()), static_cast<unsigned>(node.active_job()));
   if (r.telemetry_dropped)
     std::printf("  telemetry: %llu periods beyond the reserved capacity not recorded\n",
                 static_cast<unsigned long long>(r.telemetry_dropped));

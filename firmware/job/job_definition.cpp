@@ -69,13 +69,24 @@ void put_le32(std::uint8_t* p, std::int32_t v) noexcept {
   for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>(u >> (8 * i));
 }
 
-JobBuild refuse(JobResult r, std::size_t detail = 0) noexcept { return {r, static_cast<std::uint8_t>(detail)}; }
+JobBuild refuse(JobResult r, std::size_t detail = 0) noexcept { return {r, static_cast<std::uint16_t>(detail)}; }
 
 }  // namespace
 
 const char* job_result_name(JobResult r) noexcept {
   const auto i = static_cast<std::size_t>(r);
   return i < kJobResultNames.size() ? kJobResultNames[i] : "unknown";
+}
+
+JobResult job_result_of(ContourProblem p) noexcept {
+  switch (p) {
+    case ContourProblem::kNone: return JobResult::kAccepted;
+    case ContourProblem::kOutsideTipBox: return JobResult::kOutsideTipBox;
+    case ContourProblem::kOutOfReach: return JobResult::kOutOfReach;
+    case ContourProblem::kJointRange: return JobResult::kJointRange;
+    case ContourProblem::kJointSpeed: return JobResult::kJointSpeed;
+  }
+  return JobResult::kBadValue;
 }
 
 std::uint32_t crc32_ieee(const std::uint8_t* data, std::size_t len, std::uint32_t crc) noexcept {
@@ -168,8 +179,8 @@ JobBuild build_job_contour(const JobDefinition& def, double max_path_curvature, 
   PathContour& c = out.path;
   const double radius = value(def, JobField::kPathCornerRadius);
   const PathBuildResult b = c.geometry.build(w.data(), def.point_count, radius, value(def, JobField::kPathTransition));
-  // Detail: the build error in the high 3 bits, its waypoint or leg in the low 5.
-  if (!b.ok()) return refuse(JobResult::kBadGeometry, (static_cast<std::size_t>(b.error) << 5) | (b.index & 0x1Fu));
+  // Detail: the build error in the high byte, its waypoint or leg in the low one.
+  if (!b.ok()) return refuse(JobResult::kBadGeometry, (static_cast<std::size_t>(b.error) << 8) | (b.index & 0xFFu));
   if (1.0 / radius > max_path_curvature) return refuse(JobResult::kCornerTooTight);
   c.profile.speed = value(def, JobField::kPathSpeed);
   c.profile.ramp = value(def, JobField::kPathRamp);

@@ -10,6 +10,7 @@
 #include <cstdint>
 
 #include "firmware/contouring/contour.hpp"
+#include "firmware/contouring/contour_check.hpp"
 #include "protocol/frame_codec.hpp"
 
 namespace exc {
@@ -58,7 +59,7 @@ enum class JobResult : std::uint8_t {
   kWrongSequence,     // a JOB_POINTS frame of another job, or out of order (Detail: its Index)
   kIncomplete,        // the transfer did not finish within the timeout
   kBadValue,          // a number outside what the job kind allows (Detail: the JobField + 1, or 0)
-  kBadGeometry,       // the path cannot be built (Detail: the waypoint or leg; PathBuildError + 0x80 ... see docs)
+  kBadGeometry,       // the path cannot be built (Detail: the PathBuildError x 256 + its waypoint or leg)
   kCornerTooTight,    // corner radius below 1 / limits.max_path_curvature
   kRampsDoNotFit,     // the path is shorter than speed x ramp
   kOutsideTipBox,     // a contour point outside the tip box (the checks of firmware/contouring/contour_check.hpp)
@@ -70,6 +71,8 @@ enum class JobResult : std::uint8_t {
   kCount
 };
 const char* job_result_name(JobResult r) noexcept;  // "accepted", "bad_crc", ...
+// The answer to a contour the check (firmware/contouring/contour_check.hpp) refused.
+JobResult job_result_of(ContourProblem p) noexcept;
 
 // CRC-32 (IEEE 802.3: reflected polynomial 0xEDB88320, start and final XOR 0xFFFFFFFF, as
 // zlib's crc32; "123456789" -> 0xCBF43926), continuing from `crc` (0 to start).
@@ -87,7 +90,7 @@ protocol::JobPointsMsg job_points_of(const JobDefinition& def, std::uint8_t job_
 
 struct JobBuild {
   JobResult result = JobResult::kAccepted;
-  std::uint8_t detail = 0;
+  std::uint16_t detail = 0;
   bool ok() const noexcept { return result == JobResult::kAccepted; }
 };
 // The contour of a definition: values outside what the scenario file allows are refused, a

@@ -16,7 +16,7 @@ namespace exc {
 struct JobTransferResult {
   std::uint8_t job_id = 0;
   JobResult result = JobResult::kAccepted;
-  std::uint8_t detail = 0;
+  std::uint16_t detail = 0;
   JobDefinition definition;  // complete and CRC-checked when result is kAccepted
 };
 
@@ -80,7 +80,7 @@ class JobAssembler {
     has_result_ = true;  // a result not taken is overwritten: the newer transfer is the one answered
     result_.job_id = job_id_;
     result_.result = r;
-    result_.detail = static_cast<std::uint8_t>(detail);
+    result_.detail = static_cast<std::uint16_t>(detail);
     result_.definition = building_;
   }
 

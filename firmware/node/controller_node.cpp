@@ -26,6 +26,18 @@ void check_scaling(const protocol::Dbc& dbc, const char* msg, const char* sig, d
                                 " disagrees with the machine file's " + what + " (" + std::to_string(expected) + ")");
 }
 
+// The job's numbers are rebuilt from the bus's steps with firmware/job's steps per unit: they
+// must be the DBC's factors, or every job would be scaled wrongly.
+void check_job_scaling(const protocol::Dbc& dbc) {
+  static constexpr std::array<const char*, protocol::kJobHeaderFields> kSignals = {
+      "StartTime", "BucketAngle", "LineStartX", "LineStartY", "LineSlope", "LineTravel",
+      "LineMoveTime", "PathCornerRadius", "PathTransition", "PathSpeed", "PathRamp"};
+  for (std::size_t i = 0; i < kSignals.size(); ++i)
+    check_scaling(dbc, "JOB_HEADER", kSignals[i], 1.0 / kJobStepsPerUnit[i], "job steps (firmware/job/job_definition.hpp)");
+  for (const char* sig : {"Point1X", "Point1Y", "Point4X", "Point4Y"})
+    check_scaling(dbc, "JOB_POINTS", sig, 1.0 / kJobPointStepsPerMetre, "job steps (firmware/job/job_definition.hpp)");
+}
+
 SupervisorConfig supervisor_config(const MachineParams& machine, const ExcavatorModel& model, double period) {
   SupervisorConfig c;
   const SupervisorParams& s = machine.supervisor;
@@ -61,13 +73,22 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
       joint_pd_(model_, config.pd,
                 JointReference(config.q_initial, config.q_target, config.move_start, config.move_time)),
       supervisor_(supervisor_config(machine, model_, period)),
-      speed_monitor_(period, supervisor_.config().speed_filter_time_constant) {
+      speed_monitor_(period, supervisor_.config().speed_filter_time_constant),
+      job_in_(static_cast<std::uint32_t>(std::lround(kJobTransferTimeout / period))),
+      job_check_(model_, machine_.limits) {
   if (!(period > 0.0) || !std::isfinite(period)) throw std::invalid_argument("controller period must be positive");
   for (const char* enc : {"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"})
     check_scaling(dbc, enc, "Position", machine.sensors.encoder_resolution(), "sensors.encoder_bits");
   for (const char* sig : {"PressureCap1", "PressureRod1", "PressureCap2", "PressureRod2", "PressureCap3", "PressureRod3"})
     check_scaling(dbc, "VALVE_STATUS", sig, machine.sensors.pressure_resolution(),
                   "sensors.pressure_range_MPa / pressure_bits");
+  check_job_scaling(dbc);
+  // The configured contour is job 1 until a job sent for slot 1 replaces it.
+  if (config.follows_contour()) {
+    jobs_[0] = config.contour;
+    stored_ = 1;
+    active_slot_ = 1;
+  }
   cycle_cfg_.period = period;
   cycle_cfg_.force_loop = config.force_loop;
   cycle_cfg_.observer_input = config.observer_input;
@@ -161,6 +182,15 @@ void ControllerNode::on_frame(const protocol::Frame& f) noexcept {
       heard_.operator_heard = true;
       handle_request(d.op);
       break;
+    case protocol::MessageKind::kJobHeader:
+    case protocol::MessageKind::kJobPoints:
+      if (r != protocol::Reject::kNone) break;  // counted above, never used
+      ++counters_.job_frames;
+      if (d.kind == protocol::MessageKind::kJobHeader)
+        job_in_.on_header(d.job_header, cycle_);
+      else
+        job_in_.on_points(d.job_points, cycle_);
+      break;
     default:
       if (r == protocol::Reject::kNone) ++counters_.unexpected;
       break;
@@ -249,10 +279,12 @@ void ControllerNode::handle_request(const protocol::OperatorCmdMsg& op) noexcept
   // Init: kept until every input has been heard (lockstep asks before the first SYNC); ready and
   // safe: evaluated at the end of this period.
   if (supervisor_.armed()) return refuse(ArmRefusal::kNotReady);
-  if (op.contour_select > kOnlyContour) return refuse(ArmRefusal::kUnknownContour);
+  if (op.contour_select != 0 && !job_slot_in_use(op.contour_select)) return refuse(ArmRefusal::kUnknownContour);
+  const std::uint8_t slot = op.contour_select == 0 ? active_slot_ : op.contour_select;
   const ControllerKind want =
       op.controller_select == 0 ? configured_kind_ : static_cast<ControllerKind>(op.controller_select);
-  if (want != kind_ && !select(want)) return refuse(ArmRefusal::kUnknownController);
+  if ((want != kind_ || slot != active_slot_ || active_replaced_) && !use_job(slot, want))
+    return refuse(ArmRefusal::kUnknownController);
   arm_pending_ = true;  // armed at the next end_cycle, from that period's measurement
 }
 
@@ -274,6 +306,7 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
   if (!complete) ++counters_.incomplete_cycles;
 
   check_inputs_and_arm(take_period_inputs(timing));
+  step_jobs();
   const bool computed = supervisor_.armed();
   const bool control = computed && run_cycle(complete);
   if (computed && !control) {
@@ -325,6 +358,7 @@ bool ControllerNode::run_cycle(bool complete) noexcept {
   o.q = meas_.q;
   // Over the periods since the last sample: skipped deadlines are time the joints moved in.
   o.qd = speed_monitor_.update_over(meas_.q, static_cast<double>(cycle_ - speed_cycle_) * period_);
+  last_speed_ = o.qd;
   speed_cycle_ = cycle_;
   o.tip = model_.forward_kinematics(meas_.q);
   o.eps = last_out_.control.eps;
@@ -377,7 +411,7 @@ void ControllerNode::encode_outputs(bool control, const LoopTiming& timing) noex
   st.first_fault = supervisor_.first_fault();
   st.fault_cycle = supervisor_.fault_cycle();
   st.controller_kind = static_cast<std::uint8_t>(kind_);
-  st.contour = kOnlyContour;
+  st.contour = active_slot_;
   st.cycle = cycle_;
   st.exec_time_s = timing.exec_time_s;
   st.max_exec_time_s = timing.max_exec_time_s;
@@ -393,7 +427,98 @@ void ControllerNode::encode_outputs(bool control, const LoopTiming& timing) noex
     rj.inserted = saturate16(counters_.inserted_answers);
     send(rj);
   }
+  if (acks_count_ > 0) {  // one answer a period, oldest first
+    send(acks_[acks_head_]);
+    acks_head_ = (acks_head_ + 1) % acks_.size();
+    --acks_count_;
+  }
   last_period_ = PeriodRecord{cycle_, fresh_ == kAllInputs, control, cmd.spool};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Jobs
+
+bool ControllerNode::job_slot_in_use(std::uint8_t slot) const noexcept {
+  return slot >= 1 && slot <= kJobSlots && (stored_ & (1u << (slot - 1))) != 0;
+}
+
+bool ControllerNode::use_job(std::uint8_t slot, ControllerKind kind) noexcept {
+  if ((slot == active_slot_ && !active_replaced_) || slot == 0) return select(kind);
+  const Contour previous = config_.contour;
+  const ReferenceKind previous_reference = config_.reference;
+  config_.contour = jobs_[slot - 1];
+  config_.reference = config_.contour.kind == ContourKind::kPath ? ReferenceKind::kPathContour : ReferenceKind::kLineContour;
+  if (select(kind)) {
+    active_slot_ = slot;
+    active_replaced_ = false;
+    return true;
+  }
+  config_.contour = previous;
+  config_.reference = previous_reference;
+  select(kind_);  // the controller that ran, on the contour it ran
+  return false;
+}
+
+void ControllerNode::answer_job(std::uint8_t job_id, std::uint8_t slot, JobResult r, std::uint16_t detail) noexcept {
+  if (r == JobResult::kAccepted) ++counters_.jobs_accepted;
+  else ++counters_.jobs_refused;
+  if (acks_count_ == acks_.size()) {
+    ++counters_.job_acks_lost;
+    return;
+  }
+  protocol::JobAckMsg& a = acks_[(acks_head_ + acks_count_++) % acks_.size()];
+  a.job_id = job_id;
+  a.slot = slot;
+  a.result = static_cast<std::uint8_t>(r);
+  a.detail = detail;
+  a.stored_jobs = stored_;
+}
+
+// Once a period: a transfer's timeout, a step of the check in progress, a transfer that finished.
+// A job only replaces the one the armed controller follows once its pass has ended at rest.
+void ControllerNode::step_jobs() noexcept {
+  job_in_.tick(cycle_);
+  if (checking_ && job_check_.step(kJobCheckSamplesPerPeriod)) finish_job_check();
+  if (!job_in_.has_result()) return;
+  const JobTransferResult& r = job_in_.result();
+  const std::uint8_t slot = r.definition.slot;
+  if (r.result != JobResult::kAccepted) {
+    answer_job(r.job_id, slot, r.result, r.detail);
+  } else if (checking_) {
+    answer_job(r.job_id, slot, JobResult::kBusy, 0);
+  } else {
+    const JobBuild b = build_job_contour(r.definition, machine_.limits.max_path_curvature, checked_contour_);
+    if (!b.ok()) {
+      answer_job(r.job_id, slot, b.result, b.detail);
+    } else {
+      checked_ = r;
+      checking_ = true;
+      job_check_.start(checked_contour_);
+    }
+  }
+  job_in_.take();
+}
+
+void ControllerNode::finish_job_check() noexcept {
+  checking_ = false;
+  const ContourCheckResult& c = job_check_.result();
+  const std::uint8_t slot = checked_.definition.slot;
+  const JobResult why = job_result_of(c.problem);
+  if (why != JobResult::kAccepted)
+    return answer_job(checked_.job_id, slot, why, static_cast<std::uint16_t>(c.joint < 0 ? 0 : c.joint));
+  const bool active = slot == active_slot_;
+  const bool at_rest = cycle_run_ && meas_.t - cycle_run_->start_time() > config_.contour.motion_end() &&
+                       last_speed_.cwiseAbs().maxCoeff() < kJobSwapSpeed;
+  if (active && supervisor_.armed() && !at_rest) return answer_job(checked_.job_id, slot, JobResult::kActiveJob, 0);
+  jobs_[slot - 1] = checked_contour_;
+  stored_ = static_cast<std::uint16_t>(stored_ | (1u << (slot - 1)));
+  // The running controller keeps its copy of the contour to the end of its arm: the new one is
+  // built now when disarmed, else at the next arm.
+  if (active) {
+    active_replaced_ = true;
+    if (!supervisor_.armed()) use_job(slot, kind_);
+  }
+  answer_job(checked_.job_id, slot, JobResult::kAccepted, 0);
 }
 
 }  // namespace exc

@@ -22,7 +22,10 @@
 #include "firmware/contouring/contouring_presets.hpp"
 #include "firmware/node/controller_config.hpp"
 #include "firmware/node/controller_kind.hpp"
+#include "firmware/contouring/contour_check.hpp"
 #include "firmware/cycle/control_cycle.hpp"
+#include "firmware/job/job_definition.hpp"
+#include "firmware/job/job_transfer.hpp"
 #include "firmware/observers/extended_state_observer.hpp"
 #include "protocol/frame_codec.hpp"
 #include "firmware/control/joint_pd_controller.hpp"
@@ -59,6 +62,9 @@ struct NodeCounters {
   std::uint64_t estops = 0;             // emergency-stop requests
   std::uint64_t encoder_faults = 0;     // encoder answers reporting their own sensor fault
   std::uint64_t bus_off_frames = 0, error_passive_frames = 0;
+  std::uint64_t job_frames = 0;                      // valid JOB_HEADER and JOB_POINTS frames
+  std::uint64_t jobs_accepted = 0, jobs_refused = 0;  // transfers answered in JOB_ACK
+  std::uint64_t job_acks_lost = 0;                    // answers that found the queue full (never sent)
 };
 
 // What the last end_cycle decided, beside last_output() and last_measurement().
@@ -71,7 +77,14 @@ struct PeriodRecord {
 
 class ControllerNode {
  public:
-  static constexpr std::size_t kMaxOut = 3;
+  static constexpr std::size_t kMaxOut = 4;
+  // Jobs (docs/bus.md): a transfer not finished this long after its header is refused as
+  // incomplete; a received contour is checked this many samples a period, so that a path's
+  // 2001 samples spread over 100 periods (ContourChecker: one IK and one 3x3 inverse each).
+  static constexpr double kJobTransferTimeout = 0.2;  // s
+  static constexpr std::size_t kJobCheckSamplesPerPeriod = 20;
+  // The active job is replaced while armed only once its pass has ended with every joint slower.
+  static constexpr double kJobSwapSpeed = 0.5 * 3.14159265358979323846 / 180.0;  // rad/s
   struct Outgoing {
     std::array<protocol::Frame, kMaxOut> frames{};
     std::size_t count = 0;
@@ -103,9 +116,10 @@ class ControllerNode {
   const CycleOutput& last_output() const noexcept { return last_out_; }
   const Measurement& last_measurement() const noexcept { return meas_; }
   double period() const noexcept { return period_; }
+  std::uint16_t stored_jobs() const noexcept { return stored_; }  // bit n: slot n + 1 holds a job
+  std::uint8_t active_job() const noexcept { return active_slot_; }  // 0: none
 
  private:
-  static constexpr std::uint8_t kOnlyContour = 1;            // the ContourSelect this node runs
   static constexpr std::uint32_t kRejectsEveryPeriods = 100;  // CTRL_REJECTS' cycle time
 
   void handle_request(const protocol::OperatorCmdMsg& op) noexcept;
@@ -123,6 +137,14 @@ class ControllerNode {
   void send(const auto& msg) noexcept;
   bool select(ControllerKind kind) noexcept;
   void count_reject(protocol::Reject r) noexcept;
+  // Jobs: the period's transfer timeout, the check in progress, and a finished transfer.
+  void step_jobs() noexcept;
+  void finish_job_check() noexcept;
+  void answer_job(std::uint8_t job_id, std::uint8_t slot, JobResult r, std::uint16_t detail) noexcept;
+  bool job_slot_in_use(std::uint8_t slot) const noexcept;
+  // Makes `slot` the contour the contouring controllers follow, then selects `kind`; on
+  // failure the previous contour stays.
+  bool use_job(std::uint8_t slot, ControllerKind kind) noexcept;
 
   MachineParams machine_;
   ControllerConfig config_;
@@ -160,6 +182,19 @@ class ControllerNode {
   ArmRefusal last_refusal_ = ArmRefusal::kNone;
   protocol::Frame sync_frame_;
   Outgoing out_;
+
+  JobAssembler job_in_;
+  std::array<Contour, kJobSlots> jobs_{};  // slot n + 1 in jobs_[n]
+  std::uint16_t stored_ = 0;               // bit n: jobs_[n] holds a job
+  std::uint8_t active_slot_ = 0;           // the job the contouring controllers follow (0: none)
+  bool active_replaced_ = false;           // jobs_[active_slot_ - 1] is newer than the running controller's
+  ContourChecker job_check_;
+  bool checking_ = false;
+  JobTransferResult checked_;  // the transfer whose contour job_check_ checks
+  Contour checked_contour_;
+  std::array<protocol::JobAckMsg, 4> acks_{};  // answers waiting to be sent, one a period
+  std::size_t acks_head_ = 0, acks_count_ = 0;
+  Vec3 last_speed_ = Vec3::Zero();  // rad/s, the speed monitor's last joint speeds
 };
 
 }  // namespace exc

@@ -99,6 +99,26 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   const long stall_at = cycle_at(opt.controller_stall_at_s);
   std::vector<long> arm_at;
   for (double s : opt.operator_arm_at_s) arm_at.push_back(cycle_at(s));
+  // Each job's frames and the period each goes out in.
+  struct JobFrame {
+    long cycle;
+    protocol::Frame frame;
+  };
+  std::vector<JobFrame> job_frames;
+  {
+    const long gap = std::max(1L, std::lround(dbc.find("JOB_HEADER")->min_gap_ms * 1e-3 / opt.period));
+    for (const RunOptions::JobSend& j : opt.jobs) {
+      const long at = cycle_at(j.at_s);
+      protocol::Frame jf;
+      if (!operator_codec.encode(job_header_of(j.job, j.id), jf)) throw std::invalid_argument("a job's header cannot be encoded");
+      job_frames.push_back({at, jf});
+      for (std::size_t i = 1; i <= job_point_frames(j.job); ++i) {
+        if (!operator_codec.encode(job_points_of(j.job, j.id, static_cast<std::uint8_t>(i)), jf))
+          throw std::invalid_argument("a job's points cannot be encoded");
+        job_frames.push_back({at + gap * static_cast<long>(i), jf});
+      }
+    }
+  }
   std::uint64_t skipped = 0;  // controller periods not run (a stall): the loop's overruns
 
   RunMetrics metrics(sc, opt.csv);
@@ -119,6 +139,8 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
       for (long a : arm_at)
         if (kl == a) operator_sends(protocol::OperatorRequest::kNone), operator_sends(protocol::OperatorRequest::kArm);
     }
+    for (const JobFrame& jf : job_frames)
+      if (jf.cycle == kl) oport.send(jf.frame);
     cport.send(controller.begin_cycle(static_cast<std::uint32_t>(k)));
     while (pport.receive(f)) {
       if (const auto sync = plant_node.on_frame(f)) {

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "firmware/job/job_definition.hpp"
+
 #include "firmware/cycle/control_cycle.hpp"
 #include "sim/faults/fault_injector.hpp"
 #include "machine_params/machine_params.hpp"
@@ -72,6 +74,14 @@ struct RunOptions {
   double operator_silent_from_s = -1.0;
   double estop_at_s = -1.0;
   std::vector<double> operator_arm_at_s;
+  // Jobs the operator node sends (JOB_HEADER, then its JOB_POINTS one per the DBC's minimum gap),
+  // each from the period at `at_s`.
+  struct JobSend {
+    double at_s = 0;
+    JobDefinition job;
+    std::uint8_t id = 1;
+  };
+  std::vector<JobSend> jobs;
   // A controller stall: from this time (s; < 0: none) the controller runs no period (no SYNC, no
   // command) for this many periods, as a loop stopped by its host; the plant's time goes on.
   double controller_stall_at_s = -1.0;

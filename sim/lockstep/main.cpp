@@ -72,6 +72,12 @@ int main(int argc, char** argv) {
                  "At this time (s) a third node sends 20 bad encoder frames (corrupt CRC, short, classic\n"
                  "instead of FD, repeated counter) after the period's real answers")
       ->check(exc::cli::finite_range(0.0, 1e6));
+  std::vector<std::string> job_sends;
+  app.add_option("--send-job", job_sends,
+                 "The operator node sends this job file's contour as a job (JOB_HEADER + JOB_POINTS) at this\n"
+                 "time: FILE@SECONDS (repeatable); the controller stores it in the file's slot and answers\n"
+                 "in JOB_ACK (job ids 1, 2, ... in the order given)")
+      ->type_name("FILE@SECONDS");
   app.add_option("--blackbox", blackbox_path,
                  "The controller's black box (every frame it received and sent, candump -L, simulated time)");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
@@ -116,6 +122,25 @@ int main(int argc, char** argv) {
     opt.dropout_to_s = dropout_to;
     opt.bad_frame_burst_at_s = burst_at;
     opt.blackbox_path = blackbox_path;
+    for (const std::string& js : job_sends) {
+      const auto at = js.rfind('@');
+      char* end = nullptr;
+      const double t = at == std::string::npos ? -1.0 : std::strtod(js.c_str() + at + 1, &end);
+      if (at == std::string::npos || end == js.c_str() + at + 1 || *end != '\0' || !(t >= 0.0) || !std::isfinite(t)) {
+        std::cerr << "--send-job: '" << js << "' is not FILE@SECONDS with SECONDS >= 0\n";
+        return 2;
+      }
+      exc::RunOptions::JobSend j;
+      j.at_s = t;
+      try {
+        j.job = exc::load_job_file(js.substr(0, at), machine);
+      } catch (const exc::ConfigError& e) {
+        std::cerr << "--send-job " << e.what() << "\n";
+        return 2;
+      }
+      j.id = static_cast<std::uint8_t>(opt.jobs.size() + 1);
+      opt.jobs.push_back(j);
+    }
     opt.faults = exc::faults::parse_fault_options(fault_choice, exc::protocol::load_dbc(opt.dbc_path));
     opt.fault_seed = fault_choice.seed;
     nlohmann::ordered_json faults_json;

@@ -62,6 +62,82 @@ std::string path_problem(const PathBuildResult& r, std::size_t max_waypoints) {
   return "invalid path";
 }
 
+// A contour's keys ([reference] of a scenario, [job] of a job file) read into a job definition:
+// whole steps of the bus's resolution, refused by name where a number has finer decimals. The
+// contour is then built from it as the controller builds a job sent over the bus, so that the
+// two run bit for bit alike. False when a key is missing or out of range (named in problems).
+bool read_contour_job(TomlReader& r, bool path, JobDefinition& job, std::vector<std::string>& problems) {
+  const std::size_t before = problems.size();
+  auto step = [&](const std::string& key, double v, JobField f) {
+    const double per_unit = kJobStepsPerUnit[static_cast<std::size_t>(f)];
+    if (!to_job_steps(v, per_unit, job[f]))
+      problems.push_back(r.path() + "." + key + ": " + fmt(v) + " is not a whole number of the bus's steps (" +
+                         fmt(1.0 / per_unit) + "): the job messages carry no finer value");
+  };
+  job.kind = path ? JobKind::kPath : JobKind::kLine;
+  if (!path) {
+    const auto p = r.numbers<2>("start_m", -10.0, 10.0);
+    step("start_m", p[0], JobField::kLineStartX);
+    step("start_m", p[1], JobField::kLineStartY);
+    step("slope_deg", r.number("slope_deg", -90.0, 90.0), JobField::kLineSlope);
+    step("travel_m", r.number("travel_m", -10.0, 10.0), JobField::kLineTravel);
+    step("move_time_s", r.number("move_time_s", 0.01, 3600.0), JobField::kLineMoveTime);
+  } else {
+    const auto pts = r.points2("waypoints_m", 2, PathGeometry::kMaxWaypoints, -10.0, 10.0);
+    step("corner_radius_m", r.number("corner_radius_m", 1e-3, 100.0), JobField::kPathCornerRadius);
+    step("transition_m", r.number("transition_m", 0.0, 100.0), JobField::kPathTransition);
+    step("speed_m_s", r.number("speed_m_s", 1e-3, 2.0), JobField::kPathSpeed);
+    step("ramp_s", r.number("ramp_s", 0.01, 3600.0), JobField::kPathRamp);
+    job.point_count = static_cast<std::uint8_t>(std::min(pts.size(), kMaxJobPoints));
+    for (std::size_t i = 0; i < job.point_count; ++i)
+      for (std::size_t a = 0; a < 2; ++a)
+        if (!to_job_steps(pts[i][a], kJobPointStepsPerMetre, job.points[2 * i + a]))
+          problems.push_back(r.path() + ".waypoints_m[" + std::to_string(i) + "]: " + fmt(pts[i][a]) +
+                             " is not a whole number of the bus's steps (" + fmt(1.0 / kJobPointStepsPerMetre) + " m)");
+  }
+  step("start_s", r.number("start_s", 0.0, 3600.0), JobField::kStartTime);
+  step("bucket_angle_deg", r.number("bucket_angle_deg", -360.0, 360.0), JobField::kBucketAngle);
+  return problems.size() == before;
+}
+
+// The contour of a job definition read from a file, each refusal in the file's words (`table`:
+// the table the keys were in).
+void build_contour_job(const JobDefinition& job, const MachineParams& machine, const std::string& table, Contour& out,
+                       std::vector<std::string>& problems) {
+  const JobBuild b = build_job_contour(job, machine.limits.max_path_curvature, out);
+  auto value = [&](JobField f) { return static_cast<double>(job[f]) / kJobStepsPerUnit[static_cast<std::size_t>(f)]; };
+  switch (b.result) {
+    case JobResult::kAccepted: return;
+    case JobResult::kBadGeometry:
+      problems.push_back(table + "." + path_problem({static_cast<PathBuildError>(b.detail >> 8), b.detail & 0xFFu},
+                                                    PathGeometry::kMaxWaypoints));
+      return;
+    case JobResult::kCornerTooTight:
+      problems.push_back(table + ".corner_radius_m = " + fmt(value(JobField::kPathCornerRadius)) +
+                         " is below the machine's limit 1 / limits.max_path_curvature_1_m = " +
+                         fmt(1.0 / machine.limits.max_path_curvature) + " m");
+      return;
+    case JobResult::kRampsDoNotFit:
+      problems.push_back(table + ": the path (" + fmt(out.path.geometry.length()) +
+                         " m) is shorter than speed_m_s x ramp_s = " +
+                         fmt(value(JobField::kPathSpeed) * value(JobField::kPathRamp)) + " m: the ramps do not fit");
+      return;
+    default: problems.push_back(table + ": " + job_result_name(b.result)); return;  // the reader's ranges hold the rest
+  }
+}
+
+// The document, or a ConfigError naming the first syntax error's line.
+toml::table parse_toml(const std::string& text, const std::string& source) {
+  if (std::string bad = toml_unsafe_text(text); !bad.empty()) throw ConfigError(source, {bad});
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << "TOML syntax error at line " << e.source().begin.line << ": " << e.description();
+    throw ConfigError(source, {s.str()});
+  }
+}
+
 BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, double max, double k) {
   const auto b = r.numbers<2>(key, 0.0, max, to_si);
   BoundFunction f{b[0], b[1], k};
@@ -74,15 +150,7 @@ BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, do
 
 Scenario parse_scenario(const std::string& text, const std::string& source, const MachineParams& machine,
                         const std::string& controller_override) {
-  if (std::string bad = toml_unsafe_text(text); !bad.empty()) throw ConfigError(source, {bad});
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << "TOML syntax error at line " << e.source().begin.line << ": " << e.description();
-    throw ConfigError(source, {s.str()});
-  }
+  const toml::table root = parse_toml(text, source);
   std::vector<std::string> problems;
   TomlReader top(&root, "", &problems);
   Scenario sc;
@@ -132,43 +200,13 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
       sc.controller.move_time = r.number("move_time_s", 0.01, 3600.0);
       if (problems.empty()) check_pose(sc.controller.q_target, "reference.target_q_deg");
     }
-    if (kind == "line_contour") {
-      sc.controller.reference = ReferenceKind::kLineContour;
-      const auto p = r.numbers<2>("start_m", -10.0, 10.0);
-      LineContour& c = sc.controller.contour.line;
-      c.start = Vec2(p[0], p[1]);
-      c.theta = r.number("slope_deg", -90.0, 90.0, kDeg);
-      c.travel = r.number("travel_m", -10.0, 10.0);
-      c.t0 = r.number("start_s", 0.0, 3600.0);
-      c.duration = r.number("move_time_s", 0.01, 3600.0);
-      c.phi = r.number("bucket_angle_deg", -360.0, 360.0, kDeg);
-      sc.controller.contour.kind = ContourKind::kLine;
+    if (kind == "line_contour" || kind == "path_contour") {
+      sc.controller.reference = kind == "line_contour" ? ReferenceKind::kLineContour : ReferenceKind::kPathContour;
+      JobDefinition& job = sc.job.emplace();
+      if (read_contour_job(r, kind == "path_contour", job, problems) && problems.empty())
+        build_contour_job(job, machine, r.path(), sc.controller.contour, problems);
     }
-    if (kind == "path_contour") {
-      sc.controller.reference = ReferenceKind::kPathContour;
-      PathContour& c = sc.controller.contour.path;
-      const auto pts = r.points2("waypoints_m", 2, PathGeometry::kMaxWaypoints, -10.0, 10.0);
-      const double radius = r.number("corner_radius_m", 1e-3, 100.0);
-      const double transition = r.number("transition_m", 0.0, 100.0);
-      c.profile.speed = r.number("speed_m_s", 1e-3, 2.0);
-      c.profile.ramp = r.number("ramp_s", 0.01, 3600.0);
-      c.profile.t0 = r.number("start_s", 0.0, 3600.0);
-      c.phi = r.number("bucket_angle_deg", -360.0, 360.0, kDeg);
-      sc.controller.contour.kind = ContourKind::kPath;
-      if (problems.empty()) {
-        std::vector<Vec2> w;
-        for (const auto& q : pts) w.emplace_back(q[0], q[1]);
-        const PathBuildResult b = c.geometry.build(w.data(), w.size(), radius, transition);
-        if (!b.ok()) problems.push_back("reference." + path_problem(b, PathGeometry::kMaxWaypoints));
-        if (b.ok() && !path_corner_within_limit(radius, machine.limits))
-          problems.push_back("reference.corner_radius_m = " + fmt(radius) + " is below the machine's limit 1 / " +
-                             "limits.max_path_curvature_1_m = " + fmt(1.0 / machine.limits.max_path_curvature) + " m");
-        c.profile.length = c.geometry.length();
-        if (b.ok() && !c.profile.valid())
-          problems.push_back("reference: the path (" + fmt(c.geometry.length()) + " m) is shorter than speed_m_s x ramp_s = " +
-                             fmt(c.profile.speed * c.profile.ramp) + " m: the ramps do not fit");
-      }
-    }
+    if (!sc.controller.follows_contour()) sc.job.reset();
     if ((kind == "hold" || kind == "joint_move") && !have_initial)
       problems.push_back("initial.q_deg: required for a '" + kind + "' reference");
     r.finish();
@@ -299,6 +337,41 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   }
   if (!problems.empty()) throw ConfigError(source, std::move(problems));
   return sc;
+}
+
+JobDefinition parse_job_file(const std::string& text, const std::string& source, const MachineParams& machine) {
+  const toml::table root = parse_toml(text, source);
+  std::vector<std::string> problems;
+  TomlReader top(&root, "", &problems);
+  JobDefinition job;
+  {
+    auto r = top.table("job");
+    const std::string kind = r.string("kind", {"line_contour", "path_contour"});
+    job.slot = static_cast<std::uint8_t>(r.integer("slot", 1, static_cast<long long>(kJobSlots)));
+    if (read_contour_job(r, kind == "path_contour", job, problems) && problems.empty()) {
+      Contour c;
+      build_contour_job(job, machine, r.path(), c, problems);
+      if (problems.empty()) {
+        const ContourCheckResult check = check_contour(ExcavatorModel(machine), machine.limits, c);
+        if (!check.ok())
+          problems.push_back(r.path() + ": the contour fails the controller's check (" +
+                             job_result_name(job_result_of(check.problem)) +
+                             ") at (" + fmt(check.r.x()) + ", " + fmt(check.r.y()) + ") m");
+      }
+    }
+    r.finish();
+  }
+  top.finish();
+  if (!problems.empty()) throw ConfigError(source, std::move(problems));
+  return job;
+}
+
+JobDefinition load_job_file(const std::string& path, const MachineParams& machine) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw ConfigError(path, {"cannot open the file"});
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parse_job_file(ss.str(), path, machine);
 }
 
 Scenario load_scenario(const std::string& path, const MachineParams& machine, const std::string& controller_override) {

@@ -9,6 +9,7 @@
 
 #include "firmware/model/excavator_model.hpp"
 #include "firmware/model/types.hpp"
+#include "firmware/job/job_definition.hpp"
 #include "firmware/node/controller_config.hpp"
 #include "machine_params/machine_params.hpp"
 #include "plant_sim/soil_params.hpp"
@@ -27,6 +28,9 @@ struct Scenario {
   double duration = 10.0;         // s
   std::uint64_t seed = 1;
   ControllerConfig controller;
+  // The contour as the bus carries it (slot 1), when the reference is one: what the bench sends
+  // as a job, and what controller.contour was built from.
+  std::optional<JobDefinition> job;
   std::vector<DisturbanceStep> disturbance;  // sorted by time
   // Soil resistance at the bucket tip (plant side), when the file has [soil]: below the ground
   // level a force against the direction of travel, proportional to the depth, with a slowly
@@ -46,5 +50,11 @@ Scenario parse_scenario(const std::string& toml_text, const std::string& source_
                         const std::string& controller_override = {});
 Scenario load_scenario(const std::string& path, const MachineParams& machine,
                        const std::string& controller_override = {});
+
+// A job file (for excavator_operator --job): a [job] table with `kind` ("line_contour" or
+// "path_contour"), `slot` (1..16) and the contour keys of a scenario's [reference], checked as
+// the controller checks a job it receives. Throws ConfigError naming every problem.
+JobDefinition parse_job_file(const std::string& toml_text, const std::string& source_name, const MachineParams& machine);
+JobDefinition load_job_file(const std::string& path, const MachineParams& machine);
 
 }  // namespace exc

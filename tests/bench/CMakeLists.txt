@@ -68,6 +68,6 @@ add_test(NAME cli_operator_help COMMAND excavator_operator --help)
 set_tests_properties(cli_operator_help PROPERTIES PASS_REGULAR_EXPRESSION
                      "--arm.*--disarm.*--status.*--controller.*--wait-mode.*--timeout-s.*--retry-ms.*--counter-file")
 exc_add_udp_test(cli_operator_needs_a_request excavator_operator --bus udp:127.0.0.1:@UDP_PORT@)
-set_tests_properties(cli_operator_needs_a_request PROPERTIES PASS_REGULAR_EXPRESSION "give --arm, --disarm or --status")
+set_tests_properties(cli_operator_needs_a_request PROPERTIES PASS_REGULAR_EXPRESSION "give --arm, --disarm, --status or --job FILE")
 add_test(NAME cli_sync_standby_help COMMAND excavator_sync_standby --help)
 set_tests_properties(cli_sync_standby_help PROPERTIES PASS_REGULAR_EXPRESSION "--silence-ms.*--period-ms.*--periods.*--wait-s")

@@ -239,7 +239,7 @@ if(EXC_BUILD_PLANT)
   exc_refusal(cli_operator_refuses_wait_mode_without_a_request PROGRAM excavator_operator HUB
               STATUS 2 MATCHES "--wait-mode: needs a request to send" ARGS --bus udp:127.0.0.1:@UDP_PORT@ --wait-mode armed --hold 1)
   exc_refusal(cli_operator_refuses_a_timeout_without_a_wait PROGRAM excavator_operator HUB
-              STATUS 2 MATCHES "--timeout-s: only with --wait-mode or --status" ARGS --bus udp:127.0.0.1:@UDP_PORT@ --arm --timeout-s 2)
+              STATUS 2 MATCHES "--timeout-s: only with --wait-mode, --status or --job" ARGS --bus udp:127.0.0.1:@UDP_PORT@ --arm --timeout-s 2)
   exc_refusal(cli_operator_refuses_a_counter_file_it_cannot_create PROGRAM excavator_operator HUB
               STATUS 2 MATCHES "--counter-file /nonexistent/dir/op\\.counter: cannot be created"
               ARGS --bus udp:127.0.0.1:@UDP_PORT@ --arm --counter-file /nonexistent/dir/op.counter)
@@ -257,4 +257,9 @@ if(EXC_BUILD_PLANT)
   exc_refusal(cli_sync_standby_refuses_a_nan_period PROGRAM excavator_sync_standby HUB
               STATUS 2 MATCHES "--period-ms: nan is not a finite number in \\[0\\.1, 1000\\]"
               ARGS --bus udp:127.0.0.1:@UDP_PORT@ --period-ms nan)
+endif()
+if(EXC_BUILD_PLANT)
+  # Jobs from the operator program to the real controller over the UDP bus.
+  exc_add_udp_test(cli_operator_sends_jobs bash ${CMAKE_CURRENT_SOURCE_DIR}/operator_jobs.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
+  set_tests_properties(cli_operator_sends_jobs PROPERTIES TIMEOUT 60)
 endif()

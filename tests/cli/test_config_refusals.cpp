@@ -458,3 +458,33 @@ TEST(MachineFile, SafetyCombinationsThatSwitchAProtectionOffAreRefusedNamingTheK
 }
 
 }  // namespace
+
+// ---- A contour's numbers: whole steps of the job messages ----
+
+// The scenario's contour is built as a job sent over the bus is: a number with more decimals
+// than the bus carries is refused by name, and a number the bus carries loads.
+TEST(ScenarioFiles, AContourNumberFinerThanTheBusCarriesIsRefusedByName) {
+  struct Case {
+    const char* file;
+    std::vector<Step> steps;
+    const char* name;
+    double fine, coarse;
+  };
+  const std::vector<Case> cases{
+      {"case1_horizontal", {{"reference"}, {"travel_m"}}, "reference.travel_m", -0.800004, -0.80001},
+      {"case1_horizontal", {{"reference"}, {"slope_deg"}}, "reference.slope_deg", 0.0005, 0.001},
+      {"case1_horizontal", {{"reference"}, {"move_time_s"}}, "reference.move_time_s", 8.0001, 8.001},
+      {"trench_pass", {{"reference"}, {"speed_m_s"}}, "reference.speed_m_s", 0.120004, 0.12001},
+  };
+  for (const Case& c : cases) {
+    const std::string file = std::string(EXC_SOURCE_DIR "/scenarios/") + c.file + ".toml";
+    const toml::table doc = toml::parse(slurp(file), file);
+    ASSERT_NE(at(doc, c.steps, 2), nullptr) << file << " has no " << c.name << " (update the test)";
+    const auto problems = problems_of(scenario_reader(), with_value(doc, Place{c.steps, c.name}, c.fine));
+    bool named = false;
+    for (const auto& s : problems) named = named || (s.rfind(c.name, 0) == 0 && s.find("bus's steps") != std::string::npos);
+    EXPECT_TRUE(named) << c.file << ": " << c.name << " = " << c.fine << " not refused; problems:" << joined(problems);
+    EXPECT_TRUE(problems_of(scenario_reader(), with_value(doc, Place{c.steps, c.name}, c.coarse)).empty())
+        << c.name << " = " << c.coarse;
+  }
+}

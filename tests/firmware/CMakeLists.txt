@@ -55,3 +55,5 @@ set_tests_properties(cli_controller_names_an_unwritable_blackbox PROPERTIES
 # job/: a job's definition through the codec and the assembler, its CRC, its contour.
 exc_test(test_job job/test_job.cpp)
 target_link_libraries(test_job PRIVATE exc_job exc_scenario exc_machine_params)
+exc_test(test_node_jobs job/test_node_jobs.cpp)
+target_link_libraries(test_node_jobs PRIVATE exc_node_telemetry exc_scenario exc_machine_params)

@@ -56,9 +56,9 @@ target_compile_options(exc_fuzz_protocol PRIVATE ${exc_fuzz_cflags})
 exc_target_defaults(exc_fuzz_protocol)
 
 # The configuration code: the machine file and scenario readers and the firmware they use.
-exc_fuzz_sources(exc_fuzz_config_sources exc_machine_params exc_scenario exc_firmware)
+exc_fuzz_sources(exc_fuzz_config_sources exc_machine_params exc_scenario exc_job exc_firmware)
 add_library(exc_fuzz_config OBJECT ${exc_fuzz_config_sources})
-foreach(lib exc_machine_params exc_machine_params_types exc_scenario exc_firmware)
+foreach(lib exc_machine_params exc_machine_params_types exc_scenario exc_job exc_firmware)
   get_target_property(inc ${lib} INTERFACE_INCLUDE_DIRECTORIES)
   target_include_directories(exc_fuzz_config PUBLIC ${inc})
 endforeach()

@@ -357,7 +357,7 @@ std::array<MessageFields, kKinds> build_message_fields() {
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("JobId", kPhys, kU8, job_ack.job_id));
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Slot", kPhys, kU8, job_ack.slot));
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Result", kPhys, kU8, job_ack.result));
-  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Detail", kPhys, kU8, job_ack.detail));
+  add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Detail", kPhys, kU16, job_ack.detail));
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("StoredJobs", kPhys, kU16, job_ack.stored_jobs));
   return m;
 }

@@ -164,7 +164,7 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       if (n == "JobId") m.job_ack.job_id = u8();
       else if (n == "Slot") m.job_ack.slot = u8();
       else if (n == "Result") m.job_ack.result = u8();
-      else if (n == "Detail") m.job_ack.detail = u8();
+      else if (n == "Detail") m.job_ack.detail = u16();
       else if (n == "StoredJobs") m.job_ack.stored_jobs = u16();
       else break;
       return;

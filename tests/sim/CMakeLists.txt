@@ -53,3 +53,7 @@ add_test(NAME cli_sim_reports_the_valve_driver
          COMMAND excavator_sim --case 1 --duration 0.6 --json --quiet --inject VALVE_CMD:drop,from_s=0.5,to_s=0.505)
 set_tests_properties(cli_sim_reports_the_valve_driver PROPERTIES PASS_REGULAR_EXPRESSION
                      "\"valve_driver\":\\{\"valve_commands\":500,\"watchdog_trips\":1,\"driver_resets\":1,\"driver_latched_at_end\":true,")
+add_test(NAME cli_sim_send_job_needs_a_time COMMAND excavator_sim --case 1 --send-job ${PROJECT_SOURCE_DIR}/scenarios/jobs/case2_slope45.toml)
+set_tests_properties(cli_sim_send_job_needs_a_time PROPERTIES PASS_REGULAR_EXPRESSION "--send-job: '.*case2_slope45.toml' is not FILE@SECONDS")
+add_test(NAME cli_sim_send_job_names_a_missing_file COMMAND excavator_sim --case 1 --send-job /nonexistent.toml@1)
+set_tests_properties(cli_sim_send_job_names_a_missing_file PROPERTIES PASS_REGULAR_EXPRESSION "--send-job /nonexistent.toml: 1 problem.*cannot open the file")

@@ -31,16 +31,19 @@
 #include <iostream>
 #include <limits>
 #include <optional>
+#include <sstream>
 #include <string>
 
 #include "tools/common/bus_cli.hpp"
 #include "tools/common/cli_checks.hpp"
+#include "firmware/job/job_definition.hpp"
 #include "firmware/node/controller_node.hpp"
 #include "firmware/node/controller_kind.hpp"
 #include "protocol/dbc.hpp"
 #include "protocol/frame_codec.hpp"
 #include "machine_params/machine_params_toml.hpp"
 #include "hal/rt_clock.hpp"
+#include "sim/scenario/scenario.hpp"
 #include "firmware/supervisor/supervisor.hpp"
 
 namespace {
@@ -84,9 +87,17 @@ const char* request_name(exc::protocol::OperatorRequest r) {
   return "?";
 }
 
-// --counter-file: readable and writable where it exists, else creatable; the counter in it (if
-// any) in 0..14. Checked before the bus is opened, so a bad file sends nothing.
-std::optional<int> read_counter_file(const std::string& path) {
+// The alive counters an invocation starts from and leaves behind: OPERATOR_CMD's (P01, 0..14),
+// and the job messages' (P05, 0..255), so that the next invocation's frames are new to the
+// controller's E2E check.
+struct Counters {
+  int op = 0, job_header = 0, job_points = 0;
+};
+
+// --counter-file: readable and writable where it exists, else creatable; in it (if anything)
+// OPERATOR_CMD's counter in 0..14, optionally followed by JOB_HEADER's and JOB_POINTS' in
+// 0..255. Checked before the bus is opened, so a bad file sends nothing.
+std::optional<Counters> read_counter_file(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (fs::exists(path, ec)) {
@@ -98,19 +109,29 @@ std::optional<int> read_counter_file(const std::string& path) {
     const auto b = text.find_first_not_of(" \t\r\n");
     if (b == std::string::npos) return std::nullopt;  // empty: as if it did not exist
     const auto e = text.find_last_not_of(" \t\r\n");
-    const std::string word = text.substr(b, e - b + 1);
-    int c = -1;
-    std::size_t used = 0;
-    try {
-      c = std::stoi(word, &used);
-    } catch (const std::exception&) {
-      used = 0;
+    std::istringstream words(text.substr(b, e - b + 1));
+    std::string word;
+    Counters out;
+    int* slots[] = {&out.op, &out.job_header, &out.job_points};
+    const int max[] = {14, 255, 255};
+    for (std::size_t i = 0; words >> word; ++i) {
+      if (i == 3) throw std::invalid_argument("--counter-file " + path + ": more than three counters");
+      int c = -1;
+      std::size_t used = 0;
+      try {
+        c = std::stoi(word, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != word.size())
+        throw std::invalid_argument("--counter-file " + path + ": '" + word + "' is not an alive counter (0.." +
+                                    std::to_string(max[i]) + ")");
+      if (c < 0 || c > max[i])
+        throw std::invalid_argument("--counter-file " + path + ": alive counter " + std::to_string(c) + " outside 0.." +
+                                    std::to_string(max[i]));
+      *slots[i] = c;
     }
-    if (used != word.size() || word.empty())
-      throw std::invalid_argument("--counter-file " + path + ": '" + word + "' is not an alive counter (0..14)");
-    if (c < 0 || c > 14)
-      throw std::invalid_argument("--counter-file " + path + ": alive counter " + std::to_string(c) + " outside 0..14");
-    return c;
+    return out;
   }
   fs::path dir = fs::path(path).parent_path();
   if (dir.empty()) dir = ".";
@@ -170,10 +191,23 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember(exc::controller_kind_names()))
       ->needs(arm_opt);
   int contour = 0;
-  app.add_option("--contour", contour, "ContourSelect of the arm request (0: the configured contour)")
-      ->check(CLI::Range(0, 15))
+  app.add_option("--contour", contour, "ContourSelect of the arm request: the job slot to run (0: keep the active one)")
+      ->check(CLI::Range(0, 16))
       ->needs(arm_opt)
       ->capture_default_str();
+  std::string job_file;
+  int job_id = 1, job_slot = 0;
+  auto* job_opt = app.add_option("--job", job_file,
+                                 "Send this job file's contour as a job (JOB_HEADER + JOB_POINTS, one frame per the DBC's\n"
+                                 "GenMsgDelayTime) and print the controller's JOB_ACK; before the request, if any")
+                      ->check(CLI::ExistingFile);
+  app.add_option("--job-id", job_id, "JobId of the transfer (the controller's answer names it)")
+      ->check(CLI::Range(0, 255))
+      ->needs(job_opt)
+      ->capture_default_str();
+  app.add_option("--slot", job_slot, "Store the job in this slot (1..16) instead of the job file's")
+      ->check(CLI::Range(1, 16))
+      ->needs(job_opt);
   auto* wait_opt = app.add_option("--wait-mode", wait_mode,
                                   "Watch CTRL_STATUS until the controller reports this mode, sending the heartbeat and\n"
                                   "asking again every --retry-ms (needs --arm, --disarm or --estop)")
@@ -211,17 +245,22 @@ int main(int argc, char** argv) {
   EXC_CLI_PARSE(app, argc, argv);
   const bool request = arm || disarm || estop;
   const bool hold = hold_opt->count() > 0;
-  if (!request && !status && !hold) {
-    std::cerr << "excavator_operator: give --arm, --disarm or --status (or --estop; --hold SECONDS for heartbeats only; "
-                 "see --help)\n";
+  const bool job = !job_file.empty();
+  if (!request && !status && !hold && !job) {
+    std::cerr << "excavator_operator: give --arm, --disarm, --status or --job FILE (or --estop; --hold SECONDS for "
+                 "heartbeats only; see --help)\n";
+    return 2;
+  }
+  if (job && status) {
+    std::cerr << "excavator_operator: --job: --status sends nothing\n";
     return 2;
   }
   if (!wait_mode.empty() && !request) {
     std::cerr << "excavator_operator: --wait-mode: needs a request to send (--arm, --disarm or --estop)\n";
     return 2;
   }
-  if (timeout_opt->count() > 0 && wait_mode.empty() && !status) {
-    std::cerr << "excavator_operator: --timeout-s: only with --wait-mode or --status\n";
+  if (timeout_opt->count() > 0 && wait_mode.empty() && !status && !job) {
+    std::cerr << "excavator_operator: --timeout-s: only with --wait-mode, --status or --job\n";
     return 2;
   }
   std::signal(SIGINT, on_signal);
@@ -231,17 +270,36 @@ int main(int argc, char** argv) {
   try {
     // Everything that can be refused is checked before the bus is opened.
     double heartbeat_period_s = heartbeat_ms * 1e-3;
-    if (heartbeat_ms == 0.0 && !status) heartbeat_period_s = exc::load_machine_params(machine_path).operator_link.heartbeat_period;
+    std::optional<exc::MachineParams> machine;
+    if ((heartbeat_ms == 0.0 && !status) || job) machine = exc::load_machine_params(machine_path);
+    if (heartbeat_ms == 0.0 && !status) heartbeat_period_s = machine->operator_link.heartbeat_period;
     const auto heartbeat_ns = static_cast<std::int64_t>(std::llround(heartbeat_period_s * 1e9));
+    Counters counters{alive_counter, 0, 0};
     if (!counter_file.empty())
-      if (const std::optional<int> c = read_counter_file(counter_file)) alive_counter = *c;
+      if (const std::optional<Counters> c = read_counter_file(counter_file)) counters = *c;
+    exc::JobDefinition definition;
+    if (job) {
+      try {
+        definition = exc::load_job_file(job_file, *machine);
+      } catch (const exc::ConfigError& e) {
+        std::cerr << "excavator_operator: --job " << e.what() << "\n";
+        return 2;
+      }
+      if (job_slot != 0) definition.slot = static_cast<std::uint8_t>(job_slot);
+    }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
     const exc::protocol::MessageDef* status_def = dbc.find("CTRL_STATUS");
-    if (!status_def) throw std::runtime_error("the DBC has no CTRL_STATUS");
+    const exc::protocol::MessageDef* ack_def = dbc.find("JOB_ACK");
+    const exc::protocol::MessageDef* header_def = dbc.find("JOB_HEADER");
+    if (!status_def || !ack_def || !header_def) throw std::runtime_error("the DBC has no CTRL_STATUS, JOB_ACK or JOB_HEADER");
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
-    const auto port = exc::open_bus_port(spec, {status_def->id}, "operator");
+    const auto port = exc::open_bus_port(spec, {status_def->id, ack_def->id}, "operator");
     exc::protocol::FrameCodec codec(dbc);
     exc::protocol::Frame f;
+    // The job messages' codec counters to where the last invocation left them (frames encoded, not sent).
+    for (int i = 0; i < counters.job_header; ++i) codec.encode(exc::job_header_of(exc::JobDefinition{}, 0), f);
+    for (int i = 0; i < counters.job_points; ++i) codec.encode(exc::job_points_of(exc::JobDefinition{}, 0, 1), f);
+    alive_counter = counters.op;
 
     using exc::protocol::OperatorRequest;
     const OperatorRequest what = arm ? OperatorRequest::kArm : disarm ? OperatorRequest::kDisarm : OperatorRequest::kEstop;
@@ -299,13 +357,63 @@ int main(int argc, char** argv) {
     auto save_counter = [&] {
       if (counter_file.empty()) return;
       std::ofstream out(counter_file, std::ios::trunc);
-      out << next_counter << "\n";
+      out << next_counter << " " << counters.job_header << " " << counters.job_points << "\n";
       if (!out) throw std::runtime_error("--counter-file " + counter_file + ": cannot write");
     };
 
-    if (request) send_request();
     std::optional<exc::protocol::CtrlStatusMsg> last;
     exc::protocol::Decoded d;
+    // The job: a heartbeat (the operator is heard), the header, the points frames one per the
+    // DBC's minimum gap, then the controller's answer (heartbeats meanwhile).
+    auto send_job = [&]() -> bool {
+      send(beat);
+      const auto gap_ns = static_cast<std::int64_t>(std::llround(header_def->min_gap_ms * 1e6));
+      const std::size_t frames = 1 + exc::job_point_frames(definition);
+      const auto id = static_cast<std::uint8_t>(job_id);
+      for (std::size_t i = 0; i < frames; ++i) {
+        if (i > 0) exc::hal::sleep_until_ns(exc::hal::monotonic_ns() + gap_ns);
+        const bool encoded = i == 0 ? codec.encode(exc::job_header_of(definition, id), f)
+                                    : codec.encode(exc::job_points_of(definition, id, static_cast<std::uint8_t>(i)), f);
+        if (!encoded) throw std::runtime_error("cannot encode the job's frame " + std::to_string(i));
+        (i == 0 ? counters.job_header : counters.job_points) = (i == 0 ? counters.job_header : counters.job_points) + 1;
+        counters.job_header %= 256;
+        counters.job_points %= 256;
+        if (port->send(f) != exc::hal::SendResult::kOk) {
+          std::cout << "excavator_operator: the bus refused frame " << i << " of job " << job_id << std::endl;
+          return false;
+        }
+        heartbeat_if_due();
+      }
+      std::cout << "excavator_operator: sent job " << job_id << " for slot " << int{definition.slot} << " ("
+                << (definition.kind == exc::JobKind::kPath ? "path of " + std::to_string(definition.point_count) + " points"
+                                                           : std::string("line"))
+                << ", " << frames << (frames == 1 ? " frame) on " : " frames) on ") << port->name() << std::endl;
+      const std::int64_t give_up = exc::hal::monotonic_ns() + static_cast<std::int64_t>(timeout_s * 1e9);
+      while (!g_stop && exc::hal::monotonic_ns() < give_up) {
+        if (wait_some(give_up))
+          while (port->receive(f))
+            if (codec.decode(f, d) == exc::protocol::Reject::kNone && d.kind == exc::protocol::MessageKind::kJobAck &&
+                d.job_ack.job_id == id) {
+              const auto r = static_cast<exc::JobResult>(d.job_ack.result);
+              std::string stored;
+              for (unsigned k = 0; k < exc::kJobSlots; ++k)
+                if (d.job_ack.stored_jobs & (1u << k)) stored += (stored.empty() ? "" : ",") + std::to_string(k + 1);
+              std::cout << "excavator_operator: job " << job_id << " for slot " << int{d.job_ack.slot} << ": "
+                        << exc::job_result_name(r) << " (detail " << d.job_ack.detail << "); stored jobs: "
+                        << (stored.empty() ? "none" : stored) << std::endl;
+              return r == exc::JobResult::kAccepted;
+            }
+        heartbeat_if_due();
+      }
+      std::cout << "excavator_operator: no JOB_ACK for job " << job_id << " within " << timeout_s
+                << " s (is the controller running?)" << std::endl;
+      return false;
+    };
+    if (job && !send_job()) {
+      save_counter();
+      return 1;
+    }
+    if (request) send_request();
     const std::int64_t t0 = exc::hal::monotonic_ns();
 
     if (status || !wait_mode.empty()) {

@@ -112,7 +112,7 @@ fi
 cp "$log" "$GOLDEN_DIR/$name.log"
 {
   [[ -z $note ]] || echo "# $name: $note"
-  printf '%-17s | %-56s | %s\n' "$name" "${scenario[*]}" "$recording_column"
+  printf '%-19s | %-56s | %s\n' "$name" "${scenario[*]}" "$recording_column"
 } >>"$manifest"
 echo "golden $name: $(wc -l <"$log") frames in $GOLDEN_DIR/$name.log; manifest line added"
 echo "ctest: replay_golden_$name  (cmake --build --preset default && ctest --preset default -R '^replay_golden_$name\$')"

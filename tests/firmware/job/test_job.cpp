@@ -89,6 +89,19 @@ exc::JobTransferResult transfer(const JobDefinition& d, std::uint8_t id = 7) {
   return a.result();
 }
 
+// Two contours give the same samples, bit for bit, from t0 to t1 every dt seconds.
+void expect_same_samples(const exc::Contour& a, const exc::Contour& b, double t0, double t1, double dt) {
+  for (double t = t0; t <= t1; t += dt) {
+    const exc::ContourSample x = a.at(t), y = b.at(t);
+    ASSERT_EQ(x.r, y.r) << t;
+    ASSERT_EQ(x.r_dot, y.r_dot) << t;
+    ASSERT_EQ(x.r_ddot, y.r_ddot) << t;
+    ASSERT_EQ(x.theta, y.theta) << t;
+    ASSERT_EQ(x.theta_dot, y.theta_dot) << t;
+    ASSERT_EQ(x.theta_ddot, y.theta_ddot) << t;
+  }
+}
+
 void expect_same(const JobDefinition& a, const JobDefinition& b) {
   EXPECT_EQ(a.slot, b.slot);
   EXPECT_EQ(a.kind, b.kind);
@@ -221,7 +234,8 @@ TEST(JobContour, BuildRefusesWhatTheScenarioFileWould) {
   d.points[3] = d.points[1];  // two waypoints on one spot
   b = exc::build_job_contour(d, kmax, c);
   EXPECT_EQ(b.result, JobResult::kBadGeometry);
-  EXPECT_EQ(b.detail >> 5, static_cast<int>(exc::PathBuildError::kZeroLeg));
+  EXPECT_EQ(b.detail >> 8, static_cast<int>(exc::PathBuildError::kZeroLeg));
+  EXPECT_EQ(b.detail & 0xFF, 0);  // leg 0: waypoints 0 and 1 coincide
   d = zigzag(4);
   d[JobField::kPathCornerRadius] = steps(0.09, JobField::kPathCornerRadius);  // below 1 / kmax = 0.1 m
   ASSERT_EQ(kmax, 10.0);
@@ -242,12 +256,26 @@ TEST(JobContour, EqualsTheScenarioFilesContourBitForBit) {
   const exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", machine(), "");
   exc::Contour c;
   ASSERT_TRUE(exc::build_job_contour(case1_line(), machine().limits.max_path_curvature, c).ok());
-  for (double t = -0.5; t <= 9.0; t += 0.0137) {
-    const exc::ContourSample a = c.at(t), b = sc.controller.contour.at(t);
-    ASSERT_EQ(a.r, b.r) << t;
-    ASSERT_EQ(a.r_dot, b.r_dot) << t;
-    ASSERT_EQ(a.r_ddot, b.r_ddot) << t;
-    ASSERT_EQ(a.theta, b.theta) << t;
+  expect_same_samples(c, sc.controller.contour, -0.5, 9.0, 0.0137);
+}
+
+}  // namespace
+
+namespace {
+
+// Every scenario file's contour, sent over the bus as its job and rebuilt on the other side,
+// gives the loader's contour sample for sample, bit for bit.
+TEST(JobContour, EveryScenarioContourSurvivesTheBusBitForBit) {
+  for (const char* name : {"case1_horizontal", "case2_slope45", "trench_pass"}) {
+    SCOPED_TRACE(name);
+    const exc::Scenario sc =
+        exc::load_scenario(std::string(EXC_SOURCE_DIR "/scenarios/") + name + ".toml", machine(), "");
+    ASSERT_TRUE(sc.job.has_value());
+    const exc::JobTransferResult r = transfer(*sc.job, 42);
+    ASSERT_EQ(r.result, JobResult::kAccepted);
+    exc::Contour c;
+    ASSERT_TRUE(exc::build_job_contour(r.definition, machine().limits.max_path_curvature, c).ok());
+    expect_same_samples(c, sc.controller.contour, 0.0, sc.controller.contour.motion_end() + 1.0, 0.0071);
   }
 }
 
