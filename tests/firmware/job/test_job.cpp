@@ -13,6 +13,7 @@
 #include "protocol/dbc.hpp"
 #include "protocol/frame_codec.hpp"
 #include "sim/scenario/scenario.hpp"
+#include "tests/support/dbc_value_table.hpp"
 
 namespace {
 
@@ -277,6 +278,17 @@ TEST(JobContour, EveryScenarioContourSurvivesTheBusBitForBit) {
     ASSERT_TRUE(exc::build_job_contour(r.definition, machine().limits.max_path_curvature, c).ok());
     expect_same_samples(c, sc.controller.contour, 0.0, sc.controller.contour.motion_end() + 1.0, 0.0071);
   }
+}
+
+}  // namespace
+
+namespace {
+
+// JOB_ACK's Result names in the DBC (what canmatrix and the log tools print) are the firmware's.
+TEST(JobResults, TheDbcsValueTableIsTheFirmwaresNames) {
+  const auto values = exc::test::dbc_value_table("JOB_ACK", "Result");
+  ASSERT_EQ(values.size(), static_cast<std::size_t>(JobResult::kCount));
+  for (const auto& [v, name] : values) EXPECT_EQ(name, exc::job_result_name(static_cast<JobResult>(v))) << v;
 }
 
 }  // namespace

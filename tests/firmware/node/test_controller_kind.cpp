@@ -12,27 +12,14 @@
 
 #include "firmware/node/controller_kind.hpp"
 #include "protocol/dbc.hpp"
+#include "tests/support/dbc_value_table.hpp"
 
 namespace {
 
 const std::string kDbc = EXC_SOURCE_DIR "/config/excavator.dbc";
 
-// The VAL_ line of one signal: number -> name (the DBC reader does not keep value tables).
 std::map<int, std::string> value_table(const std::string& message, const std::string& signal) {
-  const exc::protocol::Dbc dbc = exc::protocol::load_dbc(kDbc);
-  const exc::protocol::MessageDef* m = dbc.find(message.c_str());
-  if (!m) return {};
-  std::ifstream in(kDbc);
-  const std::string head = "VAL_ " + std::to_string(m->id) + " " + signal + " ";
-  std::map<int, std::string> values;
-  for (std::string line; std::getline(in, line);) {
-    if (line.rfind(head, 0) != 0) continue;
-    static const std::regex kPair(R"((\d+)\s+\"([^\"]*)\")");
-    for (std::sregex_iterator it(line.cbegin() + static_cast<std::ptrdiff_t>(head.size()), line.cend(), kPair), end;
-         it != end; ++it)
-      values[std::stoi((*it)[1])] = (*it)[2];
-  }
-  return values;
+  return exc::test::dbc_value_table(message, signal, kDbc);
 }
 
 void expect_table_matches(const std::string& message, const std::string& signal, const std::string& zero_name) {
