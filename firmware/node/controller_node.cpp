@@ -512,12 +512,9 @@ void ControllerNode::finish_job_check() noexcept {
   if (active && supervisor_.armed() && !at_rest) return answer_job(checked_.job_id, slot, JobResult::kActiveJob, 0);
   jobs_[slot - 1] = checked_contour_;
   stored_ = static_cast<std::uint16_t>(stored_ | (1u << (slot - 1)));
-  // The running controller keeps its copy of the contour to the end of its arm: the new one is
-  // built now when disarmed, else at the next arm.
-  if (active) {
-    active_replaced_ = true;
-    if (!supervisor_.armed()) use_job(slot, kind_);
-  }
+  // The controller keeps the contour it was armed on (its telemetry after a stop keeps that
+  // reference too): the new one is built at the next arm.
+  if (active) active_replaced_ = true;
   answer_job(checked_.job_id, slot, JobResult::kAccepted, 0);
 }
 

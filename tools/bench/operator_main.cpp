@@ -161,18 +161,23 @@ int main(int argc, char** argv) {
       "  --hold SECONDS               then keep sending heartbeats for SECONDS (0: until SIGINT/SIGTERM),\n"
       "                               printing each controller mode change; alone: heartbeats only\n"
       "  --status                     send nothing: print one CTRL_STATUS of the controller\n"
+      "  --job FILE                   first send a job file's contour (scenarios/jobs/*.toml) as a job and print\n"
+      "                               the controller's JOB_ACK (accepted, or why not); --arm --contour SLOT runs it\n"
       "\n"
-      "Every frame carries the next alive counter (0..14); --counter-file keeps it between invocations.\n"
+      "Every frame carries the next alive counter (OPERATOR_CMD 0..14, the job frames 0..255); --counter-file\n"
+      "keeps them between invocations (without it a second run's frames repeat the first's counters).\n"
       "Run one operator at a time: two at once are two senders, whose frames the controller rejects.\n"
       "Lockstep controllers count time in periods: --hold paces by the wall clock, which a lockstep run\n"
       "outpaces; the bench (excavator_bench) paces its heartbeat by the controller's cycles instead.\n"
       "\n"
       "Exit status: 0 sent (with --wait-mode: the mode reached; --status: a status heard; --hold: held to the\n"
-      "end or to a signal); 1 the mode was not reached (or no status heard) within --timeout-s, or the bus\n"
-      "refused a frame; 2 bad options, a bad machine or counter file, or a bus that cannot be opened."};
+      "end or to a signal; --job: the job accepted); 1 the mode was not reached (or no status heard) within\n"
+      "--timeout-s, the job refused or not answered, or the bus refused a frame; 2 bad options, a bad machine,\n"
+      "job or counter file, or a bus that cannot be opened."};
   app.footer(
       "Examples:\n"
       "  excavator_operator --bus udp --arm --wait-mode armed --hold 0      # arm, then stay until Ctrl-C\n"
+      "  excavator_operator --bus udp --job scenarios/jobs/case2_slope45.toml --counter-file /tmp/op.counter\n"
       "  excavator_operator --bus udp --estop\n"
       "  excavator_operator --bus udp --status");
   exc::BusChoice bus;

@@ -92,7 +92,24 @@ struct JobHarness : exc::test::NodeHarness {
     EXPECT_EQ(acks.size(), before + 1) << "one answer per transfer";
     return acks[before];
   }
-  void arm(std::uint8_t contour, std::uint8_t controller = 0) { period_one(request(kArm, controller, contour)); }
+  // Armed for the last 100 periods or so: the reference is `c` at some time near 0.1 s after
+  // the arm, bit for bit (runs the periods the first time it is asked).
+  bool follows_after_100_periods(const exc::Contour& c) {
+    if (!ran_100_) {
+      for (int i = 0; i < 100; ++i) period_with();
+      ran_100_ = true;
+    }
+    EXPECT_EQ(node.mode(), exc::NodeMode::kArmed);
+    const exc::Vec3 r = node.last_output().control.r_ref;
+    for (int k = 90; k <= 110; ++k)
+      if (c.at(k * 1e-3).r == r) return true;
+    return false;
+  }
+  bool ran_100_ = false;
+  void arm(std::uint8_t contour, std::uint8_t controller = 0) {
+    ran_100_ = false;
+    period_one(request(kArm, controller, contour));
+  }
 };
 
 void expect_answer(const std::optional<exc::protocol::JobAckMsg>& a, JobResult r, std::uint8_t slot, std::uint8_t id) {
@@ -118,16 +135,8 @@ TEST(NodeJobs, AJobIsCheckedStoredAnsweredAndFollowedFromTheNextArm) {
   // the job's contour at some time near 0.1 s after the arm, bit for bit, never the scenario's.
   exc::Contour job;
   ASSERT_TRUE(exc::build_job_contour(line(2), h.machine.limits.max_path_curvature, job).ok());
-  for (int i = 0; i < 100; ++i) h.period_with();
-  ASSERT_EQ(h.node.mode(), exc::NodeMode::kArmed);
-  const exc::Vec3 r = h.node.last_output().control.r_ref;
-  bool on_job = false, on_scenario = false;
-  for (int k = 90; k <= 110; ++k) {
-    on_job = on_job || job.at(k * 1e-3).r == r;
-    on_scenario = on_scenario || h.sc.controller.contour.at(k * 1e-3).r == r;
-  }
-  EXPECT_TRUE(on_job);
-  EXPECT_FALSE(on_scenario);
+  EXPECT_TRUE(h.follows_after_100_periods(job));
+  EXPECT_FALSE(h.follows_after_100_periods(h.sc.controller.contour));
   h.period_one(h.request(kDisarm));
   h.period_with();
   h.arm(1);
@@ -215,9 +224,15 @@ TEST(NodeJobs, TheRunningJobIsNotReplacedWhileArmed) {
   // Another slot is fine while armed.
   expect_answer(h.send(h.frames_of(line(3), 4)), JobResult::kAccepted, 3, 4);
   EXPECT_EQ(h.node.stored_jobs(), 0b101u);
-  // Disarmed, slot 1 may be replaced.
+  // Disarmed, slot 1 may be replaced; the next arm (ContourSelect 0: the active slot) follows it.
   h.period_one(h.request(kDisarm));
   expect_answer(h.send(h.frames_of(line(1), 5)), JobResult::kAccepted, 1, 5);
+  h.period_with();
+  h.arm(0);
+  exc::Contour replaced;
+  ASSERT_TRUE(exc::build_job_contour(line(1), h.machine.limits.max_path_curvature, replaced).ok());
+  EXPECT_TRUE(h.follows_after_100_periods(replaced));
+  EXPECT_FALSE(h.follows_after_100_periods(h.sc.controller.contour));
 }
 
 TEST(NodeJobs, ASecondTransferWhileOneIsCheckedIsBusy) {
