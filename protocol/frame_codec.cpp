@@ -124,16 +124,14 @@ using Jh = JobHeaderMsg;
 using Jp = JobPointsMsg;
 using Ja = JobAckMsg;
 constexpr std::size_t at(JobHeaderField f) { return static_cast<std::size_t>(f); }
-constexpr auto job_step(const char* signal, JobHeaderField f) { return counts(signal, &Jh::steps, &Jh::value, at(f)); }
+constexpr auto job_step(JobHeaderField f) { return counts(kJobHeaderSignals[at(f)], &Jh::steps, &Jh::value, at(f)); }
 constexpr auto kJobHeaderTable = std::make_tuple(
     phys("JobId", &Jh::job_id), phys("Slot", &Jh::slot), phys("Kind", &Jh::kind), phys("PointCount", &Jh::point_count),
-    phys("DefinitionCrc", &Jh::definition_crc), job_step("StartTime", JobHeaderField::kStartTime),
-    job_step("BucketAngle", JobHeaderField::kBucketAngle), job_step("LineStartX", JobHeaderField::kLineStartX),
-    job_step("LineStartY", JobHeaderField::kLineStartY), job_step("LineSlope", JobHeaderField::kLineSlope),
-    job_step("LineTravel", JobHeaderField::kLineTravel), job_step("LineMoveTime", JobHeaderField::kLineMoveTime),
-    job_step("PathCornerRadius", JobHeaderField::kPathCornerRadius),
-    job_step("PathTransition", JobHeaderField::kPathTransition), job_step("PathSpeed", JobHeaderField::kPathSpeed),
-    job_step("PathRamp", JobHeaderField::kPathRamp));
+    phys("DefinitionCrc", &Jh::definition_crc), job_step(JobHeaderField::kStartTime),
+    job_step(JobHeaderField::kBucketAngle), job_step(JobHeaderField::kLineStartX), job_step(JobHeaderField::kLineStartY),
+    job_step(JobHeaderField::kLineSlope), job_step(JobHeaderField::kLineTravel), job_step(JobHeaderField::kLineMoveTime),
+    job_step(JobHeaderField::kPathCornerRadius), job_step(JobHeaderField::kPathTransition),
+    job_step(JobHeaderField::kPathSpeed), job_step(JobHeaderField::kPathRamp));
 constexpr auto kJobPointsTable = std::make_tuple(
     phys("JobId", &Jp::job_id), phys("Index", &Jp::index), counts("Point1X", &Jp::steps, &Jp::value, 0),
     counts("Point1Y", &Jp::steps, &Jp::value, 1), counts("Point2X", &Jp::steps, &Jp::value, 2),

@@ -118,6 +118,10 @@ enum class JobHeaderField : std::uint8_t {
   kPathCornerRadius, kPathTransition, kPathSpeed, kPathRamp, kCount
 };
 inline constexpr std::size_t kJobHeaderFields = static_cast<std::size_t>(JobHeaderField::kCount);
+// The DBC signal of each JobHeaderField, in its order.
+inline constexpr std::array<const char*, kJobHeaderFields> kJobHeaderSignals = {
+    "StartTime",  "BucketAngle",  "LineStartX",       "LineStartY",     "LineSlope", "LineTravel",
+    "LineMoveTime", "PathCornerRadius", "PathTransition", "PathSpeed", "PathRamp"};
 inline constexpr std::size_t kJobPointsPerFrame = 4;
 struct JobHeaderMsg {
   std::uint8_t job_id = 0;

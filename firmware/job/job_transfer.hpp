@@ -43,8 +43,7 @@ class JobAssembler {
     if (frames_left() == 0) complete();
   }
 
-  void on_points(const protocol::JobPointsMsg& p, std::uint32_t cycle) noexcept {
-    (void)cycle;
+  void on_points(const protocol::JobPointsMsg& p) noexcept {
     if (!active_) return;  // nothing to belong to: counted by the caller, never used
     if (p.job_id != job_id_ || p.index != next_index_) return finish(JobResult::kWrongSequence, p.index);
     const std::size_t first = (static_cast<std::size_t>(p.index) - 1) * protocol::kJobPointsPerFrame;

@@ -29,11 +29,8 @@ void check_scaling(const protocol::Dbc& dbc, const char* msg, const char* sig, d
 // The job's numbers are rebuilt from the bus's steps with firmware/job's steps per unit: they
 // must be the DBC's factors, or every job would be scaled wrongly.
 void check_job_scaling(const protocol::Dbc& dbc) {
-  static constexpr std::array<const char*, protocol::kJobHeaderFields> kSignals = {
-      "StartTime", "BucketAngle", "LineStartX", "LineStartY", "LineSlope", "LineTravel",
-      "LineMoveTime", "PathCornerRadius", "PathTransition", "PathSpeed", "PathRamp"};
-  for (std::size_t i = 0; i < kSignals.size(); ++i)
-    check_scaling(dbc, "JOB_HEADER", kSignals[i], 1.0 / kJobStepsPerUnit[i], "job steps (firmware/job/job_definition.hpp)");
+  for (std::size_t i = 0; i < protocol::kJobHeaderSignals.size(); ++i)
+    check_scaling(dbc, "JOB_HEADER", protocol::kJobHeaderSignals[i], 1.0 / kJobStepsPerUnit[i], "job steps (firmware/job/job_definition.hpp)");
   for (const char* sig : {"Point1X", "Point1Y", "Point4X", "Point4Y"})
     check_scaling(dbc, "JOB_POINTS", sig, 1.0 / kJobPointStepsPerMetre, "job steps (firmware/job/job_definition.hpp)");
 }
@@ -189,7 +186,7 @@ void ControllerNode::on_frame(const protocol::Frame& f) noexcept {
       if (d.kind == protocol::MessageKind::kJobHeader)
         job_in_.on_header(d.job_header, cycle_);
       else
-        job_in_.on_points(d.job_points, cycle_);
+        job_in_.on_points(d.job_points);
       break;
     default:
       if (r == protocol::Reject::kNone) ++counters_.unexpected;

@@ -206,7 +206,6 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
       if (read_contour_job(r, kind == "path_contour", job, problems) && problems.empty())
         build_contour_job(job, machine, r.path(), sc.controller.contour, problems);
     }
-    if (!sc.controller.follows_contour()) sc.job.reset();
     if ((kind == "hold" || kind == "joint_move") && !have_initial)
       problems.push_back("initial.q_deg: required for a '" + kind + "' reference");
     r.finish();

@@ -262,12 +262,9 @@ nlohmann::ordered_json values_json(const Decoded& d) {
     }
     case MessageKind::kJobHeader: {
       const JobHeaderMsg& h = d.job_header;
-      static constexpr const char* order[] = {"StartTime",    "BucketAngle", "LineStartX", "LineStartY",
-                                              "LineSlope",    "LineTravel",  "LineMoveTime", "PathCornerRadius",
-                                              "PathTransition", "PathSpeed", "PathRamp"};
       v("JobId", h.job_id), v("Slot", h.slot), v("Kind", h.kind), v("PointCount", h.point_count);
       v("DefinitionCrc", h.definition_crc);
-      for (std::size_t i = 0; i < std::size(order); ++i) v(order[i], h.value[i]);
+      for (std::size_t i = 0; i < kJobHeaderFields; ++i) v(kJobHeaderSignals[i], h.value[i]);
       break;
     }
     case MessageKind::kJobPoints:

@@ -137,11 +137,8 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       return;
     }
     case MessageKind::kJobHeader: {
-      static constexpr std::string_view order[] = {"StartTime",    "BucketAngle",      "LineStartX",     "LineStartY",
-                                                   "LineSlope",    "LineTravel",       "LineMoveTime",   "PathCornerRadius",
-                                                   "PathTransition", "PathSpeed",      "PathRamp"};
-      for (std::size_t i = 0; i < std::size(order); ++i)
-        if (n == order[i]) {
+      for (std::size_t i = 0; i < kJobHeaderFields; ++i)
+        if (n == kJobHeaderSignals[i]) {
           m.job_header.steps[i] = static_cast<std::int32_t>(raw);
           return;
         }

@@ -380,9 +380,8 @@ int main(int argc, char** argv) {
         const bool encoded = i == 0 ? codec.encode(exc::job_header_of(definition, id), f)
                                     : codec.encode(exc::job_points_of(definition, id, static_cast<std::uint8_t>(i)), f);
         if (!encoded) throw std::runtime_error("cannot encode the job's frame " + std::to_string(i));
-        (i == 0 ? counters.job_header : counters.job_points) = (i == 0 ? counters.job_header : counters.job_points) + 1;
-        counters.job_header %= 256;
-        counters.job_points %= 256;
+        int& counter = i == 0 ? counters.job_header : counters.job_points;
+        counter = (counter + 1) % 256;
         if (port->send(f) != exc::hal::SendResult::kOk) {
           std::cout << "excavator_operator: the bus refused frame " << i << " of job " << job_id << std::endl;
           return false;

@@ -84,7 +84,7 @@ exc::JobTransferResult transfer(const JobDefinition& d, std::uint8_t id = 7) {
   for (std::size_t i = 1; i <= exc::job_point_frames(d); ++i) {
     EXPECT_TRUE(tx.encode(exc::job_points_of(d, id, static_cast<std::uint8_t>(i)), f));
     EXPECT_EQ(rx.decode(f, out), exc::protocol::Reject::kNone);
-    a.on_points(out.job_points, 10 + static_cast<std::uint32_t>(i));
+    a.on_points(out.job_points);
   }
   EXPECT_TRUE(a.has_result());
   return a.result();
@@ -160,12 +160,11 @@ TEST(JobTransfer, TheDbcsFactorsAreTheStepsPerUnit) {
   for (const auto& m : dbc().messages)
     if (m.name == "JOB_HEADER") h = &m;
   ASSERT_NE(h, nullptr);
-  const char* names[] = {"StartTime",  "BucketAngle",  "LineStartX",       "LineStartY",     "LineSlope", "LineTravel",
-                         "LineMoveTime", "PathCornerRadius", "PathTransition", "PathSpeed", "PathRamp"};
   for (std::size_t i = 0; i < exc::protocol::kJobHeaderFields; ++i) {
-    const auto* s = h->find(names[i]);
-    ASSERT_NE(s, nullptr) << names[i];
-    EXPECT_DOUBLE_EQ(1.0 / s->factor, exc::kJobStepsPerUnit[i]) << names[i];
+    const char* name = exc::protocol::kJobHeaderSignals[i];
+    const auto* s = h->find(name);
+    ASSERT_NE(s, nullptr) << name;
+    EXPECT_DOUBLE_EQ(1.0 / s->factor, exc::kJobStepsPerUnit[i]) << name;
   }
 }
 
@@ -178,15 +177,15 @@ TEST(JobTransfer, EachBrokenTransferIsRefusedWithItsReason) {
     auto bad = header;
     bad.definition_crc ^= 1u;
     a.on_header(bad, 0);
-    for (std::uint8_t i = 1; i <= 3; ++i) a.on_points(exc::job_points_of(d, 4, i), i);
+    for (std::uint8_t i = 1; i <= 3; ++i) a.on_points(exc::job_points_of(d, 4, i));
     ASSERT_TRUE(a.has_result());
     EXPECT_EQ(a.result().result, JobResult::kBadCrc);
   }
   {
     exc::JobAssembler a(50);
     a.on_header(header, 0);
-    a.on_points(exc::job_points_of(d, 4, 1), 1);
-    a.on_points(exc::job_points_of(d, 4, 3), 2);  // frame 2 lost
+    a.on_points(exc::job_points_of(d, 4, 1));
+    a.on_points(exc::job_points_of(d, 4, 3));  // frame 2 lost
     ASSERT_TRUE(a.has_result());
     EXPECT_EQ(a.result().result, JobResult::kWrongSequence);
     EXPECT_EQ(a.result().detail, 3);
@@ -194,13 +193,13 @@ TEST(JobTransfer, EachBrokenTransferIsRefusedWithItsReason) {
   {
     exc::JobAssembler a(50);
     a.on_header(header, 0);
-    a.on_points(exc::job_points_of(d, 5, 1), 1);  // another job's frame
+    a.on_points(exc::job_points_of(d, 5, 1));  // another job's frame
     EXPECT_EQ(a.result().result, JobResult::kWrongSequence);
   }
   {
     exc::JobAssembler a(50);
     a.on_header(header, 100);
-    a.on_points(exc::job_points_of(d, 4, 1), 101);
+    a.on_points(exc::job_points_of(d, 4, 1));
     a.tick(149);
     EXPECT_FALSE(a.has_result());
     a.tick(150);  // 50 periods after the header
@@ -208,7 +207,7 @@ TEST(JobTransfer, EachBrokenTransferIsRefusedWithItsReason) {
     EXPECT_EQ(a.result().result, JobResult::kIncomplete);
     EXPECT_EQ(a.result().detail, 2);  // the frame it waited for
     a.take();
-    a.on_points(exc::job_points_of(d, 4, 2), 151);  // too late: belongs to nothing
+    a.on_points(exc::job_points_of(d, 4, 2));  // too late: belongs to nothing
     EXPECT_FALSE(a.has_result());
   }
   {

@@ -190,7 +190,6 @@ TEST(NodeJobs, EachBadJobIsRefusedWithItsReasonAndChangesNothing) {
   // A corrupted definition: the header's CRC over other numbers.
   auto frames = h.frames_of(corner(4), 7);
   {
-    exc::protocol::FrameCodec other{h.dbc};
     auto header = exc::job_header_of(corner(4), 7);
     header.definition_crc ^= 0x10u;
     Frame f;
@@ -250,7 +249,6 @@ TEST(NodeJobs, NothingIsAllocatedWhileAJobIsReceivedAndChecked) {
   JobHarness h;
   h.period_with();
   const auto frames = h.frames_of(corner(6), 1);
-  std::vector<Frame> answers;
   h.acks.reserve(16);
   // Periods as the loop runs them, every input prepared before counting.
   const long n = exc::test::allocations_in([&] {
