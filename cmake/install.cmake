@@ -32,12 +32,15 @@ foreach(_exc_tool canrecord candiff excavator_replay)
     install(TARGETS ${_exc_tool} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()
 endforeach()
-install(FILES config/machine.toml DESTINATION ${EXC_CONF_DIR})
+install(FILES config/machine.toml config/tuning.toml DESTINATION ${EXC_CONF_DIR})
 install(FILES packaging/systemd/excavator-controller.default DESTINATION ${EXC_DEFAULT_DIR}
         RENAME excavator-controller)
 install(FILES config/excavator.dbc DESTINATION ${EXC_DATA_DIR})
 file(GLOB _exc_scenarios CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/*.toml)
 install(FILES ${_exc_scenarios} DESTINATION ${EXC_DATA_DIR}/scenarios)
+# Example jobs for excavator_operator --job (the contours the ECU receives over the bus).
+file(GLOB _exc_jobs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenarios/jobs/*.toml)
+install(FILES ${_exc_jobs} DESTINATION ${EXC_DATA_DIR}/jobs)
 install(FILES packaging/systemd/excavator-controller.service DESTINATION ${EXC_UNIT_DIR})
 # The systemd-networkd alternative to the unit's own CAN bring-up: shipped, not active.
 install(FILES packaging/systemd/80-excavator-can.network packaging/systemd/80-excavator-can.link
@@ -53,7 +56,7 @@ set(CPACK_DEBIAN_PACKAGE_MAINTAINER "${CPACK_PACKAGE_CONTACT}")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Robotic excavator contouring controller (ECU program, systemd unit)")
 string(CONCAT CPACK_DEBIAN_PACKAGE_DESCRIPTION "${CPACK_PACKAGE_DESCRIPTION_SUMMARY}\n"
     "The 1 kHz SMO/ESO contouring controller of a robotic mini-excavator on a CAN FD bus (SocketCAN), "
-    "with its machine parameters, frame map (DBC), scenarios and a systemd unit. The unit is neither "
+    "with its machine parameters, tuning, frame map (DBC), scenarios and a systemd unit. The unit is neither "
     "enabled nor started by the package; the controller starts disarmed and moves only after an "
     "operator arm frame.")
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
@@ -106,7 +109,7 @@ set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils")
 
 # CPack (3.25) marks no conffiles by itself: list the files under /etc, so that dpkg keeps an
 # operator's changes on upgrade and removes them only on purge.
-file(WRITE ${PROJECT_BINARY_DIR}/packaging/conffiles "${EXC_CONF_DIR}/machine.toml\n${EXC_DEFAULT_DIR}/excavator-controller\n")
+file(WRITE ${PROJECT_BINARY_DIR}/packaging/conffiles "${EXC_CONF_DIR}/machine.toml\n${EXC_CONF_DIR}/tuning.toml\n${EXC_DEFAULT_DIR}/excavator-controller\n")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     ${PROJECT_BINARY_DIR}/packaging/conffiles
     ${PROJECT_SOURCE_DIR}/packaging/deb/postinst

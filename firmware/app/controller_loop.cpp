@@ -129,7 +129,11 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
     }
     return true;
   };
-  if (cfg.wait_for_arm && !wait_until([&] { return node.arm_requested(); })) {
+  // Before the arm no period runs; jobs sent meanwhile are still checked and answered.
+  if (cfg.wait_for_arm && !wait_until([&] {
+        while (node.jobs_pending()) send_all(port, node.service_jobs(), r);
+        return node.arm_requested();
+      })) {
     if (!stop) r.error = "no arm request from the operator within the lockstep timeout";
     return;
   }

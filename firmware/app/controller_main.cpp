@@ -1,4 +1,4 @@
-// excavator_controller: the ECU program. Init (machine file, DBC, scenario, bus, real-time
+// excavator_controller: the ECU program. Init (machine file, DBC, tuning or scenario, bus, real-time
 // settings, every allocation), then the fixed-step 1 kHz cycle on the bus until the duration
 // has passed or SIGINT/SIGTERM; a summary at exit.
 #include <CLI/CLI.hpp>
@@ -167,6 +167,14 @@ int main(int argc, char** argv) {
   int rt_priority = 0, cpu = -1;
   bool no_mlock = false, quiet = false;
   exc::add_scenario_options(app, choice);
+  std::string tuning_path;
+  app.add_option("--tuning", tuning_path,
+                 "Tuning file ([controller], [bounds]; e.g. config/tuning.toml): the ECU's start, with no\n"
+                 "contour; the operator sends the contours as jobs over the bus (docs/bus.md). Instead of\n"
+                 "--scenario/--case, which give a contour from a file (development and tests)")
+      ->check(CLI::ExistingFile)
+      ->excludes(app.get_option("--scenario"))
+      ->excludes(app.get_option("--case"));
   exc::add_bus_options(app, bus);
   app.add_option("--mode", mode_name,
                  "realtime: 1 kHz wall-clock periods; lockstep: paced by the SYNC handshake (waits for the\n"
@@ -200,30 +208,53 @@ int main(int argc, char** argv) {
   app.add_flag("--no-mlock", no_mlock, "Do not lock memory (mlockall)");
   app.add_flag("-q,--quiet", quiet, "No start-up lines, only the summary");
   EXC_CLI_PARSE(app, argc, argv);
-  if (!exc::require_scenario(choice)) return 2;
+  if (tuning_path.empty() && !exc::scenario_given(choice)) {
+    std::cerr << "error: give --tuning FILE (contours sent as jobs) or a scenario: --case 1|2 or --scenario FILE"
+                 " (see --help)\n";
+    return 2;
+  }
+  if (!tuning_path.empty() && choice.duration <= 0 && (mode_name == "lockstep" || !telemetry_path.empty())) {
+    std::cerr << "error: --tuning with " << (mode_name == "lockstep" ? "--mode lockstep" : "--telemetry")
+              << " needs --duration (there is no scenario to take it from)\n";
+    return 2;
+  }
 
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
-    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    // The controller's configuration and the run's length: from the tuning (contours come as
+    // jobs), or from a scenario (its contour is job 1).
+    exc::ControllerConfig config;
+    std::string source;
+    double duration = choice.duration;
+    if (!tuning_path.empty()) {
+      config = exc::load_tuning(tuning_path, choice.controller);
+      exc::apply_task_frame(choice, tuning_path, config);
+      source = "tuning " + tuning_path;
+    } else {
+      const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+      config = sc.controller;
+      source = "scenario " + sc.name;
+      duration = sc.duration;
+    }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
     if (bus.bus == "auto" && !quiet) std::cout << "excavator_controller: " << exc::hal::describe_auto_choice() << "\n";
     const auto port = exc::open_bus_port(spec, exc::protocol::controller_rx_ids(dbc), "controller");
 
     constexpr double kPeriod = 1e-3;
-    exc::ControllerNode node(machine, dbc, sc.controller, kPeriod);  // E2E settings: the machine file's [supervisor]
+    exc::ControllerNode node(machine, dbc, config, kPeriod);  // E2E settings: the machine file's [supervisor]
 
     exc::LoopConfig lc;
     lc.mode = mode_name == "lockstep" ? exc::TimingMode::kLockstep : exc::TimingMode::kRealTime;
-    lc.cycles = static_cast<std::uint64_t>(std::llround(choice.duration > 0 ? sc.duration / kPeriod : 0.0));
+    lc.cycles = static_cast<std::uint64_t>(std::llround(choice.duration > 0 ? duration / kPeriod : 0.0));
     if (lc.mode == exc::TimingMode::kLockstep && lc.cycles == 0)
-      lc.cycles = static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
+      lc.cycles = static_cast<std::uint64_t>(std::llround(duration / kPeriod));
     lc.sample_offset = sample_offset_us * 1e-6;
     lc.spin = spin_us * 1e-6;
     lc.lockstep_timeout = lockstep_timeout_s;
     std::vector<exc::ControllerTelemetry> telemetry;
     if (!telemetry_path.empty()) {
-      const std::uint64_t n = lc.cycles ? lc.cycles : static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
+      const std::uint64_t n = lc.cycles ? lc.cycles : static_cast<std::uint64_t>(std::llround(duration / kPeriod));
       telemetry.reserve(n);
       lc.telemetry = &telemetry;
     }
@@ -250,8 +281,8 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     if (!quiet) {
-      std::cout << "excavator_controller: ready on " << port->name() << ", scenario " << sc.name << ", controller "
-                << exc::controller_kind_name(sc.controller.kind) << ", " << mode_name << ", "
+      std::cout << "excavator_controller: ready on " << port->name() << ", " << source << ", controller "
+                << exc::controller_kind_name(config.kind) << ", " << mode_name << ", "
                 << (lc.cycles ? std::to_string(lc.cycles) + " periods" : std::string("until stopped")) << std::endl;
     }
     exc::hal::CanPort& loop_port = recorder ? static_cast<exc::hal::CanPort&>(*recorder) : *port;

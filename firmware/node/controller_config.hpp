@@ -15,7 +15,9 @@
 
 namespace exc {
 
-enum class ReferenceKind { kHold, kJointMove, kLineContour, kPathContour };
+// kJobs: the contour comes over the bus (JOB_HEADER, JOB_POINTS): none at start, so the node
+// refuses to arm until a job is stored and selected.
+enum class ReferenceKind { kHold, kJointMove, kLineContour, kPathContour, kJobs };
 
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::kJointPd;
@@ -25,7 +27,8 @@ struct ControllerConfig {
   Vec3 q_initial = Vec3::Zero();  // rad
   Vec3 q_target = Vec3::Zero();   // rad (equal to q_initial for a hold)
   double move_start = 0, move_time = 1;  // s
-  // The contour reference (line_contour, path_contour) and the contouring controllers' settings.
+  // The contour reference (line_contour, path_contour; unused for kJobs) and the contouring
+  // controllers' settings.
   Contour contour;
   TaskFrameMode task_frame = TaskFrameMode::kMoving;
   bool barrier_fault = true;  // a barrier crossing is a fault (true) or only recorded
@@ -39,7 +42,8 @@ struct ControllerConfig {
 
   bool contouring() const noexcept { return kind != ControllerKind::kJointPd; }
   bool follows_contour() const noexcept {
-    return reference == ReferenceKind::kLineContour || reference == ReferenceKind::kPathContour;
+    return reference == ReferenceKind::kLineContour || reference == ReferenceKind::kPathContour ||
+           reference == ReferenceKind::kJobs;
   }
 };
 

@@ -81,7 +81,7 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
                   "sensors.pressure_range_MPa / pressure_bits");
   check_job_scaling(dbc);
   // The configured contour is job 1 until a job sent for slot 1 replaces it.
-  if (config.follows_contour()) {
+  if (config.follows_contour() && config.reference != ReferenceKind::kJobs) {
     jobs_[0] = config.contour;
     stored_ = 1;
     active_slot_ = 1;
@@ -115,6 +115,13 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
     if (!config_.follows_contour()) return false;
     const std::optional<ContouringPreset> named = controller_kind_preset(kind);
     if (!named) return false;  // not a controller of the table (the codec's range check keeps these out)
+    if (config_.reference == ReferenceKind::kJobs) {  // no job yet: built when one is selected
+      contouring_.reset();
+      cycle_run_.reset();
+      kind_ = kind;
+      supervisor_.set_barrier_channels({});
+      return true;
+    }
     const ContouringPreset preset = *named;
     ContouringConfig cfg = table2_contouring_config(preset, config_.bounds, config_.barrier_weight);
     cfg.barrier_clamp_fraction = config_.barrier_clamp_fraction;
@@ -278,6 +285,7 @@ void ControllerNode::handle_request(const protocol::OperatorCmdMsg& op) noexcept
   if (supervisor_.armed()) return refuse(ArmRefusal::kNotReady);
   if (op.contour_select != 0 && !job_slot_in_use(op.contour_select)) return refuse(ArmRefusal::kUnknownContour);
   const std::uint8_t slot = op.contour_select == 0 ? active_slot_ : op.contour_select;
+  if (slot == 0) return refuse(ArmRefusal::kUnknownContour);  // 0 selects the active job: there is none yet
   const ControllerKind want =
       op.controller_select == 0 ? configured_kind_ : static_cast<ControllerKind>(op.controller_select);
   if ((want != kind_ || slot != active_slot_ || active_replaced_) && !use_job(slot, want))
@@ -424,16 +432,26 @@ void ControllerNode::encode_outputs(bool control, const LoopTiming& timing) noex
     rj.inserted = saturate16(counters_.inserted_answers);
     send(rj);
   }
-  if (acks_count_ > 0) {  // one answer a period, oldest first
-    send(acks_[acks_head_]);
-    acks_head_ = (acks_head_ + 1) % acks_.size();
-    --acks_count_;
-  }
+  send_job_answer();
   last_period_ = PeriodRecord{cycle_, fresh_ == kAllInputs, control, cmd.spool};
 }
 
 // ---------------------------------------------------------------------------------------------
 // Jobs
+
+void ControllerNode::send_job_answer() noexcept {
+  if (acks_count_ == 0) return;  // one answer a period, oldest first
+  send(acks_[acks_head_]);
+  acks_head_ = (acks_head_ + 1) % acks_.size();
+  --acks_count_;
+}
+
+const ControllerNode::Outgoing& ControllerNode::service_jobs() noexcept {
+  out_.count = 0;
+  step_jobs();
+  send_job_answer();
+  return out_;
+}
 
 bool ControllerNode::job_slot_in_use(std::uint8_t slot) const noexcept {
   return slot >= 1 && slot <= kJobSlots && (stored_ & (1u << (slot - 1))) != 0;

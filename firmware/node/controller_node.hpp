@@ -104,6 +104,11 @@ class ControllerNode {
   void on_frame(const protocol::Frame& f) noexcept;
   bool inputs_complete() const noexcept { return fresh_ == kAllInputs; }
   const Outgoing& end_cycle(const LoopTiming& timing = {}) noexcept;
+  // Between periods, for a lockstep shell that waits for the arm (no SYNC runs, no time passes):
+  // one period's job work (a finished transfer, a step of the check) and one waiting JOB_ACK.
+  // Real time needs none: its disarmed periods do this. Cost: that of a period's job work.
+  const Outgoing& service_jobs() noexcept;
+  bool jobs_pending() const noexcept { return checking_ || job_in_.has_result() || acks_count_ > 0; }
 
   NodeMode mode() const noexcept { return supervisor_.mode(); }
   const Supervisor& supervisor() const noexcept { return supervisor_; }
@@ -135,6 +140,7 @@ class ControllerNode {
   void hold_neutral() noexcept;
   void encode_outputs(bool control, const LoopTiming& timing) noexcept;
   void send(const auto& msg) noexcept;
+  void send_job_answer() noexcept;  // the oldest waiting JOB_ACK, if any
   bool select(ControllerKind kind) noexcept;
   void count_reject(protocol::Reject r) noexcept;
   // Jobs: the period's transfer timeout, the check in progress, and a finished transfer.

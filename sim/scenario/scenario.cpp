@@ -146,6 +146,63 @@ BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, do
   return f;
 }
 
+// [controller] and [bounds]: the controller's tuning, of a scenario or a tuning file. The
+// reference kind must be set already (the checks pair the controller with it).
+void read_tuning(TomlReader& top, const std::string& controller_override, ControllerConfig& cc,
+                 std::vector<std::string>& problems) {
+  {
+    auto r = top.table("controller");
+    const bool overridden = !controller_override.empty();
+    const auto names = controller_kind_names();
+    const std::vector<std::string> kinds(names.begin(), names.end());
+    std::string kind = r.string("kind", kinds);
+    if (overridden) {
+      if (controller_kind_from_name(controller_override) == ControllerKind::kNone)
+        problems.push_back("controller '" + controller_override + "': expected one of " + controller_kind_list());
+      kind = controller_override;
+    }
+    cc.kind = controller_kind_from_name(kind);
+    cc.force_loop.gain = r.number("force_loop_gain_1_s", 1.0, 5000.0);
+    cc.force_loop.motion_compensation = r.number_or("force_loop_motion_compensation", 0.5, 0.0, 1.0);
+    cc.force_loop.rate_feedforward = r.number_or("force_loop_rate_feedforward", 0.0, 0.0, 1.0);
+    cc.force_loop.rate_filter_time_constant = r.number_or("force_loop_rate_filter_ms", 2.0, 0.0, 100.0, 1e-3);
+    cc.force_loop.integral_gain = r.number_or("force_loop_integral_gain_1_s2", 0.0, 0.0, 1e7);
+    // joint_pd's own keys; read (and so allowed) whatever the kind, used only by joint_pd
+    if (r.has("natural_frequency_rad_s") || cc.kind == ControllerKind::kJointPd) {
+      cc.pd.natural_frequency = r.number("natural_frequency_rad_s", 0.1, 500.0);
+      cc.pd.damping_ratio = r.number("damping_ratio", 0.05, 10.0);
+    }
+    cc.observer_input = r.string_or("observer_force_input", "measured", {"measured", "commanded"}) == "measured"
+                            ? ObserverForceInput::kMeasured
+                            : ObserverForceInput::kCommanded;
+    cc.velocity_filter = r.number_or("velocity_filter_ms", 5.0, 0.0, 100.0, 1e-3);
+    cc.task_frame = r.string_or("task_frame", "moving", {"moving", "switched"}) == "moving" ? TaskFrameMode::kMoving
+                                                                                           : TaskFrameMode::kSwitched;
+    // The supervisor's barrier fault (docs/safety.md): "fault" on a machine; "record" for a bench
+    // that compares laws past their bounds (the crossing is then counted, not acted upon).
+    cc.barrier_fault = r.string_or("barrier_crossing", "fault", {"fault", "record"}) == "fault";
+    r.finish();
+    if (cc.contouring() && !cc.follows_contour())
+      problems.push_back("controller '" + kind +
+                         "' follows a contour: reference.kind must be line_contour or path_contour");
+    if (!cc.contouring() && cc.follows_contour())
+      problems.push_back(std::string("controller 'joint_pd' follows joint references: it cannot run ") +
+                         (cc.reference == ReferenceKind::kJobs           ? "jobs (a contouring controller runs them)"
+                          : cc.reference == ReferenceKind::kLineContour ? "reference.kind = line_contour"
+                                                                         : "reference.kind = path_contour"));
+  }
+  if (cc.contouring() || top.has("bounds")) {
+    auto r = top.table("bounds");
+    const double k = r.number("decay_rate_1_s", 0.0, 1000.0);
+    cc.bounds[0] = read_bound(r, "normal_mm", 1e-3, 1e4, k);
+    cc.bounds[1] = read_bound(r, "tangential_mm", 1e-3, 1e4, k);
+    cc.bounds[2] = read_bound(r, "orientation_rad", 1.0, 3.0, k);
+    cc.barrier_weight = r.number("barrier_weight_m2_s2", 1e-12, 1e3);
+    cc.barrier_clamp_fraction = r.number_or("barrier_clamp_fraction", 0.01, 1e-6, 0.5);
+    r.finish();
+  }
+}
+
 }  // namespace
 
 Scenario parse_scenario(const std::string& text, const std::string& source, const MachineParams& machine,
@@ -231,55 +288,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
         break;
     }
   }
-  {
-    auto r = top.table("controller");
-    const bool overridden = !controller_override.empty();
-    const auto names = controller_kind_names();
-    const std::vector<std::string> kinds(names.begin(), names.end());
-    std::string kind = r.string("kind", kinds);
-    if (overridden) {
-      if (controller_kind_from_name(controller_override) == ControllerKind::kNone)
-        problems.push_back("controller '" + controller_override + "': expected one of " + controller_kind_list());
-      kind = controller_override;
-    }
-    sc.controller.kind = controller_kind_from_name(kind);
-    sc.controller.force_loop.gain = r.number("force_loop_gain_1_s", 1.0, 5000.0);
-    sc.controller.force_loop.motion_compensation = r.number_or("force_loop_motion_compensation", 0.5, 0.0, 1.0);
-    sc.controller.force_loop.rate_feedforward = r.number_or("force_loop_rate_feedforward", 0.0, 0.0, 1.0);
-    sc.controller.force_loop.rate_filter_time_constant = r.number_or("force_loop_rate_filter_ms", 2.0, 0.0, 100.0, 1e-3);
-    sc.controller.force_loop.integral_gain = r.number_or("force_loop_integral_gain_1_s2", 0.0, 0.0, 1e7);
-    // joint_pd's own keys; read (and so allowed) whatever the kind, used only by joint_pd
-    if (r.has("natural_frequency_rad_s") || sc.controller.kind == ControllerKind::kJointPd) {
-      sc.controller.pd.natural_frequency = r.number("natural_frequency_rad_s", 0.1, 500.0);
-      sc.controller.pd.damping_ratio = r.number("damping_ratio", 0.05, 10.0);
-    }
-    sc.controller.observer_input = r.string_or("observer_force_input", "measured", {"measured", "commanded"}) == "measured"
-                            ? ObserverForceInput::kMeasured
-                            : ObserverForceInput::kCommanded;
-    sc.controller.velocity_filter = r.number_or("velocity_filter_ms", 5.0, 0.0, 100.0, 1e-3);
-    sc.controller.task_frame = r.string_or("task_frame", "moving", {"moving", "switched"}) == "moving" ? TaskFrameMode::kMoving
-                                                                                           : TaskFrameMode::kSwitched;
-    // The supervisor's barrier fault (docs/safety.md): "fault" on a machine; "record" for a bench
-    // that compares laws past their bounds (the crossing is then counted, not acted upon).
-    sc.controller.barrier_fault = r.string_or("barrier_crossing", "fault", {"fault", "record"}) == "fault";
-    r.finish();
-    if (sc.controller.contouring() && !sc.controller.follows_contour())
-      problems.push_back("controller '" + kind +
-                         "' follows a contour: reference.kind must be line_contour or path_contour");
-    if (!sc.controller.contouring() && sc.controller.follows_contour())
-      problems.push_back(std::string("controller 'joint_pd' follows joint references: it cannot run reference.kind = ") +
-                         (sc.controller.reference == ReferenceKind::kLineContour ? "line_contour" : "path_contour"));
-  }
-  if (sc.controller.contouring() || top.has("bounds")) {
-    auto r = top.table("bounds");
-    const double k = r.number("decay_rate_1_s", 0.0, 1000.0);
-    sc.controller.bounds[0] = read_bound(r, "normal_mm", 1e-3, 1e4, k);
-    sc.controller.bounds[1] = read_bound(r, "tangential_mm", 1e-3, 1e4, k);
-    sc.controller.bounds[2] = read_bound(r, "orientation_rad", 1.0, 3.0, k);
-    sc.controller.barrier_weight = r.number("barrier_weight_m2_s2", 1e-12, 1e3);
-    sc.controller.barrier_clamp_fraction = r.number_or("barrier_clamp_fraction", 0.01, 1e-6, 0.5);
-    r.finish();
-  }
+  read_tuning(top, controller_override, sc.controller, problems);
   double last_t = -1.0;
   for (auto& r : top.array_of_tables("disturbance")) {
     DisturbanceStep s;
@@ -338,6 +347,34 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   return sc;
 }
 
+ControllerConfig parse_tuning(const std::string& text, const std::string& source, const std::string& controller_override) {
+  const toml::table root = parse_toml(text, source);
+  std::vector<std::string> problems;
+  TomlReader top(&root, "", &problems);
+  ControllerConfig cc;
+  cc.reference = ReferenceKind::kJobs;
+  read_tuning(top, controller_override, cc, problems);
+  top.finish();  // anything else (a [reference], a disturbance) is a scenario's, not the ECU's
+  if (!problems.empty()) throw ConfigError(source, std::move(problems));
+  return cc;
+}
+
+ControllerConfig load_tuning(const std::string& path, const std::string& controller_override) {
+  return parse_tuning(read_text_file(path), path, controller_override);
+}
+
+std::string tuning_of_scenario(const std::string& text, const std::string& source) {
+  const toml::table root = parse_toml(text, source);
+  toml::table tuning;
+  for (const char* name : {"controller", "bounds"})
+    if (const toml::table* t = root[name].as_table()) tuning.insert(name, *t);
+  std::ostringstream out;
+  out << "# The tuning of " << source << " ([controller], [bounds]), for excavator_controller --tuning.\n"
+      << "# Written by the bench; numbers in 17 digits, so that each reads back as the same double.\n"
+      << tuning << "\n";
+  return out.str();
+}
+
 JobDefinition parse_job_file(const std::string& text, const std::string& source, const MachineParams& machine) {
   const toml::table root = parse_toml(text, source);
   std::vector<std::string> problems;
@@ -366,19 +403,19 @@ JobDefinition parse_job_file(const std::string& text, const std::string& source,
 }
 
 JobDefinition load_job_file(const std::string& path, const MachineParams& machine) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw ConfigError(path, {"cannot open the file"});
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse_job_file(ss.str(), path, machine);
+  return parse_job_file(read_text_file(path), path, machine);
 }
 
 Scenario load_scenario(const std::string& path, const MachineParams& machine, const std::string& controller_override) {
+  return parse_scenario(read_text_file(path), path, machine, controller_override);
+}
+
+std::string read_text_file(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw ConfigError(path, {"cannot open the file"});
   std::stringstream ss;
   ss << f.rdbuf();
-  return parse_scenario(ss.str(), path, machine, controller_override);
+  return ss.str();
 }
 
 }  // namespace exc

@@ -51,6 +51,18 @@ Scenario parse_scenario(const std::string& toml_text, const std::string& source_
 Scenario load_scenario(const std::string& path, const MachineParams& machine,
                        const std::string& controller_override = {});
 
+// A tuning file: a scenario's [controller] and [bounds] and nothing else, what the ECU program
+// starts with when its contours come over the bus as jobs (reference kind kJobs; a contouring
+// controller, joint_pd refused). controller_override as for a scenario. Throws ConfigError.
+ControllerConfig parse_tuning(const std::string& toml_text, const std::string& source_name,
+                              const std::string& controller_override = {});
+ControllerConfig load_tuning(const std::string& path, const std::string& controller_override = {});
+// A scenario file's tuning ([controller], [bounds]) as a tuning file's text: what the bench
+// gives its controller process. Every number reads back as the same double.
+std::string tuning_of_scenario(const std::string& scenario_text, const std::string& source_name);
+// The whole file as text; ConfigError if it cannot be opened.
+std::string read_text_file(const std::string& path);
+
 // A job file (for excavator_operator --job): a [job] table with `kind` ("line_contour" or
 // "path_contour"), `slot` (1..16) and the contour keys of a scenario's [reference], checked as
 // the controller checks a job it receives. Throws ConfigError naming every problem.

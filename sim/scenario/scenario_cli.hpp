@@ -64,19 +64,22 @@ inline std::string case_path(int case_number) {
          (case_number == 1 ? "/scenarios/case1_horizontal.toml" : "/scenarios/case2_slope45.toml");
 }
 
+// --task-frame, when given, on a configuration read from `source`.
+inline void apply_task_frame(const ScenarioChoice& c, const std::string& source, ControllerConfig& cc) {
+  if (c.task_frame.empty()) return;
+  if (!cc.contouring())
+    throw ConfigError(source, {"--task-frame: controller '" + std::string(controller_kind_name(cc.kind)) +
+                               "' has no task frame (contouring controllers only)"});
+  cc.task_frame = c.task_frame == "moving" ? TaskFrameMode::kMoving : TaskFrameMode::kSwitched;
+}
+
 // The run's name is the scenario's, with _<controller> when --controller overrides it.
 inline Scenario resolve_scenario(const ScenarioChoice& c, const MachineParams& machine) {
   const std::string path = c.case_number != 0 ? case_path(c.case_number) : c.scenario_path;
   Scenario sc = load_scenario(path, machine, c.controller);
   if (!c.controller.empty()) sc.name += "_" + c.controller;
-  if (!c.task_frame.empty()) {
-    ControllerConfig& cc = sc.controller;
-    if (!cc.contouring())
-      throw ConfigError(path, {"--task-frame: controller '" + std::string(controller_kind_name(cc.kind)) +
-                               "' has no task frame (contouring controllers only)"});
-    cc.task_frame = c.task_frame == "moving" ? TaskFrameMode::kMoving : TaskFrameMode::kSwitched;
-    if (cc.task_frame == TaskFrameMode::kSwitched) sc.name += "_switched";
-  }
+  apply_task_frame(c, path, sc.controller);
+  if (sc.controller.task_frame == TaskFrameMode::kSwitched && !c.task_frame.empty()) sc.name += "_switched";
   if (c.duration > 0.0) {
     sc.duration = c.duration;
     sc.settle_window = std::min(sc.settle_window, c.duration);

@@ -10,11 +10,14 @@ expected_files=(
   usr/bin/excavator_controller
   usr/bin/excavator_operator
   etc/excavator/machine.toml
+  etc/excavator/tuning.toml
   etc/default/excavator-controller
   usr/share/excavator/excavator.dbc
   usr/share/excavator/scenarios/case1_horizontal.toml
   usr/share/excavator/scenarios/case2_slope45.toml
   usr/share/excavator/scenarios/hold_pose.toml
+  usr/share/excavator/jobs/case1_horizontal.toml
+  usr/share/excavator/jobs/trench_pass.toml
   lib/systemd/system/excavator-controller.service
   usr/share/excavator/systemd-networkd/80-excavator-can.network
   usr/share/excavator/systemd-networkd/80-excavator-can.link

@@ -19,12 +19,17 @@ done
 help=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --help) || fail "installed controller --help exited $?"
 grep -q -- "--rt-priority" <<<"$help" || fail "installed controller --help: no --rt-priority in it"
 # The installed paths the unit passes are accepted by the installed controller (it refuses
-# them, e.g. a missing --scenario file, before opening the bus).
+# them, e.g. a missing --tuning file, before opening the bus).
 out=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --machine "$root/etc/excavator/machine.toml" \
       --dbc "$root/usr/share/excavator/excavator.dbc" \
-      --scenario "$root/usr/share/excavator/scenarios/case1_horizontal.toml" --bus socketcan:nosuch0 2>&1) && fail "opened nosuch0?"
+      --tuning "$root/etc/excavator/tuning.toml" --bus socketcan:nosuch0 2>&1) && fail "opened nosuch0?"
 grep -q "nosuch0" <<<"$out" || fail "controller did not get as far as the bus: $out"
-echo "ok installed controller loads the installed machine file, DBC and scenario (stops at the bus: $out)"
+echo "ok installed controller loads the installed machine file, DBC and tuning (stops at the bus: $out)"
+# The ECU starts without a scenario: neither the unit nor its settings name one.
+for f in lib/systemd/system/excavator-controller.service etc/default/excavator-controller; do
+  if grep -v '^#' "$root/$f" | grep -qi 'scenario'; then fail "/$f names a scenario"; fi
+done
+echo "ok the unit and /etc/default/excavator-controller name no scenario"
 # --prefix elsewhere without a matching layout would write /etc and /lib of this machine: refused.
 if cmake --install "$build" --prefix "$tmp/elsewhere" >"$tmp/refused.log" 2>&1; then fail "--prefix $tmp/elsewhere accepted"; fi
 grep -q "DESTDIR=<root>" "$tmp/refused.log" || { cat "$tmp/refused.log"; fail "refusal message"; }

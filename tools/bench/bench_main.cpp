@@ -2,6 +2,10 @@
 // when the userspace bus is used), the plant process and the controller process, arms the
 // controller as the operator node, waits for both to finish, stops everything, and writes the
 // same metrics JSON and per-sample CSV as the in-process runner (excavator_sim).
+// A contour scenario's controller starts as on a machine, with the tuning only (the scenario's
+// [controller] and [bounds], written to the run's folder): the bench sends the contour as job 1
+// over the bus, waits for its acceptance, and arms with ContourSelect 1. The plant reads the
+// scenario (its start pose, disturbances, soil).
 //
 // As the operator node it sends OPERATOR_CMD: a heartbeat (Request 0), then the arm (an edge:
 // the controller acts on an arm only after a heartbeat), then the heartbeat for the whole run, so
@@ -28,6 +32,7 @@
 #include "tools/common/bus_cli.hpp"
 #include "tools/bench/child_process.hpp"
 #include "tools/common/cli_checks.hpp"
+#include "tools/common/job_frames.hpp"
 #include "protocol/dbc.hpp"
 #include "sim/faults/fault_cli.hpp"
 #include "protocol/frame_codec.hpp"
@@ -54,6 +59,37 @@ extern "C" void on_sigchld(int) { g_child_exited = 1; }
 constexpr std::uint32_t kLockstepHeartbeatCycles = 25;
 // Between the heartbeat and the arm request behind it: two controller periods.
 constexpr std::int64_t kEdgeGapNs = 2'000'000;
+
+// The scenario's contour as job 1 (a heartbeat first: the operator is heard), then the
+// controller's answer; throws unless it accepted the job. In lockstep the controller checks it
+// before its first period (ControllerNode::service_jobs), so the run starts as from the file.
+void send_job(exc::hal::CanPort& port, exc::protocol::FrameCodec& codec, const exc::JobDefinition& job, double gap_ms,
+              bool quiet) {
+  constexpr std::uint8_t kJobId = 1;
+  exc::protocol::Frame f;
+  codec.encode(exc::protocol::OperatorCmdMsg{}, f);
+  if (port.send(f) != exc::hal::SendResult::kOk) throw std::runtime_error("the bus refused the heartbeat before the job");
+  const auto gap_ns = static_cast<std::int64_t>(std::llround(gap_ms * 1e6));
+  for (const exc::protocol::Frame& jf : exc::encode_job(codec, job, kJobId)) {
+    exc::hal::sleep_until_ns(exc::hal::monotonic_ns() + gap_ns);
+    if (port.send(jf) != exc::hal::SendResult::kOk) throw std::runtime_error("the bus refused a frame of the job");
+  }
+  const std::int64_t give_up = exc::hal::monotonic_ns() + 5'000'000'000;
+  exc::protocol::Decoded d;
+  while (exc::hal::monotonic_ns() < give_up) {
+    if (!port.wait_readable(std::chrono::milliseconds(10))) continue;
+    while (port.receive(f)) {
+      if (codec.decode(f, d) != exc::protocol::Reject::kNone || d.kind != exc::protocol::MessageKind::kJobAck ||
+          d.job_ack.job_id != kJobId)
+        continue;
+      if (static_cast<exc::JobResult>(d.job_ack.result) != exc::JobResult::kAccepted)
+        throw std::runtime_error("the controller refused the scenario's contour: " + exc::describe_job_ack(d.job_ack));
+      if (!quiet) std::cerr << "excavator_bench: job 1 (the scenario's contour) " << exc::describe_job_ack(d.job_ack) << "\n";
+      return;
+    }
+  }
+  throw std::runtime_error("no answer (JOB_ACK) to the scenario's contour within 5 s");
+}
 
 void print_child(const exc::bench::ChildProcess& c) {
   std::istringstream in(c.output());
@@ -167,13 +203,18 @@ int main(int argc, char** argv) {
       }
     }
     std::vector<std::string> common{"--bus", bus_text, "--mode", mode, "--dbc", bus.dbc_path, "--machine", choice.machine_path};
-    if (choice.case_number) {
-      common.push_back("--case");
-      common.push_back(std::to_string(choice.case_number));
-    } else {
-      common.push_back("--scenario");
-      common.push_back(choice.scenario_path);
+    // A contour scenario: the controller gets its tuning only, as on a machine, and the contour
+    // comes as job 1 over the bus below. A joint reference (hold, joint_move) is no job: the
+    // controller reads the scenario then.
+    const std::string scenario_path = choice.case_number ? exc::case_path(choice.case_number) : choice.scenario_path;
+    const std::string tuning = tmp + "/tuning.toml";
+    if (sc.job) {
+      std::ofstream(tuning) << exc::tuning_of_scenario(exc::read_text_file(scenario_path), scenario_path);
     }
+    std::vector<std::string> plant_common = common, ctrl_common = common;
+    plant_common.insert(plant_common.end(), {"--scenario", scenario_path});
+    ctrl_common.insert(ctrl_common.end(), {sc.job ? "--tuning" : "--scenario", sc.job ? tuning : scenario_path});
+    common.clear();
     if (!choice.controller.empty()) {
       common.push_back("--controller");
       common.push_back(choice.controller);
@@ -186,8 +227,10 @@ int main(int argc, char** argv) {
     common.push_back(std::to_string(sc.duration));
     common.push_back("--seed");
     common.push_back(std::to_string(sc.seed));
+    plant_common.insert(plant_common.end(), common.begin(), common.end());
+    ctrl_common.insert(ctrl_common.end(), common.begin(), common.end());
 
-    auto plant_args = common;
+    auto plant_args = plant_common;
     plant_args.insert(plant_args.end(), {"--truth", tru, "--summary-json", psum, "--rt-priority", std::to_string(std::max(0, rt_priority - 2)),
                                          "--actuation-offset-us", std::to_string(actuation_offset_us)});
     for (const std::string& rule : fault_choice.inject) plant_args.insert(plant_args.end(), {"--inject", rule});
@@ -200,7 +243,7 @@ int main(int argc, char** argv) {
       throw std::runtime_error("the plant did not start");
     }
     pin_to(cpus - 1, cpus - 1);
-    auto ctrl_args = common;
+    auto ctrl_args = ctrl_common;
     ctrl_args.insert(ctrl_args.end(), {"--telemetry", tlm, "--summary-json", csum, "--rt-priority", std::to_string(rt_priority), "--spin-us",
                                        std::to_string(spin_us)});
     if (!blackbox_path.empty()) ctrl_args.insert(ctrl_args.end(), {"--blackbox", blackbox_path});
@@ -221,11 +264,16 @@ int main(int argc, char** argv) {
       sigemptyset(&sa.sa_mask);
       sigaction(SIGCHLD, &sa, nullptr);
     }
-    auto op_port = exc::open_bus_port(spec, {dbc.find("CTRL_STATUS")->id}, "operator");  // sees the mode and the cycle
+    // Sees the mode and the cycle, and the answer to the job.
+    auto op_port = exc::open_bus_port(spec, {dbc.find("CTRL_STATUS")->id, dbc.find("JOB_ACK")->id}, "operator");
     exc::protocol::FrameCodec codec(dbc);
     exc::protocol::Frame f;
     exc::protocol::OperatorCmdMsg arm, beat;  // beat: Request 0 (none)
     arm.request = static_cast<std::uint8_t>(exc::protocol::OperatorRequest::kArm);
+    if (sc.job) {
+      send_job(*op_port, codec, *sc.job, dbc.find("JOB_HEADER")->min_gap_ms, quiet);
+      arm.contour_select = sc.job->slot;
+    }
     std::uint64_t heartbeats = 0, op_refused = 0, arm_requests = 0;
     std::int64_t last_send = exc::hal::monotonic_ns();
     auto send = [&](const exc::protocol::OperatorCmdMsg& m) {

@@ -37,6 +37,7 @@
 #include "tools/common/bus_cli.hpp"
 #include "tools/common/cli_checks.hpp"
 #include "firmware/job/job_definition.hpp"
+#include "tools/common/job_frames.hpp"
 #include "firmware/node/controller_node.hpp"
 #include "firmware/node/controller_kind.hpp"
 #include "protocol/dbc.hpp"
@@ -373,16 +374,14 @@ int main(int argc, char** argv) {
     auto send_job = [&]() -> bool {
       send(beat);
       const auto gap_ns = static_cast<std::int64_t>(std::llround(header_def->min_gap_ms * 1e6));
-      const std::size_t frames = 1 + exc::job_point_frames(definition);
       const auto id = static_cast<std::uint8_t>(job_id);
+      const std::vector<exc::protocol::Frame> job_frames = exc::encode_job(codec, definition, id);
+      const std::size_t frames = job_frames.size();
       for (std::size_t i = 0; i < frames; ++i) {
         if (i > 0) exc::hal::sleep_until_ns(exc::hal::monotonic_ns() + gap_ns);
-        const bool encoded = i == 0 ? codec.encode(exc::job_header_of(definition, id), f)
-                                    : codec.encode(exc::job_points_of(definition, id, static_cast<std::uint8_t>(i)), f);
-        if (!encoded) throw std::runtime_error("cannot encode the job's frame " + std::to_string(i));
         int& counter = i == 0 ? counters.job_header : counters.job_points;
         counter = (counter + 1) % 256;
-        if (port->send(f) != exc::hal::SendResult::kOk) {
+        if (port->send(job_frames[i]) != exc::hal::SendResult::kOk) {
           std::cout << "excavator_operator: the bus refused frame " << i << " of job " << job_id << std::endl;
           return false;
         }
@@ -398,14 +397,9 @@ int main(int argc, char** argv) {
           while (port->receive(f))
             if (codec.decode(f, d) == exc::protocol::Reject::kNone && d.kind == exc::protocol::MessageKind::kJobAck &&
                 d.job_ack.job_id == id) {
-              const auto r = static_cast<exc::JobResult>(d.job_ack.result);
-              std::string stored;
-              for (unsigned k = 0; k < exc::kJobSlots; ++k)
-                if (d.job_ack.stored_jobs & (1u << k)) stored += (stored.empty() ? "" : ",") + std::to_string(k + 1);
               std::cout << "excavator_operator: job " << job_id << " for slot " << int{d.job_ack.slot} << ": "
-                        << exc::job_result_name(r) << " (detail " << d.job_ack.detail << "); stored jobs: "
-                        << (stored.empty() ? "none" : stored) << std::endl;
-              return r == exc::JobResult::kAccepted;
+                        << exc::describe_job_ack(d.job_ack) << std::endl;
+              return static_cast<exc::JobResult>(d.job_ack.result) == exc::JobResult::kAccepted;
             }
         heartbeat_if_due();
       }
