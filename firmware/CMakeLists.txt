@@ -8,6 +8,7 @@ add_library(exc_firmware STATIC
   contouring/contouring_controller.cpp
   contouring/contour_check.cpp
   control/joint_pd_controller.cpp
+  control/approach_move.cpp
   cycle/control_cycle.cpp
   supervisor/supervisor.cpp
 )

@@ -22,6 +22,11 @@ int joint_outside_range(const Vec3& q, const JointRange& range) noexcept {
   return -1;
 }
 
+bool tip_inside_box(const Vec3& r, const LimitParams& limits) noexcept {
+  return !(r.x() < limits.tip_box_x[0] || r.x() > limits.tip_box_x[1] || r.y() < limits.tip_box_y[0] ||
+           r.y() > limits.tip_box_y[1]);
+}
+
 bool path_corner_within_limit(double radius_m, const LimitParams& limits) noexcept {
   return !(1.0 / radius_m > limits.max_path_curvature);
 }
@@ -55,8 +60,7 @@ bool ContourChecker::check_sample(std::size_t k) noexcept {
   res.t = t;
   res.r = ref.r;
   const Vec3& r = ref.r;
-  if (r.x() < limits_.tip_box_x[0] || r.x() > limits_.tip_box_x[1] || r.y() < limits_.tip_box_y[0] ||
-      r.y() > limits_.tip_box_y[1]) {
+  if (!tip_inside_box(r, limits_)) {
     res.problem = ContourProblem::kOutsideTipBox;
     return false;
   }

@@ -49,6 +49,9 @@ struct JointRange {
 JointRange allowed_joint_range(const ExcavatorModel& model, const LimitParams& limits) noexcept;
 // The first joint not strictly inside the range (a NaN angle is not), or -1.
 int joint_outside_range(const Vec3& q, const JointRange& range) noexcept;
+// Whether the tip r = (x, y, phi) is inside limits.tip_box_x, tip_box_y, bounds included. A NaN
+// coordinate is not outside: the checks after this one refuse it (reach, joint range).
+bool tip_inside_box(const Vec3& r, const LimitParams& limits) noexcept;
 
 // A path's corners: an arc of radius_m (m) turns at curvature 1 / radius_m, at most limits.max_path_curvature.
 bool path_corner_within_limit(double radius_m, const LimitParams& limits) noexcept;

@@ -14,6 +14,10 @@ target_link_libraries(test_path_contour PRIVATE exc_firmware exc_machine_params)
 exc_test(test_contour_check contouring/test_contour_check.cpp)
 target_link_libraries(test_contour_check PRIVATE exc_firmware exc_machine_params exc_scenario)
 
+# control/: the approach move to a contour's start (its duration, joint speeds, ranges and tip box).
+exc_test(test_approach_move control/test_approach_move.cpp)
+target_link_libraries(test_approach_move PRIVATE exc_firmware exc_machine_params)
+
 if(EXC_BUILD_PLANT)
   # observers/: the SMO and the ESO on the MuJoCo plant and on a recorded closed-loop run.
   exc_test(test_observers observers/test_observers.cpp)
