@@ -91,6 +91,8 @@ nlohmann::ordered_json summary_json(const exc::ControllerNode& node, const exc::
   j["operator_frames"] = c.operator_frames;
   j["jobs"] = {{"frames", c.job_frames}, {"accepted", c.jobs_accepted}, {"refused", c.jobs_refused},
                {"answers_lost", c.job_acks_lost}, {"stored", node.stored_jobs()}, {"active", node.active_job()}};
+  j["approaches"] = c.approaches;
+  j["approach_failures"] = c.approach_failures;
   j["estops"] = c.estops;
   j["driver_stale_periods"] = node.supervisor().counters().driver_stale_periods;
   j["longest_operator_gap_periods"] = node.supervisor().counters().longest_operator_gap;
@@ -147,6 +149,8 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
               static_cast<unsigned long long>(c.job_frames), static_cast<unsigned long long>(c.jobs_accepted),
               static_cast<unsigned long long>(c.jobs_refused), static_cast<unsigned long long>(c.job_acks_lost),
               static_cast<unsigned>(node.stored_jobs()), static_cast<unsigned>(node.active_job()));
+  std::printf("  approach moves to a contour's start: %llu, given up (disarmed) %llu\n",
+              static_cast<unsigned long long>(c.approaches), static_cast<unsigned long long>(c.approach_failures));
   if (r.telemetry_dropped)
     std::printf("  telemetry: %llu periods beyond the reserved capacity not recorded\n",
                 static_cast<unsigned long long>(r.telemetry_dropped));

@@ -17,6 +17,7 @@ class JointPdController final : public Controller {
  public:
   JointPdController(const ExcavatorModel& model, const JointPdGains& gains, const JointReference& reference) noexcept;
   ControlOutput update(const ControlInput& in) noexcept override;
+  void set_reference(const JointReference& reference) noexcept { reference_ = reference; }
   Mat3 task_transform() const noexcept;
 
  private:

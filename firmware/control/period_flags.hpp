@@ -18,6 +18,7 @@ enum PeriodFlags : std::uint32_t {
   // The node (firmware/node/controller_node.hpp)
   kFlagPredictedInput = 1u << 16,    // a period without every sensor answer: missing joints predicted
   kFlagNotControlled = 1u << 17,     // the valves did not follow the cycle (not armed, or a fault found)
+  kFlagApproach = 1u << 18,          // the approach move to the contour's start (joint space, before the contour)
 };
 
 }  // namespace exc

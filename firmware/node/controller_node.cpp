@@ -69,6 +69,7 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
       eso_(model_, table2_eso_config(), period),
       joint_pd_(model_, config.pd,
                 JointReference(config.q_initial, config.q_target, config.move_start, config.move_time)),
+      approach_pd_(model_, config.pd, JointReference()),
       supervisor_(supervisor_config(machine, model_, period)),
       speed_monitor_(period, supervisor_.config().speed_filter_time_constant),
       job_in_(static_cast<std::uint32_t>(std::lround(kJobTransferTimeout / period))),
@@ -285,9 +286,10 @@ void ControllerNode::handle_request(const protocol::OperatorCmdMsg& op) noexcept
   if (supervisor_.armed()) return refuse(ArmRefusal::kNotReady);
   if (op.contour_select != 0 && !job_slot_in_use(op.contour_select)) return refuse(ArmRefusal::kUnknownContour);
   const std::uint8_t slot = op.contour_select == 0 ? active_slot_ : op.contour_select;
-  if (slot == 0) return refuse(ArmRefusal::kUnknownContour);  // 0 selects the active job: there is none yet
   const ControllerKind want =
       op.controller_select == 0 ? configured_kind_ : static_cast<ControllerKind>(op.controller_select);
+  // A contouring controller needs a job; 0 selects the active one, and there is none yet.
+  if (slot == 0 && want != ControllerKind::kJointPd) return refuse(ArmRefusal::kUnknownContour);
   if ((want != kind_ || slot != active_slot_ || active_replaced_) && !use_job(slot, want))
     return refuse(ArmRefusal::kUnknownController);
   arm_pending_ = true;  // armed at the next end_cycle, from that period's measurement
@@ -311,6 +313,7 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
   if (!complete) ++counters_.incomplete_cycles;
 
   check_inputs_and_arm(take_period_inputs(timing));
+  if (approaching_) step_approach();
   step_jobs();
   const bool computed = supervisor_.armed();
   const bool control = computed && run_cycle(complete);
@@ -333,12 +336,21 @@ void ControllerNode::check_inputs_and_arm(const SupervisorInputs& in) noexcept {
   }
   if (!arm_pending_ || supervisor_.mode() == NodeMode::kInit) return;
   arm_pending_ = false;
-  const bool start_ok = kind_ == ControllerKind::kJointPd || contouring_->check_start(meas_.q).channel < 0;
-  const ArmRefusal why = supervisor_.arm(in, start_ok, meas_.q, model_.forward_kinematics(meas_.q));
+  // A contour whose start the tip does not hold within its bounds begins with the approach move.
+  const bool on_start = kind_ == ControllerKind::kJointPd || contouring_->check_start(meas_.q).channel < 0;
+  ApproachPlan plan;
+  const bool approach = !on_start && plan_start_approach(plan);
+  const ArmRefusal why = supervisor_.arm(in, on_start || approach, meas_.q, model_.forward_kinematics(meas_.q));
   if (why != ArmRefusal::kNone) {
     last_refusal_ = why;
     ++counters_.refused_requests;
     return;
+  }
+  if (approach) {
+    begin_approach(plan);
+  } else if (approaching_) {  // re-armed on the start after an approach was cut short
+    approaching_ = false;
+    select(kind_);
   }
   cycle_run_->reset(meas_);
   speed_monitor_.reset(meas_.q);
@@ -359,6 +371,7 @@ bool ControllerNode::run_cycle(bool complete) noexcept {
   }
   last_out_ = cycle_run_->step(meas_);
   if (!complete) last_out_.flags |= kFlagPredictedInput;
+  if (approaching_) last_out_.flags |= kFlagApproach;
   SupervisorOutputs o;
   o.q = meas_.q;
   // Over the periods since the last sample: skipped deadlines are time the joints moved in.
@@ -522,7 +535,7 @@ void ControllerNode::finish_job_check() noexcept {
   if (why != JobResult::kAccepted)
     return answer_job(checked_.job_id, slot, why, static_cast<std::uint16_t>(c.joint < 0 ? 0 : c.joint));
   const bool active = slot == active_slot_;
-  const bool at_rest = cycle_run_ && meas_.t - cycle_run_->start_time() > config_.contour.motion_end() &&
+  const bool at_rest = cycle_run_ && !approaching_ && meas_.t - cycle_run_->start_time() > config_.contour.motion_end() &&
                        last_speed_.cwiseAbs().maxCoeff() < kJobSwapSpeed;
   if (active && supervisor_.armed() && !at_rest) return answer_job(checked_.job_id, slot, JobResult::kActiveJob, 0);
   jobs_[slot - 1] = checked_contour_;
@@ -531,6 +544,46 @@ void ControllerNode::finish_job_check() noexcept {
   // reference too): the new one is built at the next arm.
   if (active) active_replaced_ = true;
   answer_job(checked_.job_id, slot, JobResult::kAccepted, 0);
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// The approach move
+
+bool ControllerNode::plan_start_approach(ApproachPlan& plan) noexcept {
+  const std::optional<Vec3> start = model_.inverse_kinematics(config_.contour.at(0.0).r);
+  if (!start) return false;
+  plan = plan_approach(model_, machine_.limits, meas_.q, *start, 0.0, period_);
+  return plan.ok();
+}
+
+// The joint PD on the difference observer, as for a joint_pd reference; no barrier channel.
+void ControllerNode::begin_approach(const ApproachPlan& plan) noexcept {
+  approach_pd_.set_reference(plan.reference);
+  cycle_run_.emplace(model_, machine_, cycle_cfg_, difference_, approach_pd_);
+  supervisor_.set_barrier_channels({});
+  approaching_ = true;
+  const auto periods = static_cast<std::uint32_t>(std::lround(plan.move_time / period_));
+  approach_end_cycle_ = cycle_ + periods;
+  approach_give_up_cycle_ = approach_end_cycle_ + static_cast<std::uint32_t>(std::lround(kApproachSettleTime / period_));
+  ++counters_.approaches;
+}
+
+// Armed on the approach: once the move has run and the tip is within the contour's start
+// bounds, the contouring controller takes over from this period (its time 0, as at an arm).
+void ControllerNode::step_approach() noexcept {
+  if (!supervisor_.armed()) return;  // a fault or a disarm cut it short: the next arm decides again
+  if (static_cast<std::int32_t>(cycle_ - approach_end_cycle_) < 0) return;
+  if (contouring_->check_start(meas_.q).channel < 0) {
+    approaching_ = false;
+    select(kind_);
+    cycle_run_->reset(meas_);
+    return;
+  }
+  if (static_cast<std::int32_t>(cycle_ - approach_give_up_cycle_) >= 0) {
+    ++counters_.approach_failures;
+    supervisor_.disarm();
+  }
 }
 
 }  // namespace exc

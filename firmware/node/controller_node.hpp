@@ -23,6 +23,7 @@
 #include "firmware/node/controller_config.hpp"
 #include "firmware/node/controller_kind.hpp"
 #include "firmware/contouring/contour_check.hpp"
+#include "firmware/control/approach_move.hpp"
 #include "firmware/cycle/control_cycle.hpp"
 #include "firmware/job/job_definition.hpp"
 #include "firmware/job/job_transfer.hpp"
@@ -65,6 +66,8 @@ struct NodeCounters {
   std::uint64_t job_frames = 0;                      // valid JOB_HEADER and JOB_POINTS frames
   std::uint64_t jobs_accepted = 0, jobs_refused = 0;  // transfers answered in JOB_ACK
   std::uint64_t job_acks_lost = 0;                    // answers that found the queue full (never sent)
+  std::uint64_t approaches = 0;         // arms that began with an approach move to the contour's start
+  std::uint64_t approach_failures = 0;  // approaches that did not bring the tip within the start bounds (disarmed)
 };
 
 // What the last end_cycle decided, beside last_output() and last_measurement().
@@ -85,6 +88,9 @@ class ControllerNode {
   static constexpr std::size_t kJobCheckSamplesPerPeriod = 20;
   // The active job is replaced while armed only once its pass has ended with every joint slower.
   static constexpr double kJobSwapSpeed = 0.5 * 3.14159265358979323846 / 180.0;  // rad/s
+  // The approach move (firmware/control/approach_move.hpp): after it, the tip has this long to
+  // come within the contour's start bounds before the node gives up and disarms.
+  static constexpr double kApproachSettleTime = 1.0;  // s
   struct Outgoing {
     std::array<protocol::Frame, kMaxOut> frames{};
     std::size_t count = 0;
@@ -123,6 +129,7 @@ class ControllerNode {
   double period() const noexcept { return period_; }
   std::uint16_t stored_jobs() const noexcept { return stored_; }  // bit n: slot n + 1 holds a job
   std::uint8_t active_job() const noexcept { return active_slot_; }  // 0: none
+  bool approaching() const noexcept { return approaching_; }  // armed, on the approach move
 
  private:
   static constexpr std::uint32_t kRejectsEveryPeriods = 100;  // CTRL_REJECTS' cycle time
@@ -151,6 +158,12 @@ class ControllerNode {
   // Makes `slot` the contour the contouring controllers follow, then selects `kind`; on
   // failure the previous contour stays.
   bool use_job(std::uint8_t slot, ControllerKind kind) noexcept;
+  // The approach move: planned at the arm from the measured pose to the contour's start (true:
+  // the move is inside the limits); followed by the joint PD; ended when it has run and the tip
+  // is within the start bounds (the contour then starts from that period), or given up.
+  bool plan_start_approach(ApproachPlan& plan) noexcept;
+  void begin_approach(const ApproachPlan& plan) noexcept;
+  void step_approach() noexcept;
 
   MachineParams machine_;
   ControllerConfig config_;
@@ -162,6 +175,10 @@ class ControllerNode {
   SlidingModeObserver smo_;
   ExtendedStateObserver eso_;
   JointPdController joint_pd_;
+  JointPdController approach_pd_;  // the approach move's controller (the difference observer's pair)
+  bool approaching_ = false;
+  std::uint32_t approach_end_cycle_ = 0;      // the period the move's reference ends
+  std::uint32_t approach_give_up_cycle_ = 0;  // past it, still outside the start bounds: disarm
   std::optional<ContouringController> contouring_;
   std::optional<ControlCycle> cycle_run_;
   ControllerKind kind_ = ControllerKind::kNone;

@@ -315,8 +315,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   top.finish();
 
   // The barrier law has no meaning where an error starts on or past its bound, and the
-  // controller would refuse to arm there: the same check (ContouringController::check_start on
-  // the configuration the controller node builds) refuses the file here, naming the bound.
+  // controller would begin with the approach move there: the same check
+  // (ContouringController::check_start on the configuration the controller node builds) refuses
+  // the file here, naming the bound.
   if (problems.empty() && sc.controller.contouring()) {
     const auto preset = *controller_kind_preset(sc.controller.kind);
     ContouringConfig cfg = table2_contouring_config(preset, sc.controller.bounds, sc.controller.barrier_weight);
@@ -339,7 +340,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
                            fmt(std::abs(s.eps[i]) * scale) + unit + " >= b_" + sym + "(0) = " + fmt(s.bound[i] * scale) +
                            unit + " at " + pose + ": the tip starts outside the bound around the reference's start, " +
                            "where the barrier law of '" + std::string(controller_kind_name(sc.controller.kind)) +
-                           "' cannot start (widen b0, or start on the contour)");
+                           "' cannot start: armed there, the controller would first approach the start, and a " +
+                           "scenario measures the law from its start (widen b0, or start on the contour)");
       }
     }
   }

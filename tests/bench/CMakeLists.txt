@@ -50,6 +50,18 @@ add_test(NAME cli_controller_names_a_missing_interface COMMAND excavator_control
 set_tests_properties(cli_controller_names_a_missing_interface PROPERTIES PASS_REGULAR_EXPRESSION "--bus socketcan:nosuch0: .*nosuch0")
 add_test(NAME cli_controller_rejects_bad_mode COMMAND excavator_controller --case 1 --mode fast)
 set_tests_properties(cli_controller_rejects_bad_mode PROPERTIES PASS_REGULAR_EXPRESSION "--mode: fast not in")
+# The ECU's start: the tuning only. A scenario is no tuning; lockstep needs a duration then.
+add_test(NAME cli_controller_refuses_a_scenario_as_tuning
+         COMMAND excavator_controller --tuning ${PROJECT_SOURCE_DIR}/scenarios/case1_horizontal.toml --bus socketcan:nosuch0)
+set_tests_properties(cli_controller_refuses_a_scenario_as_tuning PROPERTIES PASS_REGULAR_EXPRESSION "reference: unknown key")
+add_test(NAME cli_controller_tuning_lockstep_needs_a_duration
+         COMMAND excavator_controller --tuning ${PROJECT_SOURCE_DIR}/config/tuning.toml --mode lockstep)
+set_tests_properties(cli_controller_tuning_lockstep_needs_a_duration PROPERTIES PASS_REGULAR_EXPRESSION "needs --duration")
+add_test(NAME cli_controller_tuning_excludes_a_scenario
+         COMMAND excavator_controller --tuning ${PROJECT_SOURCE_DIR}/config/tuning.toml --case 1)
+set_tests_properties(cli_controller_tuning_excludes_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "excludes")
+add_test(NAME cli_controller_needs_a_tuning_or_scenario COMMAND excavator_controller --bus socketcan:nosuch0)
+set_tests_properties(cli_controller_needs_a_tuning_or_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give --tuning FILE")
 add_test(NAME cli_plant_rejects_bad_bus COMMAND excavator_plant --case 2 --bus udp:1.2.3:9)
 set_tests_properties(cli_plant_rejects_bad_bus PROPERTIES PASS_REGULAR_EXPRESSION "'1.2.3' is not an IPv4 address")
 add_test(NAME cli_bench_needs_a_scenario COMMAND excavator_bench)

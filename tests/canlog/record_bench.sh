@@ -55,16 +55,21 @@ s = json.load(open(sys.argv[1]))
 c = json.load(open(sys.argv[2]))
 rec = open(sys.argv[3]).read()
 # The bench is the operator node: its heartbeats and arm requests, as it counted them.
-op = re.search(r"operator: (\d+) heartbeats, (\d+) arm request", open(sys.argv[4]).read())
+op = re.search(r"operator: (\d+) heartbeats, (\d+) arm request\(s\), (\d+) job frames", open(sys.argv[4]).read())
 if op is None:
     sys.exit("FAIL: the bench did not report its operator frames")
 operator_frames = int(op.group(1)) + int(op.group(2))
+job_frames = int(op.group(3))
 cycles = s["cycles"]
 ctrl, plant = s["bench"]["controller"], s["bench"]["plant"]
 answered = plant["syncs_answered"]
 want = {"SYNC": ctrl["cycles"], "ENC_BOOM": answered, "ENC_ARM": answered, "ENC_BUCKET": answered,
         "VALVE_STATUS": answered, "VALVE_CMD": ctrl["cycles"], "CTRL_STATUS": ctrl["cycles"],
         "CTRL_REJECTS": ctrl["cycles"] // 100, "OPERATOR_CMD": operator_frames}
+# The contour went as a job (a line: one JOB_HEADER), answered once.
+want["JOB_HEADER"] = min(job_frames, 1)
+want["JOB_POINTS"] = job_frames - want["JOB_HEADER"]
+want["JOB_ACK"] = ctrl["jobs"]["accepted"] + ctrl["jobs"]["refused"]
 got = c["by_message"]
 print("bench: %d periods (controller %d cycles, plant answered %d SYNCs, took %d valve commands)"
       % (cycles, ctrl["cycles"], answered, plant["valve_commands"]))

@@ -6,7 +6,7 @@
 //  - the times that must be positive (durations, move and ramp times, time constants) refuse 0;
 //  - a contouring scenario whose initial pose puts an error on or past its bound at t = 0 is
 //    refused at load, naming the bound's key, |eps_i(0)| and b_i(0); and it is refused exactly
-//    where the controller node itself would refuse to arm (kBadStart): the same check; and a
+//    where the controller node itself would begin with the approach move: the same check; and a
 //    --task-frame override after the load cannot change that verdict.
 #include <gtest/gtest.h>
 
@@ -74,6 +74,10 @@ Reader machine_reader() {
 Reader scenario_reader() {
   return [](const std::string& t) { exc::parse_scenario(t, "scenario.toml", machine()); };
 }
+Reader tuning_reader() {
+  return [](const std::string& t) { exc::parse_tuning(t, "tuning.toml"); };
+}
+constexpr const char* kTuningFile = EXC_SOURCE_DIR "/config/tuning.toml";
 
 std::string joined(const std::vector<std::string>& v) {
   std::string s;
@@ -371,9 +375,11 @@ struct Node {
   }
 };
 
-// Load-time refusal and the node's refusal to arm agree, start by start and controller by
-// controller: the proposed law has a barrier on all three errors, SMOC and ESOC on eps_n only
-// (PD on eps_t and eps_phi, whose bounds are then metrics and do not stop a start).
+// Load-time refusal and the node's start agree, start by start and controller by controller:
+// the loader refuses exactly the starts from which the armed node would not start the barrier
+// law at once but first run the approach move to the contour's start (a scenario measures the
+// law from its start). The proposed law has a barrier on all three errors, SMOC and ESOC on
+// eps_n only (PD on eps_t and eps_phi, whose bounds are then metrics and do not stop a start).
 TEST(InfeasibleStart, RefusedAtLoadExactlyWhereTheControllerRefusesToArm) {
   struct Start {
     exc::Vec3 eps;
@@ -396,9 +402,8 @@ TEST(InfeasibleStart, RefusedAtLoadExactlyWhereTheControllerRefusesToArm) {
       EXPECT_EQ(load_ok, expect_ok) << controller << " eps = " << s.eps.transpose() << joined(problems);
       Node n(on);
       const exc::ArmRefusal r = n.arm_at(c.q);
-      EXPECT_TRUE(r == exc::ArmRefusal::kNone || r == exc::ArmRefusal::kBadStart)
-          << controller << " eps = " << s.eps.transpose() << ": refused for another reason, " << static_cast<int>(r);
-      EXPECT_EQ(load_ok, r == exc::ArmRefusal::kNone)
+      EXPECT_EQ(r, exc::ArmRefusal::kNone) << controller << " eps = " << s.eps.transpose() << ": arm refused";
+      EXPECT_EQ(load_ok, !n.node.approaching())
           << controller << " eps = " << s.eps.transpose() << ": the loader and the controller disagree";
       (load_ok ? loaded : refused_at_load) += 1;
     }
@@ -488,3 +493,67 @@ TEST(ScenarioFiles, AContourNumberFinerThanTheBusCarriesIsRefusedByName) {
         << c.name << " = " << c.coarse;
   }
 }
+
+namespace {
+
+TEST(TuningFile, EveryTableRefusesAnUnknownKey) { expect_unknown_keys_refused(kTuningFile, tuning_reader()); }
+
+TEST(TuningFile, EveryNumberHasARangeAndNaNIsRefused) {
+  expect_every_number_has_a_range(kTuningFile, tuning_reader());
+}
+
+// The ECU's tuning names no contour and asks for the barrier fault; anything of a scenario is refused.
+TEST(TuningFile, TheShippedTuningRunsJobsAndAScenarioIsNoTuning) {
+  const exc::ControllerConfig c = exc::load_tuning(kTuningFile);
+  EXPECT_EQ(c.kind, exc::ControllerKind::kProposed);
+  EXPECT_EQ(c.reference, exc::ReferenceKind::kJobs);
+  EXPECT_TRUE(c.barrier_fault);
+  const std::string case1 = EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml";
+  const auto problems = problems_of(tuning_reader(), slurp(case1));
+  for (const char* table : {"scenario", "reference", "disturbance"}) {
+    const std::string want = std::string(table) + ": unknown key";
+    EXPECT_NE(std::find(problems.begin(), problems.end(), want), problems.end())
+        << "no \"" << want << "\" among:" << joined(problems);
+  }
+  const auto pd = problems_of([](const std::string& t) { exc::parse_tuning(t, "tuning.toml", "joint_pd"); }, slurp(kTuningFile));
+  EXPECT_TRUE(std::any_of(pd.begin(), pd.end(), [](const std::string& p) { return p.find("cannot run jobs") != std::string::npos; }))
+      << joined(pd);
+}
+
+// What the bench gives its controller: each contour scenario's tuning reads back as that
+// scenario's controller settings, every number the same double.
+TEST(TuningFile, EachScenariosTuningReadsBackAsItsControllerSettingsBitForBit) {
+  int compared = 0;
+  for (const auto& file : scenario_files()) {
+    const exc::Scenario sc = exc::load_scenario(file, machine());
+    if (!sc.job) continue;
+    const exc::ControllerConfig t = exc::parse_tuning(exc::tuning_of_scenario(slurp(file), file), file);
+    const exc::ControllerConfig& c = sc.controller;
+    EXPECT_EQ(t.reference, exc::ReferenceKind::kJobs) << file;
+    EXPECT_EQ(t.kind, c.kind) << file;
+    EXPECT_EQ(t.task_frame, c.task_frame) << file;
+    EXPECT_EQ(t.barrier_fault, c.barrier_fault) << file;
+    EXPECT_EQ(t.observer_input, c.observer_input) << file;
+    const std::vector<std::pair<double, double>> numbers{
+        {t.force_loop.gain, c.force_loop.gain},
+        {t.force_loop.motion_compensation, c.force_loop.motion_compensation},
+        {t.force_loop.rate_feedforward, c.force_loop.rate_feedforward},
+        {t.force_loop.rate_filter_time_constant, c.force_loop.rate_filter_time_constant},
+        {t.force_loop.integral_gain, c.force_loop.integral_gain},
+        {t.pd.natural_frequency, c.pd.natural_frequency},
+        {t.pd.damping_ratio, c.pd.damping_ratio},
+        {t.velocity_filter, c.velocity_filter},
+        {t.barrier_weight, c.barrier_weight},
+        {t.barrier_clamp_fraction, c.barrier_clamp_fraction}};
+    for (std::size_t i = 0; i < numbers.size(); ++i) EXPECT_EQ(numbers[i].first, numbers[i].second) << file << " number " << i;
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_EQ(t.bounds[i].b0, c.bounds[i].b0) << file << " bound " << i;
+      EXPECT_EQ(t.bounds[i].binf, c.bounds[i].binf) << file << " bound " << i;
+      EXPECT_EQ(t.bounds[i].k, c.bounds[i].k) << file << " bound " << i;
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 3);
+}
+
+}  // namespace

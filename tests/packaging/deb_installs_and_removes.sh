@@ -18,7 +18,7 @@ depends=$(field Depends)
 for d in libc6 libstdc++6 iproute2; do grep -q "\b$d\b" <<<"$depends" || fail "Depends lacks $d: $depends"; done
 echo "ok Package, Architecture $(field Architecture), Depends: $depends"
 conffiles=$(dpkg-deb --info "$deb" conffiles)
-[[ $conffiles == $'/etc/excavator/machine.toml\n/etc/default/excavator-controller' ]] || fail "conffiles: $conffiles"
+[[ $conffiles == $'/etc/excavator/machine.toml\n/etc/excavator/tuning.toml\n/etc/default/excavator-controller' ]] || fail "conffiles: $conffiles"
 echo "ok conffiles: $(tr '\n' ' ' <<<"$conffiles")"
 contents=$(dpkg-deb --contents "$deb" | awk '{print $6}' | sed 's|^\./||')
 for f in "${expected_files[@]}"; do grep -qx "$f" <<<"$contents" || fail "not in the .deb: /$f"; done

@@ -50,7 +50,7 @@ struct Fixture : ::testing::Test {
 };
 
 TEST_F(Fixture, TheGoldenReplaysEqual) {
-  const exc::ReplayResult r = exc::replay_log(m, dbc, sc, kGolden);
+  const exc::ReplayResult r = exc::replay_log(m, dbc, sc.controller, kGolden);
   EXPECT_TRUE(r.equal());
   EXPECT_EQ(r.periods, 1500u);
   EXPECT_EQ(r.valve_commands, 1500u);
@@ -63,7 +63,7 @@ TEST_F(Fixture, AChangedValveCommandIsFoundAtItsLine) {
   auto v = lines(kGolden);
   const std::size_t at = nth(v, "201##", 700);
   flip_last_hex_digit(v[at]);
-  const exc::ReplayResult r = exc::replay_log(m, dbc, sc, write(v, "valve_changed.log"));
+  const exc::ReplayResult r = exc::replay_log(m, dbc, sc.controller, write(v, "valve_changed.log"));
   EXPECT_FALSE(r.equal());
   EXPECT_EQ(r.mismatches, 1u);
   ASSERT_TRUE(r.has_first);
@@ -78,7 +78,7 @@ TEST_F(Fixture, AChangedInputChangesTheOutputsFromThatPeriodOn) {
   // the period runs on a prediction and its outputs differ from the golden's).
   const std::size_t at = nth(v, "181##", 900);
   flip_last_hex_digit(v[at]);
-  const exc::ReplayResult r = exc::replay_log(m, dbc, sc, write(v, "input_changed.log"));
+  const exc::ReplayResult r = exc::replay_log(m, dbc, sc.controller, write(v, "input_changed.log"));
   EXPECT_FALSE(r.equal());
   ASSERT_TRUE(r.has_first);
   EXPECT_GT(r.first.line, at + 1);
@@ -90,7 +90,7 @@ TEST_F(Fixture, AMissingOutputAndACutLogAreReported) {
   const std::size_t at = nth(v, "701##", 301);  // not a CTRL_REJECTS period (every 100th)
   auto missing = v;
   missing.erase(missing.begin() + static_cast<std::ptrdiff_t>(at));
-  exc::ReplayResult r = exc::replay_log(m, dbc, sc, write(missing, "output_missing.log"));
+  exc::ReplayResult r = exc::replay_log(m, dbc, sc.controller, write(missing, "output_missing.log"));
   EXPECT_FALSE(r.equal());
   ASSERT_TRUE(r.has_first);
   EXPECT_TRUE(r.first.missing_logged);
@@ -98,7 +98,7 @@ TEST_F(Fixture, AMissingOutputAndACutLogAreReported) {
 
   const std::size_t sync = nth(v, "080#", 400);
   std::vector<std::string> cut(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(sync) + 3);  // SYNC + 2 answers
-  r = exc::replay_log(m, dbc, sc, write(cut, "cut.log"));
+  r = exc::replay_log(m, dbc, sc.controller, write(cut, "cut.log"));
   EXPECT_FALSE(r.equal());
   EXPECT_NE(r.structure_error.find("ends inside a period"), std::string::npos) << r.structure_error;
 }
@@ -108,7 +108,7 @@ TEST_F(Fixture, AMalformedLineStopsTheReplayNamingFileAndLine) {
   v[41] = "(0000000000.005000) mem0 181##1ZZ";
   const std::string path = write(v, "malformed.log");
   try {
-    exc::replay_log(m, dbc, sc, path);
+    exc::replay_log(m, dbc, sc.controller, path);
     FAIL() << "replayed a malformed log";
   } catch (const exc::protocol::LogFileError& e) {
     EXPECT_NE(std::string(e.what()).find(path + ":42:"), std::string::npos) << e.what();

@@ -57,3 +57,7 @@ add_test(NAME cli_sim_send_job_needs_a_time COMMAND excavator_sim --case 1 --sen
 set_tests_properties(cli_sim_send_job_needs_a_time PROPERTIES PASS_REGULAR_EXPRESSION "--send-job: '.*case2_slope45.toml' is not FILE@SECONDS")
 add_test(NAME cli_sim_send_job_names_a_missing_file COMMAND excavator_sim --case 1 --send-job /nonexistent.toml@1)
 set_tests_properties(cli_sim_send_job_names_a_missing_file PROPERTIES PASS_REGULAR_EXPRESSION "--send-job /nonexistent.toml: 1 problem.*cannot open the file")
+
+# The approach move to a contour's start, through the plant.
+exc_test(test_approach test_approach.cpp)
+target_link_libraries(test_approach PRIVATE exc_lockstep)

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <string>
 
 #include "firmware/app/node_telemetry.hpp"
@@ -22,18 +23,35 @@ using exc::protocol::Reject;
 
 struct NodeHarness {
   // guard_barriers: the supervisor's barrier fault on, whatever the scenario file says.
-  explicit NodeHarness(const std::string& scenario = "case1_horizontal", bool guard_barriers = false)
-      : scenario_file(scenario), guard(guard_barriers) {}
+  // tuning_only: the node starts as an ECU does, with the scenario's tuning and no contour
+  // (excavator_controller --tuning); sc still holds the scenario (its pose, its job).
+  // edit: a change to the machine file's parameters before anything is built from them.
+  explicit NodeHarness(const std::string& scenario = "case1_horizontal", bool guard_barriers = false,
+                       bool tuning_only = false, std::function<void(exc::MachineParams&)> edit = {})
+      : scenario_file(scenario), guard(guard_barriers), jobs_only(tuning_only), edit_machine(std::move(edit)) {}
   std::string scenario_file;
   bool guard;
-  exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
+  bool jobs_only;
+  std::function<void(exc::MachineParams&)> edit_machine;
+  exc::MachineParams machine = [this] {
+    exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+    if (edit_machine) edit_machine(m);
+    return m;
+  }();
   exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
   exc::Scenario sc = [this] {
     exc::Scenario s = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/" + scenario_file + ".toml", machine);
     if (guard) s.controller.barrier_fault = true;
     return s;
   }();
-  exc::ControllerNode node{machine, dbc, sc.controller, 1e-3};
+  exc::ControllerConfig config = [this] {
+    if (!jobs_only) return sc.controller;
+    const std::string file = EXC_SOURCE_DIR "/scenarios/" + scenario_file + ".toml";
+    exc::ControllerConfig c = exc::parse_tuning(exc::tuning_of_scenario(exc::read_text_file(file), file), file);
+    if (guard) c.barrier_fault = true;
+    return c;
+  }();
+  exc::ControllerNode node{machine, dbc, config, 1e-3};
   exc::protocol::FrameCodec sensors{dbc};   // the encoder and valve-driver nodes
   exc::protocol::FrameCodec operator_{dbc};  // the operator panel
   exc::protocol::FrameCodec reader{dbc};     // decodes what the controller sends

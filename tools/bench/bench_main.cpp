@@ -63,14 +63,16 @@ constexpr std::int64_t kEdgeGapNs = 2'000'000;
 // The scenario's contour as job 1 (a heartbeat first: the operator is heard), then the
 // controller's answer; throws unless it accepted the job. In lockstep the controller checks it
 // before its first period (ControllerNode::service_jobs), so the run starts as from the file.
-void send_job(exc::hal::CanPort& port, exc::protocol::FrameCodec& codec, const exc::JobDefinition& job, double gap_ms,
-              bool quiet) {
+// Returns the job frames sent (the heartbeat not counted).
+std::size_t send_job(exc::hal::CanPort& port, exc::protocol::FrameCodec& codec, const exc::JobDefinition& job,
+                     double gap_ms, bool quiet) {
   constexpr std::uint8_t kJobId = 1;
   exc::protocol::Frame f;
   codec.encode(exc::protocol::OperatorCmdMsg{}, f);
   if (port.send(f) != exc::hal::SendResult::kOk) throw std::runtime_error("the bus refused the heartbeat before the job");
   const auto gap_ns = static_cast<std::int64_t>(std::llround(gap_ms * 1e6));
-  for (const exc::protocol::Frame& jf : exc::encode_job(codec, job, kJobId)) {
+  const std::vector<exc::protocol::Frame> frames = exc::encode_job(codec, job, kJobId);
+  for (const exc::protocol::Frame& jf : frames) {
     exc::hal::sleep_until_ns(exc::hal::monotonic_ns() + gap_ns);
     if (port.send(jf) != exc::hal::SendResult::kOk) throw std::runtime_error("the bus refused a frame of the job");
   }
@@ -85,7 +87,7 @@ void send_job(exc::hal::CanPort& port, exc::protocol::FrameCodec& codec, const e
       if (static_cast<exc::JobResult>(d.job_ack.result) != exc::JobResult::kAccepted)
         throw std::runtime_error("the controller refused the scenario's contour: " + exc::describe_job_ack(d.job_ack));
       if (!quiet) std::cerr << "excavator_bench: job 1 (the scenario's contour) " << exc::describe_job_ack(d.job_ack) << "\n";
-      return;
+      return frames.size();
     }
   }
   throw std::runtime_error("no answer (JOB_ACK) to the scenario's contour within 5 s");
@@ -130,7 +132,8 @@ int main(int argc, char** argv) {
   app.add_option("--mode", mode, "lockstep or realtime")->check(CLI::IsMember({"lockstep", "realtime"}))->capture_default_str();
   app.add_option("-o,--output", output_dir, "Folder for <run>.csv and <run>.json (run = scenario[_controller])");
   app.add_option("--blackbox", blackbox_path,
-                 "The controller's black box (every frame it received and sent, candump -L) to this file");
+                 "The controller's black box (every frame it received and sent, candump -L) to this file; a\n"
+                 "contour scenario's tuning (what the controller started with) to FILE.tuning.toml beside it");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Do not echo the processes' output");
   exc::faults::FaultChoice fault_choice;
@@ -246,7 +249,11 @@ int main(int argc, char** argv) {
     auto ctrl_args = ctrl_common;
     ctrl_args.insert(ctrl_args.end(), {"--telemetry", tlm, "--summary-json", csum, "--rt-priority", std::to_string(rt_priority), "--spin-us",
                                        std::to_string(spin_us)});
-    if (!blackbox_path.empty()) ctrl_args.insert(ctrl_args.end(), {"--blackbox", blackbox_path});
+    if (!blackbox_path.empty()) {
+      ctrl_args.insert(ctrl_args.end(), {"--blackbox", blackbox_path});
+      // What the controller started with, for excavator_replay --tuning.
+      if (sc.job) std::filesystem::copy_file(tuning, blackbox_path + ".tuning.toml", std::filesystem::copy_options::overwrite_existing);
+    }
     exc::bench::ChildProcess controller(dir + "/excavator_controller", ctrl_args);
     if (!controller.wait_for_line("ready", 20.0)) {
       controller.wait_exit(2.0);
@@ -270,11 +277,12 @@ int main(int argc, char** argv) {
     exc::protocol::Frame f;
     exc::protocol::OperatorCmdMsg arm, beat;  // beat: Request 0 (none)
     arm.request = static_cast<std::uint8_t>(exc::protocol::OperatorRequest::kArm);
+    std::size_t job_frames = 0;
     if (sc.job) {
-      send_job(*op_port, codec, *sc.job, dbc.find("JOB_HEADER")->min_gap_ms, quiet);
+      job_frames = send_job(*op_port, codec, *sc.job, dbc.find("JOB_HEADER")->min_gap_ms, quiet);
       arm.contour_select = sc.job->slot;
     }
-    std::uint64_t heartbeats = 0, op_refused = 0, arm_requests = 0;
+    std::uint64_t heartbeats = sc.job ? 1 : 0, op_refused = 0, arm_requests = 0;  // send_job's heartbeat
     std::int64_t last_send = exc::hal::monotonic_ns();
     auto send = [&](const exc::protocol::OperatorCmdMsg& m) {
       codec.encode(m, f);
@@ -432,7 +440,7 @@ int main(int argc, char** argv) {
     std::cerr << "excavator_bench: " << joined << " periods joined (controller telemetry " << tl.size()
               << ", plant truth " << tr.size() << ", not armed " << unarmed << ", without truth " << unmatched
               << "); operator: " << heartbeats << " heartbeats, " << arm_requests << " arm request(s), "
-              << op_refused << " frames refused by the bus\n";
+              << job_frames << " job frames, " << op_refused << " frames refused by the bus\n";
     nlohmann::ordered_json summary = exc::summary_json(sc, s);
     summary["bench"] = loop_json;  // how the processes kept time
     const std::string js = summary.dump();

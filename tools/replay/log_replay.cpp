@@ -24,7 +24,7 @@ double physical(const protocol::MessageDef& m, const char* signal, const protoco
 
 }  // namespace
 
-ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const Scenario& scenario,
+ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config,
                         const std::string& log_path, const ReplayOptions& options) {
   const protocol::MessageDef* sync_def = dbc.find("SYNC");
   const protocol::MessageDef* status_def = dbc.find("CTRL_STATUS");
@@ -40,7 +40,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
     return false;
   };
 
-  ControllerNode node(machine, dbc, scenario.controller, 1e-3);
+  ControllerNode node(machine, dbc, config, 1e-3);
   protocol::CandumpReader reader(log_path, options.read);
   std::unique_ptr<protocol::CandumpWriter> writer;
   if (!options.output_path.empty()) writer = std::make_unique<protocol::CandumpWriter>(options.output_path);
@@ -90,17 +90,44 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
   bool in_period = false;
   std::vector<Pending> run;
   run.reserve(8);
+  std::vector<protocol::Frame> served;  // answers served before the first SYNC, not yet met in the log
+  // The logged run against the replayed frames; `at` times a replayed frame the log lacks.
+  const auto compare = [&](const std::vector<Pending>& logged_run, const protocol::Frame* replayed, std::size_t count,
+                           const protocol::LogRecord& at) {
+    const std::size_t n = std::max(count, logged_run.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const Pending* logged = i < logged_run.size() ? &logged_run[i] : nullptr;
+      const protocol::Frame* mine = i < count ? &replayed[i] : nullptr;
+      if (logged && mine) {
+        ++r.outputs;
+        if (mine->id == valve_def->id) ++r.valve_commands;
+        if (!canlog::same_frame(*mine, logged->rec.frame)) mismatch(logged, mine);
+      } else {
+        mismatch(logged, mine);
+      }
+      if (mine) write(*mine, logged ? logged->rec : logged_run.empty() ? at : logged_run.back().rec);
+    }
+  };
   while (next(cur)) {
     const protocol::Frame& f = cur.rec.frame;
     if (!is_controller_frame(f)) {
       node.on_frame(f);
       ++r.inputs;
       write(f, cur.rec);
+      if (r.periods == 0)
+        while (node.jobs_pending()) {
+          const auto& out = node.service_jobs();
+          served.insert(served.end(), out.frames.begin(), out.frames.begin() + static_cast<std::ptrdiff_t>(out.count));
+        }
       continue;
     }
     if (f.id == sync_def->id) {
       if (in_period && r.structure_error.empty())
         r.structure_error = "line " + std::to_string(cur.line) + ": SYNC before the previous period's outputs";
+      if (!served.empty()) {  // answers the node gave before this SYNC that the log does not have
+        compare({}, served.data(), served.size(), cur.rec);
+        served.clear();
+      }
       const auto index = static_cast<std::uint32_t>(physical(*sync_def, "Cycle", f));
       period = index;
       const protocol::Frame& produced = node.begin_cycle(index);
@@ -124,6 +151,11 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
         break;
       }
     }
+    if (!in_period && r.periods == 0) {  // before the first SYNC: the answers served so far
+      compare(run, served.data(), served.size(), cur.rec);
+      served.clear();
+      continue;
+    }
     if (!in_period && r.structure_error.empty())
       r.structure_error = "line " + std::to_string(cur.line) + ": controller outputs without a SYNC before them";
     LoopTiming timing;
@@ -136,20 +168,9 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
     }
     const auto& out = node.end_cycle(timing);
     in_period = false;
-    const std::size_t n = std::max(out.count, run.size());
-    for (std::size_t i = 0; i < n; ++i) {
-      const Pending* logged = i < run.size() ? &run[i] : nullptr;
-      const protocol::Frame* replayed = i < out.count ? &out.frames[i] : nullptr;
-      if (logged && replayed) {
-        ++r.outputs;
-        if (replayed->id == valve_def->id) ++r.valve_commands;
-        if (!canlog::same_frame(*replayed, logged->rec.frame)) mismatch(logged, replayed);
-      } else {
-        mismatch(logged, replayed);
-      }
-      if (replayed) write(*replayed, logged ? logged->rec : run.back().rec);
-    }
+    compare(run, out.frames.data(), out.count, cur.rec);
   }
+  if (!served.empty()) compare({}, served.data(), served.size(), cur.rec);  // answers the log never shows
   if (in_period && r.structure_error.empty()) r.structure_error = "the log ends inside a period (no outputs after the last SYNC)";
   if (writer) writer->flush();
   return r;

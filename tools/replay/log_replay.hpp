@@ -7,6 +7,9 @@
 // outputs are compared with the logged ones frame by frame, bit for bit; the loop timing a
 // real-time run put in CTRL_STATUS (execution time, wake-up latency, overruns) is taken from the
 // logged frame, the only thing the node is given that is not a frame.
+// Before the first SYNC (a lockstep controller waiting for the arm) the node's job answers are
+// served as the lockstep shell serves them (ControllerNode::service_jobs after each input), and
+// compared with the controller frames the log has there.
 #include <cstdint>
 #include <string>
 
@@ -15,7 +18,7 @@
 #include "protocol/dbc.hpp"
 #include "protocol/frame_codec.hpp"
 #include "machine_params/machine_params.hpp"
-#include "sim/scenario/scenario.hpp"
+#include "firmware/node/controller_config.hpp"
 
 namespace exc {
 
@@ -47,7 +50,8 @@ struct ReplayResult {
 
 // Throws protocol::LogFileError for an unreadable or malformed log, std::runtime_error for an
 // output file that cannot be written.
-ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const Scenario& scenario,
+// `config`: what the controller was started with (a scenario's controller, or a tuning).
+ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config,
                         const std::string& log_path, const ReplayOptions& options = {});
 
 }  // namespace exc

@@ -20,14 +20,22 @@ int main(int argc, char** argv) {
       "--blackbox or excavator_sim --blackbox write it) through the controller, offline: the logged inputs in\n"
       "their order, the logged periods as the clock. Compares every frame the controller sent (SYNC,\n"
       "VALVE_CMD, CTRL_STATUS, CTRL_REJECTS) with the replayed one, bit for bit, and shows the first\n"
-      "difference decoded through the DBC. Give the scenario the controller ran (--case/--scenario,\n"
-      "--controller). Exit status: 0 all equal, 1 a difference, 2 bad input."};
+      "difference decoded through the DBC. Give what the controller was started with: the scenario\n"
+      "(--case/--scenario, --controller) or its tuning (--tuning; a bench run keeps it beside its --blackbox).\n"
+      "Exit status: 0 all equal, 1 a difference, 2 bad input."};
   exc::ScenarioChoice choice;
   std::string log_path, output_path;
   std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
   bool skip_bad = false, quiet = false, json = false;
   app.add_option("log", log_path, "The black-box log")->required();
   exc::add_scenario_options(app, choice);
+  std::string tuning_path;
+  app.add_option("--tuning", tuning_path,
+                 "The tuning file the controller was started with (excavator_controller --tuning), instead of\n"
+                 "--case/--scenario: its contours came as jobs in the log")
+      ->check(CLI::ExistingFile)
+      ->excludes(app.get_option("--scenario"))
+      ->excludes(app.get_option("--case"));
   app.add_option("--dbc", dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("-o,--output", output_path,
                  "Write the log with the replayed outputs in place of the logged ones (re-recording goldens)");
@@ -35,17 +43,23 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "Print the result as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Only the verdict line");
   EXC_CLI_PARSE(app, argc, argv);
-  if (!exc::require_scenario(choice)) return 2;
+  if (tuning_path.empty() && !exc::require_scenario(choice)) return 2;
 
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
-    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    exc::ControllerConfig config;
+    if (tuning_path.empty()) {
+      config = exc::resolve_scenario(choice, machine).controller;
+    } else {
+      config = exc::load_tuning(tuning_path, choice.controller);
+      exc::apply_task_frame(choice, tuning_path, config);
+    }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(dbc_path);
     exc::ReplayOptions opt;
     opt.read.skip_bad_lines = skip_bad;
     opt.output_path = output_path;
     const auto t0 = std::chrono::steady_clock::now();
-    const exc::ReplayResult r = exc::replay_log(machine, dbc, sc, log_path, opt);
+    const exc::ReplayResult r = exc::replay_log(machine, dbc, config, log_path, opt);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (json) {
       const nlohmann::ordered_json j = {{"records", r.records},

@@ -53,6 +53,7 @@ JobDefinition corner(std::uint8_t slot) {
 }
 
 struct JobHarness : exc::test::NodeHarness {
+  using NodeHarness::NodeHarness;
   exc::protocol::FrameCodec jobs{dbc};  // the operator's job sender
   std::vector<exc::protocol::JobAckMsg> acks;
   std::uint8_t last_contour = 0;
@@ -143,6 +144,30 @@ TEST(NodeJobs, AJobIsCheckedStoredAnsweredAndFollowedFromTheNextArm) {
   EXPECT_EQ(h.node.active_job(), 1u);
   h.period_with();
   EXPECT_EQ(h.last_contour, 1u);
+}
+
+// As on a machine: started with the tuning only, the node holds no job and refuses every arm
+// until one is stored and selected; then it follows it as it follows the same contour from a file.
+TEST(NodeJobs, ANodeStartedWithTheTuningOnlyArmsOnlyOnAStoredJob) {
+  JobHarness h("case1_horizontal", false, true);
+  h.period_with();
+  EXPECT_EQ(h.node.stored_jobs(), 0u);
+  EXPECT_EQ(h.node.active_job(), 0u);
+  EXPECT_EQ(h.last_contour, 0u);
+  for (const std::uint8_t slot : {std::uint8_t{0}, std::uint8_t{1}, std::uint8_t{3}}) {
+    h.period_with();
+    h.arm(slot);
+    EXPECT_EQ(h.node.mode(), exc::NodeMode::kReady) << "slot " << int{slot};
+    EXPECT_EQ(h.node.last_refusal(), exc::ArmRefusal::kUnknownContour) << "slot " << int{slot};
+  }
+  ASSERT_TRUE(h.sc.job.has_value());
+  expect_answer(h.send(h.frames_of(*h.sc.job, 4)), JobResult::kAccepted, 1, 4);
+  EXPECT_EQ(h.node.stored_jobs(), 1u);
+  h.period_with();
+  h.arm(1);
+  EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
+  EXPECT_EQ(h.node.active_job(), 1u);
+  EXPECT_TRUE(h.follows_after_100_periods(h.sc.controller.contour));
 }
 
 TEST(NodeJobs, APathJobIsCheckedOverManyPeriods) {
