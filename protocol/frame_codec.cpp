@@ -109,7 +109,7 @@ constexpr auto kValveCmdFields = std::make_tuple(
 // Loop statistics saturate: an overlong period is reported as the largest value, not dropped.
 constexpr auto kCtrlStatusFields = std::make_tuple(
     phys("Mode", &Cs::mode), phys("ControllerKind", &Cs::controller_kind), phys("Contour", &Cs::contour),
-    phys("Faults", &Cs::faults), phys("Cycle", &Cs::cycle), saturate("ExecTime", &Cs::exec_time_s),
+    phys("PassState", &Cs::pass_state), phys("Faults", &Cs::faults), phys("Cycle", &Cs::cycle), saturate("ExecTime", &Cs::exec_time_s),
     saturate("WakeLatency", &Cs::wake_latency_s), saturate("Overruns", &Cs::overruns),
     saturate("RejectedTotal", &Cs::rejected_total), saturate("MaxExecTime", &Cs::max_exec_time_s),
     phys("FirstFault", &Cs::first_fault), phys("FaultCycle", &Cs::fault_cycle));

@@ -94,7 +94,8 @@ struct ValveCmdMsg {
 struct CtrlStatusMsg {
   std::uint8_t mode = 0;             // 0 init, 1 ready, 2 armed, 3 safe
   std::uint8_t controller_kind = 0;  // 0 none, 1 proposed, 2 smoc, 3 esoc, 4 joint_pd
-  std::uint8_t contour = 0;
+  std::uint8_t contour = 0;           // the active job's slot (0: none)
+  std::uint8_t pass_state = 0;       // 0 none, 1 approach, 2 contour, 3 ended (PassState of the node)
   std::uint32_t faults = 0;
   std::uint32_t cycle = 0;
   double exec_time_s = 0, wake_latency_s = 0, max_exec_time_s = 0;  // encode saturates to the DBC max

@@ -282,12 +282,19 @@ void ControllerNode::handle_request(const protocol::OperatorCmdMsg& op) noexcept
   }
   if (!edge) return refuse(ArmRefusal::kNotAnEdge);
   // Init: kept until every input has been heard (lockstep asks before the first SYNC); ready and
-  // safe: evaluated at the end of this period.
-  if (supervisor_.armed()) return refuse(ArmRefusal::kNotReady);
+  // safe: evaluated at the end of this period. Armed: only at the end of a pass (the next one).
+  if (supervisor_.armed() && !pass_ended_at_rest()) return refuse(ArmRefusal::kNotReady);
   if (op.contour_select != 0 && !job_slot_in_use(op.contour_select)) return refuse(ArmRefusal::kUnknownContour);
   const std::uint8_t slot = op.contour_select == 0 ? active_slot_ : op.contour_select;
   const ControllerKind want =
       op.controller_select == 0 ? configured_kind_ : static_cast<ControllerKind>(op.controller_select);
+  if (supervisor_.armed()) {  // checked now, switched at the end of the period (start_next_pass)
+    if (!controller_kind_preset(want)) return refuse(ArmRefusal::kUnknownController);
+    pending_slot_ = slot;
+    pending_kind_ = want;
+    arm_pending_ = true;
+    return;
+  }
   // A contouring controller needs a job; 0 selects the active one, and there is none yet.
   if (slot == 0 && want != ControllerKind::kJointPd) return refuse(ArmRefusal::kUnknownContour);
   if ((want != kind_ || slot != active_slot_ || active_replaced_) && !use_job(slot, want))
@@ -336,6 +343,7 @@ void ControllerNode::check_inputs_and_arm(const SupervisorInputs& in) noexcept {
   }
   if (!arm_pending_ || supervisor_.mode() == NodeMode::kInit) return;
   arm_pending_ = false;
+  if (supervisor_.armed()) return start_next_pass();
   // A contour whose start the tip does not hold within its bounds begins with the approach move.
   const bool on_start = kind_ == ControllerKind::kJointPd || contouring_->check_start(meas_.q).channel < 0;
   ApproachPlan plan;
@@ -355,6 +363,7 @@ void ControllerNode::check_inputs_and_arm(const SupervisorInputs& in) noexcept {
   cycle_run_->reset(meas_);
   speed_monitor_.reset(meas_.q);
   speed_cycle_ = cycle_;
+  pass_ended_ = false;
   tracked_ = true;
   ++counters_.arms;
 }
@@ -378,6 +387,7 @@ bool ControllerNode::run_cycle(bool complete) noexcept {
   o.qd = speed_monitor_.update_over(meas_.q, static_cast<double>(cycle_ - speed_cycle_) * period_);
   last_speed_ = o.qd;
   speed_cycle_ = cycle_;
+  note_pass_end();
   o.tip = model_.forward_kinematics(meas_.q);
   o.eps = last_out_.control.eps;
   o.bound = last_out_.control.bound;
@@ -430,6 +440,7 @@ void ControllerNode::encode_outputs(bool control, const LoopTiming& timing) noex
   st.fault_cycle = supervisor_.fault_cycle();
   st.controller_kind = static_cast<std::uint8_t>(kind_);
   st.contour = active_slot_;
+  st.pass_state = static_cast<std::uint8_t>(pass_state());
   st.cycle = cycle_;
   st.exec_time_s = timing.exec_time_s;
   st.max_exec_time_s = timing.max_exec_time_s;
@@ -535,9 +546,7 @@ void ControllerNode::finish_job_check() noexcept {
   if (why != JobResult::kAccepted)
     return answer_job(checked_.job_id, slot, why, static_cast<std::uint16_t>(c.joint < 0 ? 0 : c.joint));
   const bool active = slot == active_slot_;
-  const bool at_rest = cycle_run_ && !approaching_ && meas_.t - cycle_run_->start_time() > config_.contour.motion_end() &&
-                       last_speed_.cwiseAbs().maxCoeff() < kJobSwapSpeed;
-  if (active && supervisor_.armed() && !at_rest) return answer_job(checked_.job_id, slot, JobResult::kActiveJob, 0);
+  if (active && supervisor_.armed() && !pass_ended_at_rest()) return answer_job(checked_.job_id, slot, JobResult::kActiveJob, 0);
   jobs_[slot - 1] = checked_contour_;
   stored_ = static_cast<std::uint16_t>(stored_ | (1u << (slot - 1)));
   // The controller keeps the contour it was armed on (its telemetry after a stop keeps that
@@ -576,6 +585,7 @@ void ControllerNode::step_approach() noexcept {
   if (static_cast<std::int32_t>(cycle_ - approach_end_cycle_) < 0) return;
   if (contouring_->check_start(meas_.q).channel < 0) {
     approaching_ = false;
+    pass_ended_ = false;
     select(kind_);
     cycle_run_->reset(meas_);
     return;
@@ -584,6 +594,48 @@ void ControllerNode::step_approach() noexcept {
     ++counters_.approach_failures;
     supervisor_.disarm();
   }
+}
+
+bool ControllerNode::pass_ended_at_rest() const noexcept { return supervisor_.armed() && pass_ended_; }
+
+// Once the contour's motion is over and every joint has come to rest, the pass has ended, and
+// stays so until the next pass or arm (the speed monitor's noise must not take it back).
+void ControllerNode::note_pass_end() noexcept {
+  if (pass_ended_ || kind_ == ControllerKind::kJointPd || !contouring_ || approaching_) return;
+  pass_ended_ = meas_.t - cycle_run_->start_time() > config_.contour.motion_end() &&
+                last_speed_.cwiseAbs().maxCoeff() < kJobSwapSpeed;
+}
+
+PassState ControllerNode::pass_state() const noexcept {
+  if (!supervisor_.armed() || kind_ == ControllerKind::kJointPd) return PassState::kNone;
+  if (approaching_) return PassState::kApproach;
+  return pass_ended_at_rest() ? PassState::kEnded : PassState::kContour;
+}
+
+// The plan first, from the next job's start: refused, the ended pass keeps holding its end.
+void ControllerNode::start_next_pass() noexcept {
+  auto refuse = [&](ArmRefusal why) {
+    last_refusal_ = why;
+    ++counters_.refused_requests;
+  };
+  if (!pass_ended_at_rest()) return refuse(ArmRefusal::kNotReady);
+  const std::uint8_t slot = pending_slot_;
+  const std::optional<Vec3> start = model_.inverse_kinematics(jobs_[slot - 1].at(0.0).r);
+  if (!start) return refuse(ArmRefusal::kBadStart);
+  const ApproachPlan plan = plan_approach(model_, machine_.limits, meas_.q, *start, 0.0, period_);
+  if (!plan.ok()) return refuse(ArmRefusal::kBadStart);
+  // A slot the previous pass followed is rebuilt too, so that its time starts again.
+  if (slot == active_slot_) active_replaced_ = true;
+  if (!use_job(slot, pending_kind_)) {  // not reached (the request was checked); the state is lost: stop
+    refuse(ArmRefusal::kUnknownController);
+    supervisor_.disarm();
+    return;
+  }
+  begin_approach(plan);
+  cycle_run_->reset(meas_);
+  pass_ended_ = false;
+  ++counters_.arms;
+  ++counters_.passes;
 }
 
 }  // namespace exc

@@ -38,6 +38,25 @@ namespace exc {
 
 using NodeMode = SupervisorMode;
 
+// Where the armed pass is (CTRL_STATUS PassState; the DBC's value table names them). An arm
+// while armed starts another pass (another job, or the same again) only from kEnded: a digging
+// sequence is an arm per pass, each confirmed by the operator.
+enum class PassState : std::uint8_t {
+  kNone = 0,      // not armed, or a joint reference (no contour)
+  kApproach = 1,  // the approach move to the contour's start
+  kContour = 2,   // the contour runs
+  kEnded = 3,     // the contour's motion is over and every joint at rest on its end
+};
+inline const char* pass_state_name(PassState p) noexcept {
+  switch (p) {
+    case PassState::kNone: return "none";
+    case PassState::kApproach: return "approach";
+    case PassState::kContour: return "contour";
+    case PassState::kEnded: return "ended";
+  }
+  return "?";
+}
+
 // What the loop shell measured about the last period (zeros where it does not measure, e.g.
 // lockstep and replay, so that their frames depend on the input only).
 struct LoopTiming {
@@ -68,6 +87,7 @@ struct NodeCounters {
   std::uint64_t job_acks_lost = 0;                    // answers that found the queue full (never sent)
   std::uint64_t approaches = 0;         // arms that began with an approach move to the contour's start
   std::uint64_t approach_failures = 0;  // approaches that did not bring the tip within the start bounds (disarmed)
+  std::uint64_t passes = 0;             // passes begun by an arm at the end of the one before (armed throughout)
 };
 
 // What the last end_cycle decided, beside last_output() and last_measurement().
@@ -130,6 +150,7 @@ class ControllerNode {
   std::uint16_t stored_jobs() const noexcept { return stored_; }  // bit n: slot n + 1 holds a job
   std::uint8_t active_job() const noexcept { return active_slot_; }  // 0: none
   bool approaching() const noexcept { return approaching_; }  // armed, on the approach move
+  PassState pass_state() const noexcept;
 
  private:
   static constexpr std::uint32_t kRejectsEveryPeriods = 100;  // CTRL_REJECTS' cycle time
@@ -162,6 +183,11 @@ class ControllerNode {
   // the move is inside the limits); followed by the joint PD; ended when it has run and the tip
   // is within the start bounds (the contour then starts from that period), or given up.
   bool plan_start_approach(ApproachPlan& plan) noexcept;
+  // Armed at the end of a pass, an arm edge: the next pass (pending_slot_, pending_kind_) begins
+  // with the approach move from where the machine stands; nothing changes if the move is refused.
+  void start_next_pass() noexcept;
+  bool pass_ended_at_rest() const noexcept;
+  void note_pass_end() noexcept;  // after the speed monitor's sample of an armed period
   void begin_approach(const ApproachPlan& plan) noexcept;
   void step_approach() noexcept;
 
@@ -177,6 +203,9 @@ class ControllerNode {
   JointPdController joint_pd_;
   JointPdController approach_pd_;  // the approach move's controller (the difference observer's pair)
   bool approaching_ = false;
+  bool pass_ended_ = false;        // the armed pass's contour has ended at rest (latched until the next)
+  std::uint8_t pending_slot_ = 0;  // the next pass's job, asked for while armed
+  ControllerKind pending_kind_ = ControllerKind::kNone;
   std::uint32_t approach_end_cycle_ = 0;      // the period the move's reference ends
   std::uint32_t approach_give_up_cycle_ = 0;  // past it, still outside the start bounds: disarm
   std::optional<ContouringController> contouring_;

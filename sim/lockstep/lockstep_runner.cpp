@@ -84,9 +84,10 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   protocol::FrameCodec operator_codec(dbc);
   protocol::Frame f;
   // The operator node: heartbeat (Request none) and arm edges, as the bench's operator sends them.
-  auto operator_sends = [&](protocol::OperatorRequest request) {
+  auto operator_sends = [&](protocol::OperatorRequest request, std::uint8_t contour = 0) {
     protocol::OperatorCmdMsg op;
     op.request = static_cast<std::uint8_t>(request);
+    op.contour_select = contour;
     protocol::Frame of;
     operator_codec.encode(op, of);
     oport.send(of);
@@ -120,6 +121,9 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     }
   }
   std::uint64_t skipped = 0;  // controller periods not run (a stall): the loop's overruns
+  std::size_t next_pass = 0;  // the digging sequence: the next of opt.next_passes
+  long confirm_at = -1;       // the period the operator confirms it in (-1: not due)
+  bool pass_running = false;  // a state other than "ended" seen since the last end
 
   RunMetrics metrics(sc, opt.csv);
   std::mt19937_64 rng(sc.seed ^ 0x5eedu);
@@ -137,7 +141,14 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
       if (k > 0 && kl % heartbeat_cycles == 0) operator_sends(protocol::OperatorRequest::kNone);
       if (kl == estop_at) operator_sends(protocol::OperatorRequest::kEstop);
       for (long a : arm_at)
-        if (kl == a) operator_sends(protocol::OperatorRequest::kNone), operator_sends(protocol::OperatorRequest::kArm);
+        if (kl == a)
+          operator_sends(protocol::OperatorRequest::kNone),
+              operator_sends(protocol::OperatorRequest::kArm, opt.operator_arm_contour);
+      if (kl == confirm_at) {  // the operator confirms the next pass
+        operator_sends(protocol::OperatorRequest::kNone);
+        operator_sends(protocol::OperatorRequest::kArm, opt.next_passes[next_pass++]);
+        confirm_at = -1;
+      }
     }
     for (const JobFrame& jf : job_frames)
       if (jf.cycle == kl) oport.send(jf.frame);
@@ -177,11 +188,24 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     timing.overruns = skipped;  // lockstep: no clock fields, so the frames depend on the input only
     const auto& out = controller.end_cycle(timing);
     for (std::size_t i = 0; i < out.count; ++i) cport.send(out.frames[i]);
-    while (oport.receive(f)) {
+    // The operator watches CTRL_STATUS for the end of a pass (as the bench's operator does: an
+    // end counts once another state was seen since the last confirmation).
+    for (protocol::Decoded d; oport.receive(f);) {
+      if (next_pass >= opt.next_passes.size() || operator_codec.decode(f, d) != protocol::Reject::kNone ||
+          d.kind != protocol::MessageKind::kCtrlStatus)
+        continue;
+      const bool ended = d.ctrl_status.pass_state == static_cast<std::uint8_t>(PassState::kEnded);
+      pass_running = pass_running || !ended;
+      if (ended && pass_running && confirm_at < 0) {
+        confirm_at = kl + std::max(1L, std::lround(opt.pass_confirm_delay_s / opt.period));
+        pass_running = false;
+      }
     }
 
     const plant::PlantTruth& truth = synced.truth();
-    metrics.add(node_telemetry(controller), truth);
+    const ControllerTelemetry telemetry = node_telemetry(controller);
+    metrics.add(telemetry, truth);
+    if (opt.on_telemetry) opt.on_telemetry(telemetry);
     if (opt.on_sample) {
       const auto& driven = plant_node.driver().spools();
       Sample smp{controller.last_measurement(), controller.last_output(),

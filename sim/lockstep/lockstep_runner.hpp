@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "firmware/app/node_telemetry.hpp"
 #include "firmware/job/job_definition.hpp"
 
 #include "firmware/cycle/control_cycle.hpp"
@@ -44,6 +45,7 @@ struct RunOptions {
   // Called once per simulated second with the simulated time (progress reports).
   std::function<void(double)> progress;
   std::function<void(const Sample&)> on_sample;  // every controller sample, or none
+  std::function<void(const ControllerTelemetry&)> on_telemetry;  // every period's telemetry record, or none
   std::string dbc_path = EXC_SOURCE_DIR "/config/excavator.dbc";  // the frame map
   plant::PlantNodeConfig plant_node;
   // Fault injection, light: the plant's whole answer to a SYNC (three encoders and the valve
@@ -74,6 +76,12 @@ struct RunOptions {
   double operator_silent_from_s = -1.0;
   double estop_at_s = -1.0;
   std::vector<double> operator_arm_at_s;
+  std::uint8_t operator_arm_contour = 0;  // ContourSelect of those arms (0: the active job)
+  // A digging sequence, an arm per pass: each time the controller reports its pass ended (CTRL_STATUS
+  // PassState ended), the operator confirms the next pass after pass_confirm_delay_s: a heartbeat,
+  // then an arm with the next of these slots as ContourSelect. Empty: none.
+  std::vector<std::uint8_t> next_passes;
+  double pass_confirm_delay_s = 0.2;
   // Jobs the operator node sends (JOB_HEADER, then its JOB_POINTS one per the DBC's minimum gap),
   // each from the period at `at_s`.
   struct JobSend {

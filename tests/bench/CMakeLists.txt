@@ -11,6 +11,9 @@ exc_add_udp_test(bench_lockstep_bus_equals_inprocess_trench_pass
 exc_add_udp_test(bench_lockstep_bus_equals_inprocess_trench_pass_switched
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin
                  ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml @UDP_PORT@ --task-frame switched)
+# A digging sequence: three trench passes at growing depth, an arm per pass.
+exc_add_udp_test(bench_lockstep_digging
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/digging.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR} @UDP_PORT@)
 add_test(NAME report_trench_pass
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_trench.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 exc_add_udp_test(bench_realtime_case1 bash ${CMAKE_CURRENT_SOURCE_DIR}/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
@@ -64,6 +67,8 @@ add_test(NAME cli_controller_needs_a_tuning_or_scenario COMMAND excavator_contro
 set_tests_properties(cli_controller_needs_a_tuning_or_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give --tuning FILE")
 add_test(NAME cli_plant_rejects_bad_bus COMMAND excavator_plant --case 2 --bus udp:1.2.3:9)
 set_tests_properties(cli_plant_rejects_bad_bus PROPERTIES PASS_REGULAR_EXPRESSION "'1.2.3' is not an IPv4 address")
+add_test(NAME cli_bench_passes_need_a_path COMMAND excavator_bench --case 1 --passes 3)
+set_tests_properties(cli_bench_passes_need_a_path PROPERTIES PASS_REGULAR_EXPRESSION "--passes: a digging sequence needs a path_contour scenario")
 add_test(NAME cli_bench_needs_a_scenario COMMAND excavator_bench)
 set_tests_properties(cli_bench_needs_a_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give a scenario")
 # The fault injector's options on the bench programs.

@@ -308,6 +308,7 @@ std::array<MessageFields, kKinds> build_message_fields() {
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Mode", kPhys, kU8, ctrl_status.mode));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("ControllerKind", kPhys, kU8, ctrl_status.controller_kind));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Contour", kPhys, kU8, ctrl_status.contour));
+  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("PassState", kPhys, kU8, ctrl_status.pass_state));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Faults", kPhys, kU32, ctrl_status.faults));  // 32 flag bits
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Cycle", kPhys, kU32, ctrl_status.cycle));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("ExecTime", kSaturate, kDouble, ctrl_status.exec_time_s));

@@ -246,7 +246,8 @@ nlohmann::ordered_json values_json(const Decoded& d) {
       break;
     case MessageKind::kCtrlStatus: {
       const CtrlStatusMsg& c = d.ctrl_status;
-      v("Mode", c.mode), v("ControllerKind", c.controller_kind), v("Contour", c.contour), v("Faults", c.faults);
+      v("Mode", c.mode), v("ControllerKind", c.controller_kind), v("Contour", c.contour), v("PassState", c.pass_state);
+      v("Faults", c.faults);
       v("Cycle", c.cycle), v("ExecTime", c.exec_time_s), v("WakeLatency", c.wake_latency_s);
       v("Overruns", c.overruns), v("RejectedTotal", c.rejected_total), v("MaxExecTime", c.max_exec_time_s);
       v("FirstFault", c.first_fault), v("FaultCycle", c.fault_cycle);

@@ -112,6 +112,7 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       if (n == "Mode") m.ctrl_status.mode = u8();
       else if (n == "ControllerKind") m.ctrl_status.controller_kind = u8();
       else if (n == "Contour") m.ctrl_status.contour = u8();
+      else if (n == "PassState") m.ctrl_status.pass_state = u8();
       else if (n == "Faults") m.ctrl_status.faults = static_cast<std::uint32_t>(raw);
       else if (n == "Cycle") m.ctrl_status.cycle = static_cast<std::uint32_t>(raw);
       else if (n == "ExecTime") m.ctrl_status.exec_time_s = phys;

@@ -248,7 +248,7 @@ TEST(ProtocolDbc, ProjectDbcParsesWithTheExpectedMessages) {
                        {"JOB_HEADER", 0x300, 48, true, 0, 4864, 5, true, 18, "OPERATOR"},
                        {"JOB_POINTS", 0x301, 32, true, 0, 4865, 5, true, 12, "OPERATOR"},
                        {"JOB_ACK", 0x302, 12, true, 0, 4866, 5, true, 7, "CONTROLLER"},
-                       {"CTRL_STATUS", 0x701, 32, true, 1, 5889, 5, false, 14, "CONTROLLER"},
+                       {"CTRL_STATUS", 0x701, 32, true, 1, 5889, 5, false, 15, "CONTROLLER"},
                        {"CTRL_REJECTS", 0x702, 24, true, 100, 5890, 5, false, 11, "CONTROLLER"}};
   ASSERT_EQ(dbc.messages.size(), std::size(want));
   for (std::size_t i = 0; i < std::size(want); ++i) {

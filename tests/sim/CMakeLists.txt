@@ -61,3 +61,7 @@ set_tests_properties(cli_sim_send_job_names_a_missing_file PROPERTIES PASS_REGUL
 # The approach move to a contour's start, through the plant.
 exc_test(test_approach test_approach.cpp)
 target_link_libraries(test_approach PRIVATE exc_lockstep)
+
+# A digging sequence: three trench passes at growing depth, an arm per pass.
+exc_test(test_digging test_digging.cpp)
+target_link_libraries(test_digging PRIVATE exc_lockstep)

@@ -33,6 +33,7 @@
 #include "tools/bench/child_process.hpp"
 #include "tools/common/cli_checks.hpp"
 #include "tools/common/job_frames.hpp"
+#include "sim/scenario/digging.hpp"
 #include "protocol/dbc.hpp"
 #include "sim/faults/fault_cli.hpp"
 #include "protocol/frame_codec.hpp"
@@ -57,16 +58,18 @@ extern "C" void on_sigchld(int) { g_child_exited = 1; }
 // Lockstep: a heartbeat every this many controller cycles as seen in CTRL_STATUS (the controller's
 // heartbeat period is 50 cycles there, its timeout 200).
 constexpr std::uint32_t kLockstepHeartbeatCycles = 25;
+// A digging sequence: the operator confirms the next pass this many controller cycles after the
+// controller reported the last one ended (CTRL_STATUS PassState).
+constexpr std::uint32_t kPassConfirmCycles = 200;
 // Between the heartbeat and the arm request behind it: two controller periods.
 constexpr std::int64_t kEdgeGapNs = 2'000'000;
 
-// The scenario's contour as job 1 (a heartbeat first: the operator is heard), then the
-// controller's answer; throws unless it accepted the job. In lockstep the controller checks it
+// A job (a heartbeat first: the operator is heard), then the controller's answer; throws unless
+// it accepted the job. In lockstep the controller checks it
 // before its first period (ControllerNode::service_jobs), so the run starts as from the file.
 // Returns the job frames sent (the heartbeat not counted).
 std::size_t send_job(exc::hal::CanPort& port, exc::protocol::FrameCodec& codec, const exc::JobDefinition& job,
-                     double gap_ms, bool quiet) {
-  constexpr std::uint8_t kJobId = 1;
+                     std::uint8_t kJobId, double gap_ms, bool quiet) {
   exc::protocol::Frame f;
   codec.encode(exc::protocol::OperatorCmdMsg{}, f);
   if (port.send(f) != exc::hal::SendResult::kOk) throw std::runtime_error("the bus refused the heartbeat before the job");
@@ -85,12 +88,15 @@ std::size_t send_job(exc::hal::CanPort& port, exc::protocol::FrameCodec& codec, 
           d.job_ack.job_id != kJobId)
         continue;
       if (static_cast<exc::JobResult>(d.job_ack.result) != exc::JobResult::kAccepted)
-        throw std::runtime_error("the controller refused the scenario's contour: " + exc::describe_job_ack(d.job_ack));
-      if (!quiet) std::cerr << "excavator_bench: job 1 (the scenario's contour) " << exc::describe_job_ack(d.job_ack) << "\n";
+        throw std::runtime_error("the controller refused job " + std::to_string(kJobId) + " (slot " +
+                                 std::to_string(job.slot) + "): " + exc::describe_job_ack(d.job_ack));
+      if (!quiet)
+        std::cerr << "excavator_bench: job " << int{kJobId} << " (slot " << int{job.slot} << ") "
+                  << exc::describe_job_ack(d.job_ack) << "\n";
       return frames.size();
     }
   }
-  throw std::runtime_error("no answer (JOB_ACK) to the scenario's contour within 5 s");
+  throw std::runtime_error("no answer (JOB_ACK) to job " + std::to_string(kJobId) + " within 5 s");
 }
 
 void print_child(const exc::bench::ChildProcess& c) {
@@ -114,6 +120,19 @@ int main(int argc, char** argv) {
   int rt_priority = 0;
   double spin_us = 150.0, actuation_offset_us = 0.0;
   exc::add_scenario_options(app, choice);
+  int passes = 1;
+  double pass_depth_m = 0.1;
+  app.add_option("--passes", passes,
+                 "A digging sequence of a path scenario (e.g. scenarios/trench_pass.toml): this many passes at\n"
+                 "growing depth, the last the scenario's own, sent as jobs 1..N; the bench arms the first and\n"
+                 "confirms each next one when the controller reports the pass ended (an arm per pass). The\n"
+                 "duration is then that of the passes unless --duration is given; the metrics add a \"passes\"\n"
+                 "list (the rest are measured against the scenario's contour: the last pass's)")
+      ->check(CLI::Range(1, static_cast<int>(exc::kJobSlots)))
+      ->capture_default_str();
+  app.add_option("--pass-depth-m", pass_depth_m, "A digging sequence: how much deeper each pass goes (m, 10 um steps)")
+      ->check(exc::cli::finite_range(0.00001, 1.0))
+      ->capture_default_str();
   app.add_option("--actuation-offset-us", actuation_offset_us,
                  "Plant: valve commands take effect this long after the SYNC (see excavator_plant)")
       ->check(exc::cli::finite_range(0.0, 5000.0))
@@ -148,7 +167,26 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
-    const exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    // The jobs the bench sends: the scenario's contour, or the passes of a digging sequence.
+    std::vector<exc::JobDefinition> jobs;
+    if (passes > 1) {
+      if (!sc.job || sc.job->kind != exc::JobKind::kPath)
+        throw std::invalid_argument("--passes: a digging sequence needs a path_contour scenario");
+      jobs = exc::digging_passes(*sc.job, passes, pass_depth_m);
+      if (choice.duration <= 0) {  // the passes, the time between them (confirmation, approach: 5 s at most), a second
+        double motion = 0;
+        for (const exc::JobDefinition& j : jobs) {
+          exc::Contour c;
+          const exc::JobBuild b = exc::build_job_contour(j, machine.limits.max_path_curvature, c);
+          if (!b.ok()) throw std::invalid_argument("--passes: pass " + std::to_string(j.slot) + ": " + exc::job_result_name(b.result));
+          motion += c.motion_end();
+        }
+        sc.duration = std::ceil(motion + (passes - 1) * 5.0 + 1.0);
+      }
+    } else if (sc.job) {
+      jobs.push_back(*sc.job);
+    }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
     // A SocketCAN bus is opened once here, so that a missing interface (or a kernel without CAN)
@@ -277,12 +315,13 @@ int main(int argc, char** argv) {
     exc::protocol::Frame f;
     exc::protocol::OperatorCmdMsg arm, beat;  // beat: Request 0 (none)
     arm.request = static_cast<std::uint8_t>(exc::protocol::OperatorRequest::kArm);
-    std::size_t job_frames = 0;
-    if (sc.job) {
-      job_frames = send_job(*op_port, codec, *sc.job, dbc.find("JOB_HEADER")->min_gap_ms, quiet);
-      arm.contour_select = sc.job->slot;
-    }
-    std::uint64_t heartbeats = sc.job ? 1 : 0, op_refused = 0, arm_requests = 0;  // send_job's heartbeat
+    std::size_t job_frames = 0, next_pass = 1;  // next_pass: the digging sequence's next of `jobs`
+    for (std::size_t i = 0; i < jobs.size(); ++i)
+      job_frames += send_job(*op_port, codec, jobs[i], static_cast<std::uint8_t>(i + 1), dbc.find("JOB_HEADER")->min_gap_ms, quiet);
+    if (!jobs.empty()) arm.contour_select = jobs[0].slot;
+    std::uint64_t heartbeats = jobs.size(), op_refused = 0, arm_requests = 0;  // send_job's heartbeats
+    std::uint32_t confirm_cycle = 0;  // the controller cycle from which the operator confirms the next pass (0: not due)
+    bool pass_running = false;        // a state other than "ended" seen since the last confirmation
     std::int64_t last_send = exc::hal::monotonic_ns();
     auto send = [&](const exc::protocol::OperatorCmdMsg& m) {
       codec.encode(m, f);
@@ -342,6 +381,19 @@ int main(int argc, char** argv) {
             if (lockstep && d.ctrl_status.cycle - beat_cycle >= kLockstepHeartbeatCycles) {
               send(beat);
               beat_cycle = d.ctrl_status.cycle;
+            }
+            // A digging sequence: the pass ended at rest; the operator confirms the next. After a
+            // confirmation only an end seen after another state counts (frames still queued from
+            // before the next pass began show the old end).
+            const bool ended = d.ctrl_status.pass_state == static_cast<std::uint8_t>(exc::PassState::kEnded);
+            if (!ended) pass_running = true;
+            if (next_pass < jobs.size() && confirm_cycle == 0 && ended && pass_running)
+              confirm_cycle = d.ctrl_status.cycle + kPassConfirmCycles;
+            if (confirm_cycle != 0 && d.ctrl_status.cycle >= confirm_cycle) {
+              arm.contour_select = jobs[next_pass++].slot;
+              send_arm();
+              confirm_cycle = 0;
+              pass_running = false;
             }
           }
       if (lockstep) continue;
@@ -443,6 +495,19 @@ int main(int argc, char** argv) {
               << job_frames << " job frames, " << op_refused << " frames refused by the bus\n";
     nlohmann::ordered_json summary = exc::summary_json(sc, s);
     summary["bench"] = loop_json;  // how the processes kept time
+    if (passes > 1) {
+      nlohmann::ordered_json& list = summary["passes"] = nlohmann::ordered_json::array();
+      for (const exc::PassMetrics& p : exc::digging_pass_metrics(tl, 1e-3)) {
+        list.push_back({{"start_s", p.start_s}, {"duration_s", p.duration_s}, {"deepest_reference_m", p.deepest_reference_m},
+                        {"max_error_ratio", p.max_error_ratio}, {"bound_violations", p.bound_violations}});
+        if (!json)
+          std::printf("pass %zu: from %.3f s for %.3f s, reference down to %.4f m, max |eps|/b %.2f %.2f %.2f, bound violations %llu\n",
+                      list.size(), p.start_s, p.duration_s, p.deepest_reference_m, p.max_error_ratio[0], p.max_error_ratio[1],
+                      p.max_error_ratio[2], static_cast<unsigned long long>(p.bound_violations));
+      }
+      if (list.size() != static_cast<std::size_t>(passes))
+        std::cerr << "excavator_bench: warning: " << list.size() << " of " << passes << " passes ran\n";
+    }
     const std::string js = summary.dump();
     if (!output_dir.empty()) {
       csv.close();

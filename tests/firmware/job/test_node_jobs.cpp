@@ -10,6 +10,7 @@
 
 #include "firmware/job/job_definition.hpp"
 #include "tests/support/allocation_counter.hpp"
+#include "tests/support/dbc_value_table.hpp"
 #include "tests/support/node_harness.hpp"
 
 namespace {
@@ -57,6 +58,7 @@ struct JobHarness : exc::test::NodeHarness {
   exc::protocol::FrameCodec jobs{dbc};  // the operator's job sender
   std::vector<exc::protocol::JobAckMsg> acks;
   std::uint8_t last_contour = 0;
+  std::uint8_t last_pass = 0;  // CTRL_STATUS PassState
 
   // One period at rest at the configured start pose, with these frames after the answers.
   void period_with(std::span<const Frame> extra = {}) {
@@ -69,7 +71,7 @@ struct JobHarness : exc::test::NodeHarness {
     for (std::size_t i = 0; i < out.count; ++i) {
       if (reader.decode(out.frames[i], d) != exc::protocol::Reject::kNone) continue;
       if (d.kind == MessageKind::kJobAck) acks.push_back(d.job_ack);
-      if (d.kind == MessageKind::kCtrlStatus) last_contour = d.ctrl_status.contour;
+      if (d.kind == MessageKind::kCtrlStatus) last_contour = d.ctrl_status.contour, last_pass = d.ctrl_status.pass_state;
     }
   }
   void period_one(const Frame& f) { period_with(std::span<const Frame>(&f, 1)); }
@@ -168,6 +170,43 @@ TEST(NodeJobs, ANodeStartedWithTheTuningOnlyArmsOnlyOnAStoredJob) {
   EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
   EXPECT_EQ(h.node.active_job(), 1u);
   EXPECT_TRUE(h.follows_after_100_periods(h.sc.controller.contour));
+}
+
+// An arm while armed: refused while the pass runs; once it has ended at rest (PassState ended on
+// the bus), it starts the next pass with the approach move, the machine armed throughout.
+TEST(NodeJobs, AnArmWhileAPassRunsIsRefusedAndAtItsEndStartsTheNext) {
+  using exc::PassState;
+  JobHarness h;
+  h.period_with();
+  EXPECT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kNone));
+  h.arm(1);
+  ASSERT_EQ(h.node.mode(), exc::NodeMode::kArmed);
+  h.period_with();
+  EXPECT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kContour));
+  h.arm(1);
+  EXPECT_EQ(h.node.last_refusal(), exc::ArmRefusal::kNotReady);
+  EXPECT_EQ(h.node.counters().passes, 0u);
+  // The harness's machine stands still: the pass ends with the contour's motion (8 s).
+  const double end_s = h.sc.controller.contour.motion_end();
+  for (int k = 0; k < static_cast<int>(end_s * 1e3) + 10 && h.last_pass != static_cast<std::uint8_t>(PassState::kEnded); ++k)
+    h.period_one(h.heartbeat());  // the operator stays present
+  ASSERT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kEnded)) << "mode " << int{static_cast<std::uint8_t>(h.node.mode())} << ", first fault " << int{h.node.supervisor().first_fault()};
+  EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
+  expect_answer(h.send(h.frames_of(line(2), 5)), JobResult::kAccepted, 2, 5);
+  h.arm(2);
+  EXPECT_EQ(h.node.last_refusal(), exc::ArmRefusal::kNone);
+  EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
+  EXPECT_TRUE(h.node.approaching());
+  EXPECT_EQ(h.node.active_job(), 2u);
+  EXPECT_EQ(h.node.counters().passes, 1u);
+  h.period_with();
+  EXPECT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kApproach));
+}
+
+TEST(NodeJobs, ThePassStatesValueTableIsTheFirmwaresNames) {
+  const auto values = exc::test::dbc_value_table("CTRL_STATUS", "PassState");
+  ASSERT_EQ(values.size(), 4u);
+  for (const auto& [v, name] : values) EXPECT_EQ(name, exc::pass_state_name(static_cast<exc::PassState>(v))) << v;
 }
 
 TEST(NodeJobs, APathJobIsCheckedOverManyPeriods) {
