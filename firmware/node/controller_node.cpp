@@ -343,7 +343,7 @@ void ControllerNode::check_inputs_and_arm(const SupervisorInputs& in) noexcept {
   }
   if (!arm_pending_ || supervisor_.mode() == NodeMode::kInit) return;
   arm_pending_ = false;
-  if (supervisor_.armed()) return start_next_pass();
+  if (supervisor_.armed()) return start_next_pass(in);
   // A contour whose start the tip does not hold within its bounds begins with the approach move.
   const bool on_start = kind_ == ControllerKind::kJointPd || contouring_->check_start(meas_.q).channel < 0;
   ApproachPlan plan;
@@ -613,12 +613,13 @@ PassState ControllerNode::pass_state() const noexcept {
 }
 
 // The plan first, from the next job's start: refused, the ended pass keeps holding its end.
-void ControllerNode::start_next_pass() noexcept {
+void ControllerNode::start_next_pass(const SupervisorInputs& in) noexcept {
   auto refuse = [&](ArmRefusal why) {
     last_refusal_ = why;
     ++counters_.refused_requests;
   };
   if (!pass_ended_at_rest()) return refuse(ArmRefusal::kNotReady);
+  if (in.fresh != kAllInputs) return refuse(ArmRefusal::kInputsIncomplete);  // planned from a measured pose, as an arm
   const std::uint8_t slot = pending_slot_;
   const std::optional<Vec3> start = model_.inverse_kinematics(jobs_[slot - 1].at(0.0).r);
   if (!start) return refuse(ArmRefusal::kBadStart);

@@ -185,7 +185,7 @@ class ControllerNode {
   bool plan_start_approach(ApproachPlan& plan) noexcept;
   // Armed at the end of a pass, an arm edge: the next pass (pending_slot_, pending_kind_) begins
   // with the approach move from where the machine stands; nothing changes if the move is refused.
-  void start_next_pass() noexcept;
+  void start_next_pass(const SupervisorInputs& in) noexcept;
   bool pass_ended_at_rest() const noexcept;
   void note_pass_end() noexcept;  // after the speed monitor's sample of an armed period
   void begin_approach(const ApproachPlan& plan) noexcept;

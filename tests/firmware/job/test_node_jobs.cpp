@@ -193,6 +193,17 @@ TEST(NodeJobs, AnArmWhileAPassRunsIsRefusedAndAtItsEndStartsTheNext) {
   ASSERT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kEnded)) << "mode " << int{static_cast<std::uint8_t>(h.node.mode())} << ", first fault " << int{h.node.supervisor().first_fault()};
   EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
   expect_answer(h.send(h.frames_of(line(2), 5)), JobResult::kAccepted, 2, 5);
+  {  // in a period without every answer: refused (the move is planned from a measured pose, as at an arm)
+    const Frame arm2 = h.request(kArm, 0, 2);
+    h.node.begin_cycle();
+    for (int j = 0; j < 2; ++j) h.node.on_frame(h.encoder(j, h.sc.controller.q_initial[j]));
+    h.node.on_frame(h.valve_status());
+    h.node.on_frame(arm2);
+    h.node.end_cycle();
+    EXPECT_EQ(h.node.last_refusal(), exc::ArmRefusal::kInputsIncomplete);
+    EXPECT_EQ(h.node.counters().passes, 0u);
+    EXPECT_FALSE(h.node.approaching());
+  }
   h.arm(2);
   EXPECT_EQ(h.node.last_refusal(), exc::ArmRefusal::kNone);
   EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
