@@ -73,12 +73,14 @@ import json, re, sys
 s = json.load(open(sys.argv[1]))
 frames = sum(1 for _ in open(sys.argv[2]))
 cycles = s["bench"]["controller"]["cycles"]
-# The bench is the operator node: the heartbeats and arm requests it counted.
-op = re.search(r"operator: (\d+) heartbeats, (\d+) arm request", open(sys.argv[3]).read())
+# The bench is the operator node: the heartbeats, arm requests and job frames it counted.
+op = re.search(r"operator: (\d+) heartbeats, (\d+) arm request\(s\), (\d+) job frames", open(sys.argv[3]).read())
 if op is None:
     sys.exit("FAIL: the bench did not report its operator frames")
-# 7 frames a period, CTRL_REJECTS every 100th, the operator's frames
-want = 7 * cycles + cycles // 100 + int(op.group(1)) + int(op.group(2))
+# 7 frames a period, CTRL_REJECTS every 100th, the operator's frames, one JOB_ACK per job sent
+jobs = s["bench"]["controller"]["jobs"]
+want = (7 * cycles + cycles // 100 + int(op.group(1)) + int(op.group(2)) + int(op.group(3))
+        + jobs["accepted"] + jobs["refused"])
 print("bench over %s: %d cycles; recorded %d frames, expected %d" % (s["bench"]["bus"], cycles, frames, want))
 sys.exit(0 if s["bench"]["bus"] == "socketcan:vcan0" and cycles == 2000 and frames == want else 1)
 PY
