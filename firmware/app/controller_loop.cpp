@@ -130,14 +130,25 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
     return true;
   };
   // Before the arm no period runs; jobs sent meanwhile are still checked and answered.
-  if (cfg.wait_for_arm && !wait_until([&] {
-        while (node.jobs_pending()) send_all(port, node.service_jobs(), r);
-        return node.arm_requested();
-      })) {
-    if (!stop) r.error = "no arm request from the operator within the lockstep timeout";
-    return;
-  }
-  while (!stop.load(std::memory_order_relaxed) && (cfg.cycles == 0 || r.cycles < cfg.cycles)) {
+  auto wait_for_arm = [&](std::uint32_t run) {
+    if (wait_until([&] {
+          while (node.jobs_pending()) send_all(port, node.service_jobs(), r);
+          return node.arm_requested();
+        }))
+      return true;
+    if (!stop)
+      r.error = "no arm request from the operator within the lockstep timeout" +
+                (run == 0 ? std::string() : " (before run " + std::to_string(run + 1) + ")");
+    return false;
+  };
+  if (cfg.wait_for_arm && !wait_for_arm(0)) return;
+  const std::uint32_t runs = std::max<std::uint32_t>(1, cfg.runs);
+  for (std::uint32_t run = 0; !stop.load(std::memory_order_relaxed) && (cfg.cycles == 0 || r.cycles < cfg.cycles * runs);) {
+    if (cfg.cycles != 0 && r.cycles == cfg.cycles * (run + 1)) {  // the next run: a fresh plant, the next arm
+      ++run;
+      node.forget_senders();
+      if (!wait_for_arm(run)) return;
+    }
     const std::int64_t t0 = hal::monotonic_ns();
     if (port.send(node.begin_cycle()) != hal::SendResult::kOk) ++r.tx_failures;
     if (!wait_until([&] { return node.inputs_complete(); })) {

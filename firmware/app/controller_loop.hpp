@@ -30,6 +30,10 @@ struct LoopConfig {
   double spin = 0.0;
   double lockstep_timeout = 5.0;     // s, lockstep: longest wait for the answers (or the arm request)
   bool wait_for_arm = true;          // lockstep: first SYNC only after the operator's arm request
+  // Lockstep: this many runs of `cycles` periods, each begun by an arm request (a sequence of
+  // jobs, one controller process). Between runs no period runs and the receive E2E state is
+  // forgotten (ControllerNode::forget_senders): the bench starts a fresh plant for each run.
+  std::uint32_t runs = 1;
   std::vector<ControllerTelemetry>* telemetry = nullptr;  // reserved by the caller, or none
 };
 

@@ -163,7 +163,8 @@ int main(int argc, char** argv) {
       "The excavator controller (ECU program): SMO/ESO + TCF contouring controller + force loop at 1 kHz on a CAN bus.\n"
       "Sends SYNC every period, reads the encoder and valve-driver answers, sends the valve command and its status.\n"
       "Starts disarmed (valves neutral); an operator frame (OPERATOR_CMD, Request = arm) arms it.\n"
-      "Real time runs until SIGINT/SIGTERM unless --duration is given; lockstep runs the scenario's duration."};
+      "Real time runs until SIGINT/SIGTERM unless --duration is given; lockstep runs --duration, or the\n"
+      "scenario's (with --tuning there is no scenario: give --duration)."};
   exc::ScenarioChoice choice;
   exc::BusChoice bus;
   std::string mode_name = "realtime", telemetry_path, blackbox_path;
@@ -197,6 +198,13 @@ int main(int argc, char** argv) {
   app.add_option("--lockstep-timeout-s", lockstep_timeout_s, "Lockstep: longest wait for an answer or the arm request")
       ->check(exc::cli::finite_range(0.01, 600.0))
       ->capture_default_str();
+  unsigned runs = 1;
+  app.add_option("--runs", runs,
+                 "Lockstep: this many runs of --duration, each begun by an arm request, in one process (a\n"
+                 "sequence of jobs). Between runs no period runs, and the next frame of each received message\n"
+                 "is taken as its first: the bench starts a fresh plant for each run (excavator_bench --then)")
+      ->check(CLI::Range(1u, 1000u))
+      ->capture_default_str();
   std::string summary_path;
   app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
   app.add_option("--telemetry", telemetry_path, "Write one record per period to this file at exit (for the bench)");
@@ -215,6 +223,11 @@ int main(int argc, char** argv) {
   if (tuning_path.empty() && !exc::scenario_given(choice)) {
     std::cerr << "error: give --tuning FILE (contours sent as jobs) or a scenario: --case 1|2 or --scenario FILE"
                  " (see --help)\n";
+    return 2;
+  }
+  if (runs > 1 && mode_name != "lockstep") {
+    std::cerr << "error: --runs: runs of a sequence are lockstep only (in real time the controller runs on between\n"
+                 "jobs, and a restarted plant's answers come through the counter window)\n";
     return 2;
   }
   if (!tuning_path.empty() && choice.duration <= 0 && (mode_name == "lockstep" || !telemetry_path.empty())) {
@@ -256,9 +269,10 @@ int main(int argc, char** argv) {
     lc.sample_offset = sample_offset_us * 1e-6;
     lc.spin = spin_us * 1e-6;
     lc.lockstep_timeout = lockstep_timeout_s;
+    lc.runs = runs;
     std::vector<exc::ControllerTelemetry> telemetry;
     if (!telemetry_path.empty()) {
-      const std::uint64_t n = lc.cycles ? lc.cycles : static_cast<std::uint64_t>(std::llround(duration / kPeriod));
+      const std::uint64_t n = runs * (lc.cycles ? lc.cycles : static_cast<std::uint64_t>(std::llround(duration / kPeriod)));
       telemetry.reserve(n);
       lc.telemetry = &telemetry;
     }
@@ -287,7 +301,8 @@ int main(int argc, char** argv) {
     if (!quiet) {
       std::cout << "excavator_controller: ready on " << port->name() << ", " << source << ", controller "
                 << exc::controller_kind_name(config.kind) << ", " << mode_name << ", "
-                << (lc.cycles ? std::to_string(lc.cycles) + " periods" : std::string("until stopped")) << std::endl;
+                << (lc.cycles ? std::to_string(lc.cycles) + " periods" : std::string("until stopped"))
+                << (runs > 1 ? ", " + std::to_string(runs) + " runs" : std::string()) << std::endl;
     }
     exc::hal::CanPort& loop_port = recorder ? static_cast<exc::hal::CanPort&>(*recorder) : *port;
     const exc::LoopResult r = exc::run_controller_loop(node, loop_port, lc, g_stop);

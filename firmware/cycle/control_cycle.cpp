@@ -19,7 +19,7 @@ ControlCycle::ControlCycle(const ExcavatorModel& model, const MachineParams& p, 
 }
 
 void ControlCycle::reset(const Measurement& first) noexcept {
-  t0_ = first.t;
+  cycle0_ = first.cycle;
   observer_.reset(first.q);
   force_loop_.reset();
   force_rate_.setZero();
@@ -46,7 +46,7 @@ CycleOutput ControlCycle::step(const Measurement& m) noexcept {
   out.d_hat = est.d_hat;
 
   ControlInput in;
-  in.t = m.t - t0_;
+  in.t = time_since_reset(m);
   in.q = m.q;
   in.qd_hat = est.qd_hat;
   in.d_hat = est.d_hat;

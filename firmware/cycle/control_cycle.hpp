@@ -13,6 +13,7 @@ namespace exc {
 
 struct Measurement {
   double t = 0;          // s, the controller's clock for this period
+  std::uint32_t cycle = 0;  // the period's index on the controller's grid (t = cycle x period)
   Vec3 q;                // rad, from the encoders
   Vec3 p_cap, p_rod;     // Pa, chamber pressures
 };
@@ -47,11 +48,16 @@ class ControlCycle {
   ControlCycle(const ExcavatorModel& model, const MachineParams& p, const CycleConfig& cfg, Observer& observer,
                Controller& controller) noexcept;
 
-  // Arms at the first measurement: observer at rest at its pose, controller time 0 at m.t.
+  // Arms at the first measurement: observer at rest at its pose, controller time 0 at its cycle.
   void reset(const Measurement& first) noexcept;
   CycleOutput step(const Measurement& m) noexcept;
 
-  double start_time() const noexcept { return t0_; }  // s, the measurement time of the last reset
+  // s, the controller's time at m: whole periods since the last reset. Counted in periods, not
+  // as a difference of clock times, so that a run armed at any cycle sees the same times, to the
+  // last bit, as one armed at cycle 0 ((N + k) T - N T is not k T in floating point).
+  double time_since_reset(const Measurement& m) const noexcept {
+    return static_cast<double>(m.cycle - cycle0_) * cfg_.period;
+  }
 
  private:
   const ExcavatorModel& model_;
@@ -63,7 +69,7 @@ class ControlCycle {
   Vec3 last_command_ = Vec3::Zero();  // N, the desired force sent last period
   Vec3 force_rate_ = Vec3::Zero();    // N/s, filtered rate of the desired force
   double rate_filter_gain_ = 0.0;     // first-order filter coefficient (fixed at start-up)
-  double t0_ = 0.0;
+  std::uint32_t cycle0_ = 0;  // the cycle of the last reset
 };
 
 }  // namespace exc

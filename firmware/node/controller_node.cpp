@@ -316,6 +316,7 @@ SupervisorInputs ControllerNode::take_period_inputs(const LoopTiming& timing) no
 const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timing) noexcept {
   out_.count = 0;
   meas_.t = static_cast<double>(cycle_) * period_;
+  meas_.cycle = cycle_;
   const bool complete = fresh_ == kAllInputs;
   if (!complete) ++counters_.incomplete_cycles;
 
@@ -408,7 +409,7 @@ void ControllerNode::hold_neutral() noexcept {
   last_out_.force_desired.setZero();
   last_out_.force_measured.setZero();
   if (tracked_ && contouring_ && kind_ != ControllerKind::kJointPd) {
-    const TrackingErrors e = contouring_->errors_at(meas_.q, meas_.t - cycle_run_->start_time());
+    const TrackingErrors e = contouring_->errors_at(meas_.q, cycle_run_->time_since_reset(meas_));
     last_out_.control.r_ref = e.r_ref;
     last_out_.control.eps = e.eps;
     last_out_.control.bound = e.bound;
@@ -602,8 +603,8 @@ bool ControllerNode::pass_ended_at_rest() const noexcept { return supervisor_.ar
 // stays so until the next pass or arm (the speed monitor's noise must not take it back).
 void ControllerNode::note_pass_end() noexcept {
   if (pass_ended_ || kind_ == ControllerKind::kJointPd || !contouring_ || approaching_) return;
-  pass_ended_ = meas_.t - cycle_run_->start_time() > config_.contour.motion_end() &&
-                last_speed_.cwiseAbs().maxCoeff() < kJobSwapSpeed;
+  pass_ended_ = cycle_run_->time_since_reset(meas_) > config_.contour.motion_end() &&
+                last_speed_.cwiseAbs().maxCoeff() < kAtRestSpeed;
 }
 
 PassState ControllerNode::pass_state() const noexcept {

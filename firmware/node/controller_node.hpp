@@ -106,8 +106,9 @@ class ControllerNode {
   // 2001 samples spread over 100 periods (ContourChecker: one IK and one 3x3 inverse each).
   static constexpr double kJobTransferTimeout = 0.2;  // s
   static constexpr std::size_t kJobCheckSamplesPerPeriod = 20;
-  // The active job is replaced while armed only once its pass has ended with every joint slower.
-  static constexpr double kJobSwapSpeed = 0.5 * 3.14159265358979323846 / 180.0;  // rad/s
+  // A pass has ended once its motion is over and every joint is slower than this (at rest): only
+  // then may the active job be replaced, or the next pass begin, while armed.
+  static constexpr double kAtRestSpeed = 0.5 * 3.14159265358979323846 / 180.0;  // rad/s
   // The approach move (firmware/control/approach_move.hpp): after it, the tip has this long to
   // come within the contour's start bounds before the node gives up and disarms.
   static constexpr double kApproachSettleTime = 1.0;  // s
@@ -135,6 +136,11 @@ class ControllerNode {
   // Real time needs none: its disarmed periods do this. Cost: that of a period's job work.
   const Outgoing& service_jobs() noexcept;
   bool jobs_pending() const noexcept { return checking_ || job_in_.has_result() || acks_count_ > 0; }
+  // Between two lockstep runs (no period runs until the next arm), where the bench restarts the
+  // plant: the next frame of each received message is taken as its first (the E2E receive state
+  // is forgotten; CRC, length and range checks stay). Real time never calls it: a restarted
+  // sender there re-synchronises through the counter window, its first frames refused.
+  void forget_senders() noexcept { codec_.reset_e2e(); }
 
   NodeMode mode() const noexcept { return supervisor_.mode(); }
   const Supervisor& supervisor() const noexcept { return supervisor_; }

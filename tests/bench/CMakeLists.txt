@@ -11,6 +11,9 @@ exc_add_udp_test(bench_lockstep_bus_equals_inprocess_trench_pass
 exc_add_udp_test(bench_lockstep_bus_equals_inprocess_trench_pass_switched
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin
                  ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml @UDP_PORT@ --task-frame switched)
+# Case 1 then Case 2 as two jobs of one controller process, each run equal to its file run.
+exc_add_udp_test(bench_lockstep_sequence_equals_files
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/sequence_equals_files.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
 # A digging sequence: three trench passes at growing depth, an arm per pass.
 exc_add_udp_test(bench_lockstep_digging
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/digging.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR} @UDP_PORT@)
@@ -67,6 +70,20 @@ add_test(NAME cli_controller_needs_a_tuning_or_scenario COMMAND excavator_contro
 set_tests_properties(cli_controller_needs_a_tuning_or_scenario PROPERTIES PASS_REGULAR_EXPRESSION "give --tuning FILE")
 add_test(NAME cli_plant_rejects_bad_bus COMMAND excavator_plant --case 2 --bus udp:1.2.3:9)
 set_tests_properties(cli_plant_rejects_bad_bus PROPERTIES PASS_REGULAR_EXPRESSION "'1.2.3' is not an IPv4 address")
+# A sequence (--then) refused before any process starts: real time, with --passes, a run without
+# a contour, a run whose tuning differs; the controller's --runs in real time.
+add_test(NAME cli_bench_sequence_is_lockstep COMMAND excavator_bench --case 1 --then 2 --mode realtime)
+set_tests_properties(cli_bench_sequence_is_lockstep PROPERTIES PASS_REGULAR_EXPRESSION "--then: a sequence runs in lockstep only")
+add_test(NAME cli_bench_sequence_or_passes COMMAND excavator_bench --scenario ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml --then 2 --passes 2)
+set_tests_properties(cli_bench_sequence_or_passes PROPERTIES PASS_REGULAR_EXPRESSION "--then: a sequence of scenarios or a digging sequence")
+add_test(NAME cli_bench_sequence_needs_contours COMMAND excavator_bench --case 1 --then ${PROJECT_SOURCE_DIR}/scenarios/hold_pose.toml)
+set_tests_properties(cli_bench_sequence_needs_contours PROPERTIES PASS_REGULAR_EXPRESSION "hold_pose.toml has no contour")
+add_test(NAME cli_bench_sequence_needs_one_tuning COMMAND excavator_bench --case 1 --then ${PROJECT_SOURCE_DIR}/scenarios/trench_pass.toml)
+set_tests_properties(cli_bench_sequence_needs_one_tuning PROPERTIES PASS_REGULAR_EXPRESSION "its \\[controller\\] or \\[bounds\\] differ")
+add_test(NAME cli_bench_sequence_names_a_missing_file COMMAND excavator_bench --case 1 --then nope.toml)
+set_tests_properties(cli_bench_sequence_names_a_missing_file PROPERTIES PASS_REGULAR_EXPRESSION "--then nope.toml: no such scenario file")
+add_test(NAME cli_controller_runs_are_lockstep COMMAND excavator_controller --tuning ${PROJECT_SOURCE_DIR}/config/tuning.toml --runs 2 --duration 1)
+set_tests_properties(cli_controller_runs_are_lockstep PROPERTIES PASS_REGULAR_EXPRESSION "--runs: runs of a sequence are lockstep only")
 add_test(NAME cli_bench_passes_need_a_path COMMAND excavator_bench --case 1 --passes 3)
 set_tests_properties(cli_bench_passes_need_a_path PROPERTIES PASS_REGULAR_EXPRESSION "--passes: a digging sequence needs a path_contour scenario")
 add_test(NAME cli_bench_needs_a_scenario COMMAND excavator_bench)

@@ -6,6 +6,9 @@
 // [controller] and [bounds], written to the run's folder): the bench sends the contour as job 1
 // over the bus, waits for its acceptance, and arms with ContourSelect 1. The plant reads the
 // scenario (its start pose, disturbances, soil).
+// A sequence (--then): the runs one after the other in one controller process, each contour a job
+// of its own (jobs 1..R); before each next run the operator disarms, the bench starts a fresh
+// plant with that run's scenario, and arms with the next job. Each run's metrics are its own.
 //
 // As the operator node it sends OPERATOR_CMD: a heartbeat (Request 0), then the arm (an edge:
 // the controller acts on an arm only after a heartbeat), then the heartbeat for the whole run, so
@@ -26,6 +29,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -104,6 +108,35 @@ void print_child(const exc::bench::ChildProcess& c) {
   for (std::string line; std::getline(in, line);) std::cout << "  [" << c.name() << "] " << line << "\n";
 }
 
+// One run of a sequence: its scenario (a run of its own), the file it came from, its plant's files.
+struct SequenceRun {
+  exc::Scenario sc;
+  std::string path;
+  std::string truth, summary;  // the plant's record and summary files
+};
+
+// --then's values: a scenario file, or 1 | 2 for the paper's cases.
+std::string then_path(const std::string& v) {
+  if (v == "1" || v == "2") return exc::case_path(v == "1" ? 1 : 2);
+  if (!std::filesystem::is_regular_file(v)) throw std::invalid_argument("--then " + v + ": no such scenario file (or 1|2 for the paper's cases)");
+  return v;
+}
+
+// The runs of a sequence share the controller, so its tuning and the run length; each needs a
+// contour (it is sent as a job).
+void check_sequence(const std::vector<SequenceRun>& runs, bool duration_given) {
+  const std::string first_tuning = exc::tuning_of_scenario(exc::read_text_file(runs[0].path), "run");
+  for (const SequenceRun& r : runs) {
+    if (!r.sc.job) throw std::invalid_argument("--then: " + r.path + " has no contour (a sequence's runs are jobs)");
+    if (exc::tuning_of_scenario(exc::read_text_file(r.path), "run") != first_tuning)
+      throw std::invalid_argument("--then: " + r.path + ": its [controller] or [bounds] differ from " + runs[0].path +
+                                  "'s (one controller runs the whole sequence)");
+    if (!duration_given && r.sc.duration != runs[0].sc.duration)
+      throw std::invalid_argument("--then: " + r.path + " runs " + std::to_string(r.sc.duration) + " s, " + runs[0].path +
+                                  " " + std::to_string(runs[0].sc.duration) + " s: the runs share one length (give --duration)");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -122,6 +155,15 @@ int main(int argc, char** argv) {
   exc::add_scenario_options(app, choice);
   int passes = 1;
   double pass_depth_m = 0.1;
+  std::vector<std::string> then;
+  app.add_option("--then", then,
+                 "A sequence: after the run, this scenario (a file, or 1|2 for the paper's cases) as the next\n"
+                 "job of the same controller process, which is not restarted (lockstep only). Before it the\n"
+                 "operator disarms, the bench starts a fresh plant with its scenario, and arms with its job;\n"
+                 "its time starts at that arm. Repeatable (up to 15); the runs share the first's tuning and\n"
+                 "length. Each run writes its own <run>.csv and .json; --json prints {\"runs\": [...]}")
+      ->type_name("FILE|1|2")
+      ->expected(1, static_cast<int>(exc::kJobSlots) - 1);
   app.add_option("--passes", passes,
                  "A digging sequence of a path scenario (e.g. scenarios/trench_pass.toml): this many passes at\n"
                  "growing depth, the last the scenario's own, sent as jobs 1..N; the bench arms the first and\n"
@@ -164,10 +206,26 @@ int main(int argc, char** argv) {
       "masquerade instead) stalls it into its lockstep timeout; use --mode realtime for those");
   EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
+  if (!then.empty() && (mode != "lockstep" || passes > 1)) {
+    std::cerr << "error: --then: " << (passes > 1 ? "a sequence of scenarios or a digging sequence (--passes), not both"
+                                                  : "a sequence runs in lockstep only (in real time the controller would run on "
+                                                    "between the plants, its inputs lost)")
+              << "\n";
+    return 2;
+  }
   std::signal(SIGPIPE, SIG_IGN);
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
     exc::Scenario sc = exc::resolve_scenario(choice, machine);
+    const std::string scenario_path = choice.case_number ? exc::case_path(choice.case_number) : choice.scenario_path;
+    std::vector<SequenceRun> runs{{sc, scenario_path, "", ""}};
+    for (const std::string& v : then) {
+      exc::ScenarioChoice c = choice;
+      c.case_number = 0;
+      c.scenario_path = then_path(v);
+      runs.push_back({exc::resolve_scenario(c, machine), c.scenario_path, "", ""});
+    }
+    if (runs.size() > 1) check_sequence(runs, choice.duration > 0);
     // The jobs the bench sends: the scenario's contour, or the passes of a digging sequence.
     std::vector<exc::JobDefinition> jobs;
     if (passes > 1) {
@@ -184,8 +242,12 @@ int main(int argc, char** argv) {
         }
         sc.duration = std::ceil(motion + (passes - 1) * 5.0 + 1.0);
       }
-    } else if (sc.job) {
-      jobs.push_back(*sc.job);
+    } else {
+      for (const SequenceRun& r : runs)
+        if (r.sc.job) {
+          jobs.push_back(*r.sc.job);
+          jobs.back().slot = static_cast<std::uint8_t>(jobs.size());  // the sequence's jobs: slots 1..R
+        }
     }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
@@ -201,7 +263,9 @@ int main(int argc, char** argv) {
     const std::string bus_text = spec.text;
     std::cerr << "excavator_bench: bus " << bus_text;
     if (bus.bus == "auto") std::cerr << " (" << exc::hal::describe_auto_choice() << ")";
-    std::cerr << ", " << mode << ", scenario " << sc.name << "\n";
+    std::cerr << ", " << mode << ", scenario " << sc.name;
+    for (std::size_t i = 1; i < runs.size(); ++i) std::cerr << (i == 1 ? ", then " : ", ") << runs[i].sc.name;
+    std::cerr << "\n";
 
     const std::string dir = self_dir();
     char tmpl[] = "/tmp/excavator_bench.XXXXXX";
@@ -214,8 +278,11 @@ int main(int argc, char** argv) {
         std::filesystem::remove_all(dir, ec);
       }
     } remove_tmp{tmp};
-    const std::string tlm = tmp + "/controller.tlm", tru = tmp + "/plant.truth";
-    const std::string csum = tmp + "/controller.json", psum = tmp + "/plant.json";
+    const std::string tlm = tmp + "/controller.tlm", csum = tmp + "/controller.json";
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      runs[i].truth = tmp + "/plant" + std::to_string(i + 1) + ".truth";
+      runs[i].summary = tmp + "/plant" + std::to_string(i + 1) + ".json";
+    }
 
     // Real time: the controller gets a CPU of its own (its spin and its wake-ups then do not
     // compete with the plant's); the children inherit the bench's affinity at their start.
@@ -247,14 +314,14 @@ int main(int argc, char** argv) {
     // A contour scenario: the controller gets its tuning only, as on a machine, and the contour
     // comes as job 1 over the bus below. A joint reference (hold, joint_move) is no job: the
     // controller reads the scenario then.
-    const std::string scenario_path = choice.case_number ? exc::case_path(choice.case_number) : choice.scenario_path;
     const std::string tuning = tmp + "/tuning.toml";
     if (sc.job) {
       std::ofstream(tuning) << exc::tuning_of_scenario(exc::read_text_file(scenario_path), scenario_path);
     }
     std::vector<std::string> plant_common = common, ctrl_common = common;
-    plant_common.insert(plant_common.end(), {"--scenario", scenario_path});
     ctrl_common.insert(ctrl_common.end(), {sc.job ? "--tuning" : "--scenario", sc.job ? tuning : scenario_path});
+    if (runs.size() > 1)  // between runs it waits for the next plant's start and the arm
+      ctrl_common.insert(ctrl_common.end(), {"--runs", std::to_string(runs.size()), "--lockstep-timeout-s", "60"});
     common.clear();
     if (!choice.controller.empty()) {
       common.push_back("--controller");
@@ -266,23 +333,30 @@ int main(int argc, char** argv) {
     }
     common.push_back("--duration");
     common.push_back(std::to_string(sc.duration));
-    common.push_back("--seed");
-    common.push_back(std::to_string(sc.seed));
     plant_common.insert(plant_common.end(), common.begin(), common.end());
     ctrl_common.insert(ctrl_common.end(), common.begin(), common.end());
+    ctrl_common.insert(ctrl_common.end(), {"--seed", std::to_string(sc.seed)});
 
-    auto plant_args = plant_common;
-    plant_args.insert(plant_args.end(), {"--truth", tru, "--summary-json", psum, "--rt-priority", std::to_string(std::max(0, rt_priority - 2)),
-                                         "--actuation-offset-us", std::to_string(actuation_offset_us)});
-    for (const std::string& rule : fault_choice.inject) plant_args.insert(plant_args.end(), {"--inject", rule});
-    if (!fault_choice.inject_file.empty()) plant_args.insert(plant_args.end(), {"--inject-file", fault_choice.inject_file});
-    if (fault_choice.any()) plant_args.insert(plant_args.end(), {"--inject-seed", std::to_string(fault_choice.seed)});
-    exc::bench::ChildProcess plant(dir + "/excavator_plant", plant_args);
-    if (!plant.wait_for_line("ready", 20.0)) {
-      plant.wait_exit(2.0);
-      print_child(plant);
-      throw std::runtime_error("the plant did not start");
-    }
+    // Run i's plant: its scenario (start pose, disturbances, soil) and seed, its own record files.
+    auto start_plant = [&](std::size_t i) {
+      const SequenceRun& r = runs[i];
+      auto plant_args = plant_common;
+      plant_args.insert(plant_args.end(), {"--scenario", r.path, "--seed", std::to_string(r.sc.seed), "--truth", r.truth, "--summary-json",
+                                           r.summary, "--rt-priority", std::to_string(std::max(0, rt_priority - 2)),
+                                           "--actuation-offset-us", std::to_string(actuation_offset_us)});
+      for (const std::string& rule : fault_choice.inject) plant_args.insert(plant_args.end(), {"--inject", rule});
+      if (!fault_choice.inject_file.empty()) plant_args.insert(plant_args.end(), {"--inject-file", fault_choice.inject_file});
+      if (fault_choice.any()) plant_args.insert(plant_args.end(), {"--inject-seed", std::to_string(fault_choice.seed)});
+      auto p = std::make_unique<exc::bench::ChildProcess>(dir + "/excavator_plant", plant_args);
+      if (!p->wait_for_line("ready", 20.0)) {
+        p->wait_exit(2.0);
+        print_child(*p);
+        throw std::runtime_error("the plant did not start" + (runs.size() > 1 ? " (run " + std::to_string(i + 1) + ")" : std::string()));
+      }
+      return p;
+    };
+    std::vector<std::unique_ptr<exc::bench::ChildProcess>> plants;
+    plants.push_back(start_plant(0));
     pin_to(cpus - 1, cpus - 1);
     auto ctrl_args = ctrl_common;
     ctrl_args.insert(ctrl_args.end(), {"--telemetry", tlm, "--summary-json", csum, "--rt-priority", std::to_string(rt_priority), "--spin-us",
@@ -296,7 +370,7 @@ int main(int argc, char** argv) {
     if (!controller.wait_for_line("ready", 20.0)) {
       controller.wait_exit(2.0);
       print_child(controller);
-      plant.signal(SIGTERM);
+      plants.back()->signal(SIGTERM);
       throw std::runtime_error("the controller did not start");
     }
 
@@ -344,7 +418,7 @@ int main(int argc, char** argv) {
     const auto wall0 = std::chrono::steady_clock::now();
     const bool lockstep = mode == "lockstep";
     const auto heartbeat_ns = static_cast<std::int64_t>(std::llround(machine.operator_link.heartbeat_period * 1e9));
-    const double budget = 60.0 + sc.duration * 20.0;
+    const double budget = (60.0 + sc.duration * 20.0) * static_cast<double>(runs.size());
     const std::int64_t t_start = exc::hal::monotonic_ns();
     const std::int64_t give_up = t_start + static_cast<std::int64_t>(budget * 1e9);
     // Real time, as an operator would: watch the controller's status; it refuses to arm in a
@@ -356,6 +430,28 @@ int main(int argc, char** argv) {
     std::uint32_t beat_cycle = 0;
     bool c_done = false;
     exc::protocol::Decoded d;
+    // A sequence: run r's periods are [r n, (r + 1) n), n as the controller counts them from --duration.
+    const auto run_cycles = static_cast<std::uint32_t>(std::llround(std::stod(std::to_string(sc.duration)) / 1e-3));
+    std::size_t run = 0;
+    // Each run's wall time: from its arm request to its last period's status (or the end).
+    std::vector<std::chrono::steady_clock::time_point> run_begins{wall0}, run_ends;
+    // Once the controller has reported the run's last period it waits, no period running: the
+    // run's plant has answered its last SYNC and ends; the operator disarms, the next plant
+    // starts, and the arm with the next job begins the next run.
+    auto next_run = [&] {
+      run_ends.push_back(std::chrono::steady_clock::now());
+      if (!plants.back()->wait_exit(10.0) || plants.back()->exit_code() != 0)
+        throw std::runtime_error("run " + std::to_string(run + 1) + ": the plant did not end after its last period (exit " +
+                                 std::to_string(plants.back()->exit_code()) + ")");
+      exc::protocol::OperatorCmdMsg disarm;
+      disarm.request = static_cast<std::uint8_t>(exc::protocol::OperatorRequest::kDisarm);
+      if (!send(disarm)) throw std::runtime_error("cannot send the disarm request");
+      plants.push_back(start_plant(++run));
+      arm.contour_select = jobs[run].slot;
+      run_begins.push_back(std::chrono::steady_clock::now());
+      if (!send_arm()) throw std::runtime_error("cannot send the arm request");
+      if (!quiet) std::cerr << "excavator_bench: run " << run + 1 << " of " << runs.size() << ": " << runs[run].sc.name << "\n";
+    };
     for (;;) {
       std::int64_t now = exc::hal::monotonic_ns();
       // The controller's exit, collected when a child exited (and once a second in case the
@@ -387,7 +483,7 @@ int main(int argc, char** argv) {
             // before the next pass began show the old end).
             const bool ended = d.ctrl_status.pass_state == static_cast<std::uint8_t>(exc::PassState::kEnded);
             if (!ended) pass_running = true;
-            if (next_pass < jobs.size() && confirm_cycle == 0 && ended && pass_running)
+            if (passes > 1 && next_pass < jobs.size() && confirm_cycle == 0 && ended && pass_running)
               confirm_cycle = d.ctrl_status.cycle + kPassConfirmCycles;
             if (confirm_cycle != 0 && d.ctrl_status.cycle >= confirm_cycle) {
               arm.contour_select = jobs[next_pass++].slot;
@@ -395,6 +491,7 @@ int main(int argc, char** argv) {
               confirm_cycle = 0;
               pass_running = false;
             }
+            if (run + 1 < runs.size() && d.ctrl_status.cycle + 1 >= (run + 1) * run_cycles) next_run();
           }
       if (lockstep) continue;
       now = exc::hal::monotonic_ns();
@@ -410,8 +507,9 @@ int main(int argc, char** argv) {
       }
     }
     if (!c_done) controller.signal(SIGTERM), controller.wait_exit(5.0);
+    exc::bench::ChildProcess& plant = *plants.back();
     if (!plant.wait_exit(mode == "lockstep" ? 5.0 : 2.0)) plant.signal(SIGTERM), plant.wait_exit(5.0);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    run_ends.push_back(std::chrono::steady_clock::now());
     while (op_port->receive(f)) {
     }
     op_port.reset();
@@ -419,22 +517,25 @@ int main(int argc, char** argv) {
       hub->signal(SIGTERM);
       hub->wait_exit(5.0);
     }
-    if (!quiet) {
+    auto print_children = [&] {
       print_child(controller);
-      print_child(plant);
+      for (const auto& p : plants) print_child(*p);
+    };
+    if (!quiet) {
+      print_children();
       if (hub) print_child(*hub);
     }
     if (controller.exit_code() != 0 || plant.exit_code() != 0) {
       std::cerr << "error: controller exited " << controller.exit_code() << ", plant exited " << plant.exit_code() << "\n";
-      if (quiet) {
-        print_child(controller);
-        print_child(plant);
-      }
+      if (quiet) print_children();
+      return 1;
+    }
+    if (plants.size() != runs.size()) {
+      std::cerr << "error: " << plants.size() << " of " << runs.size() << " runs began\n";
       return 1;
     }
 
     const auto tl = exc::read_records<exc::ControllerTelemetry>(tlm, exc::kTelemetryMagic);
-    const auto tr = exc::read_records<exc::plant::PlantTruth>(tru, exc::kTruthMagic);
     // A child's summary file, or null where it wrote none.
     auto slurp = [](const std::string& path) -> nlohmann::ordered_json {
       std::ifstream in(path);
@@ -446,77 +547,104 @@ int main(int argc, char** argv) {
         throw std::runtime_error(path + ": not JSON (" + e.what() + ")");
       }
     };
-    const nlohmann::ordered_json loop_json = {
-        {"bus", bus_text}, {"mode", mode}, {"controller", slurp(csum)}, {"plant", slurp(psum)}};
-    std::map<std::uint32_t, const exc::plant::PlantTruth*> by_cycle;
-    for (const auto& t : tr) by_cycle[t.cycle] = &t;
-
-    std::ofstream csv;
-    std::string run = sc.name;
-    if (!output_dir.empty()) {
-      std::filesystem::create_directories(output_dir);
-      csv.open(output_dir + "/" + run + ".csv", std::ios::binary);
-      if (!csv) throw std::runtime_error("cannot write " + output_dir + "/" + run + ".csv");
-    }
-    exc::RunMetrics metrics(sc, output_dir.empty() ? nullptr : &csv);
-    std::uint64_t joined = 0, unmatched = 0, unarmed = 0;
-    // The errors are judged while armed; the supervisor's stop comes from the periods after it
-    // (a safe period's error is not the controller's: its valves are neutral).
-    bool was_armed = false;
-    const exc::ControllerTelemetry* first_safe = nullptr;
-    for (const auto& c : tl) {
-      if (c.mode != static_cast<std::uint8_t>(exc::NodeMode::kArmed)) {
-        ++unarmed;  // real time: the periods before the arm request arrived
-        if (was_armed && !first_safe && c.mode == static_cast<std::uint8_t>(exc::NodeMode::kSafe)) first_safe = &c;
-        continue;
+    if (!output_dir.empty()) std::filesystem::create_directories(output_dir);
+    const nlohmann::ordered_json controller_json = slurp(csum);
+    nlohmann::ordered_json all_runs = nlohmann::ordered_json::array();
+    std::string text;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const exc::Scenario& rsc = runs[i].sc;
+      const auto tr = exc::read_records<exc::plant::PlantTruth>(runs[i].truth, exc::kTruthMagic);
+      std::map<std::uint32_t, const exc::plant::PlantTruth*> by_cycle;
+      for (const auto& t : tr) by_cycle[t.cycle] = &t;
+      // A sequence's run i: its periods, on its own time from its first (as the controller's
+      // contour time; the file run's are the same numbers).
+      const std::uint32_t first_cycle = runs.size() > 1 ? static_cast<std::uint32_t>(i) * run_cycles : 0;
+      auto in_run = [&](const exc::ControllerTelemetry& c) {
+        return runs.size() == 1 || (c.cycle >= first_cycle && c.cycle - first_cycle < run_cycles);
+      };
+      auto on_run_time = [&](exc::ControllerTelemetry c) {
+        if (runs.size() > 1) c.t = static_cast<double>(c.cycle - first_cycle) * 1e-3;
+        return c;
+      };
+      std::ofstream csv;
+      std::string name = rsc.name;
+      for (std::size_t k = 0; k < i; ++k)
+        if (runs[k].sc.name == name) name = rsc.name + "_" + std::to_string(i + 1);  // the same scenario twice
+      if (!output_dir.empty()) {
+        csv.open(output_dir + "/" + name + ".csv", std::ios::binary);
+        if (!csv) throw std::runtime_error("cannot write " + output_dir + "/" + name + ".csv");
       }
-      was_armed = true;
-      const auto it = by_cycle.find(c.cycle);
-      if (it == by_cycle.end()) {
-        ++unmatched;
-        continue;
+      exc::RunMetrics metrics(rsc, output_dir.empty() ? nullptr : &csv);
+      std::uint64_t joined = 0, unmatched = 0, unarmed = 0, in_run_count = 0, from_safe = 0;
+      // The errors are judged while armed; the supervisor's stop comes from the periods after it
+      // (a safe period's error is not the controller's: its valves are neutral).
+      bool was_armed = false;
+      std::optional<exc::ControllerTelemetry> first_safe, last;
+      for (const auto& rec : tl) {
+        if (!in_run(rec)) continue;
+        const exc::ControllerTelemetry c = on_run_time(rec);
+        ++in_run_count;
+        last = c;
+        if (first_safe) ++from_safe;
+        if (c.mode != static_cast<std::uint8_t>(exc::NodeMode::kArmed)) {
+          ++unarmed;  // real time: the periods before the arm request arrived
+          if (was_armed && !first_safe && c.mode == static_cast<std::uint8_t>(exc::NodeMode::kSafe)) first_safe = c, from_safe = 1;
+          continue;
+        }
+        was_armed = true;
+        const auto it = by_cycle.find(c.cycle);
+        if (it == by_cycle.end()) {
+          ++unmatched;
+          continue;
+        }
+        metrics.add(c, *it->second);
+        ++joined;
       }
-      metrics.add(c, *it->second);
-      ++joined;
-    }
-    exc::RunSummary s = metrics.finish(1e-3);
-    s.wall_s = wall;
-    if (first_safe) {
-      s.safe = true;
-      s.safe_at_s = first_safe->t;
-      s.faults = tl.back().faults;
-      if (first_safe->faults)
-        s.first_fault = static_cast<std::uint8_t>(std::countr_zero(static_cast<unsigned>(first_safe->faults)) + 1);
-      s.unarmed_cycles = static_cast<std::uint64_t>(&tl.back() - first_safe) + 1;
-    }
-    std::cerr << "excavator_bench: " << joined << " periods joined (controller telemetry " << tl.size()
-              << ", plant truth " << tr.size() << ", not armed " << unarmed << ", without truth " << unmatched
-              << "); operator: " << heartbeats << " heartbeats, " << arm_requests << " arm request(s), "
-              << job_frames << " job frames, " << op_refused << " frames refused by the bus\n";
-    nlohmann::ordered_json summary = exc::summary_json(sc, s);
-    summary["bench"] = loop_json;  // how the processes kept time
-    if (passes > 1) {
-      nlohmann::ordered_json& list = summary["passes"] = nlohmann::ordered_json::array();
-      for (const exc::PassMetrics& p : exc::digging_pass_metrics(tl, 1e-3)) {
-        list.push_back({{"start_s", p.start_s}, {"duration_s", p.duration_s}, {"deepest_reference_m", p.deepest_reference_m},
-                        {"max_error_ratio", p.max_error_ratio}, {"bound_violations", p.bound_violations}});
-        if (!json)
-          std::printf("pass %zu: from %.3f s for %.3f s, reference down to %.4f m, max |eps|/b %.2f %.2f %.2f, bound violations %llu\n",
-                      list.size(), p.start_s, p.duration_s, p.deepest_reference_m, p.max_error_ratio[0], p.max_error_ratio[1],
-                      p.max_error_ratio[2], static_cast<unsigned long long>(p.bound_violations));
+      exc::RunSummary s = metrics.finish(1e-3);
+      s.wall_s = std::chrono::duration<double>(run_ends[i] - run_begins[i]).count();
+      if (first_safe) {
+        s.safe = true;
+        s.safe_at_s = first_safe->t;
+        s.faults = last->faults;
+        if (first_safe->faults)
+          s.first_fault = static_cast<std::uint8_t>(std::countr_zero(static_cast<unsigned>(first_safe->faults)) + 1);
+        s.unarmed_cycles = from_safe;
       }
-      if (list.size() != static_cast<std::size_t>(passes))
-        std::cerr << "excavator_bench: warning: " << list.size() << " of " << passes << " passes ran\n";
+      std::cerr << "excavator_bench: " << (runs.size() > 1 ? "run " + std::to_string(i + 1) + ": " : std::string()) << joined
+                << " periods joined (controller telemetry " << in_run_count << ", plant truth " << tr.size() << ", not armed "
+                << unarmed << ", without truth " << unmatched << ")\n";
+      nlohmann::ordered_json summary = exc::summary_json(rsc, s);
+      summary["bench"] = {{"bus", bus_text}, {"mode", mode}, {"controller", controller_json}, {"plant", slurp(runs[i].summary)}};
+      if (passes > 1) {
+        nlohmann::ordered_json& list = summary["passes"] = nlohmann::ordered_json::array();
+        for (const exc::PassMetrics& p : exc::digging_pass_metrics(tl, 1e-3)) {
+          list.push_back({{"start_s", p.start_s}, {"duration_s", p.duration_s}, {"deepest_reference_m", p.deepest_reference_m},
+                          {"max_error_ratio", p.max_error_ratio}, {"bound_violations", p.bound_violations}});
+          if (!json)
+            std::printf("pass %zu: from %.3f s for %.3f s, reference down to %.4f m, max |eps|/b %.2f %.2f %.2f, bound violations %llu\n",
+                        list.size(), p.start_s, p.duration_s, p.deepest_reference_m, p.max_error_ratio[0], p.max_error_ratio[1],
+                        p.max_error_ratio[2], static_cast<unsigned long long>(p.bound_violations));
+        }
+        if (list.size() != static_cast<std::size_t>(passes))
+          std::cerr << "excavator_bench: warning: " << list.size() << " of " << passes << " passes ran\n";
+      }
+      if (!output_dir.empty()) {
+        csv.close();
+        std::ofstream(output_dir + "/" + name + ".json") << summary.dump() << "\n";
+      }
+      if (runs.size() > 1) text += "run " + std::to_string(i + 1) + " of " + std::to_string(runs.size()) + ":\n";
+      text += exc::summary_text(rsc, s) + (output_dir.empty() ? "" : "  wrote " + output_dir + "/" + name + ".{csv,json}\n");
+      all_runs.push_back(std::move(summary));
     }
-    const std::string js = summary.dump();
-    if (!output_dir.empty()) {
-      csv.close();
-      std::ofstream(output_dir + "/" + run + ".json") << js << "\n";
-    }
+    if (!blackbox_path.empty() && runs.size() > 1)
+      std::cerr << "excavator_bench: replay the sequence's black box with: excavator_replay " << blackbox_path << " --tuning "
+                << blackbox_path << ".tuning.toml --run-periods " << run_cycles << "\n";
+    std::cerr << "excavator_bench: operator: " << heartbeats << " heartbeats, " << arm_requests << " arm request(s), " << job_frames
+              << " job frames, " << op_refused << " frames refused by the bus\n";
     if (json)
-      std::cout << js << "\n";
+      std::cout << (runs.size() > 1 ? nlohmann::ordered_json{{"runs", all_runs}}.dump() : all_runs[0].dump()) << "\n";
     else
-      std::cout << exc::summary_text(sc, s) << (output_dir.empty() ? "" : "  wrote " + output_dir + "/" + run + ".{csv,json}\n");
+      std::cout << text;
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";

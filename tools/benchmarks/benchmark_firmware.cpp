@@ -199,11 +199,16 @@ void run_cycle(benchmark::State& st, exc::Observer& obs, exc::Controller& ctl, c
   m.q = q0;
   m.p_cap = exc::Vec3::Constant(5e6);
   m.p_rod = exc::Vec3::Constant(3e6);
-  m.t = t_from;
+  // The controller's time is counted in periods from the reset (m.cycle); m.t is its clock.
+  const auto first = static_cast<std::uint32_t>(std::lround(t_from / 1e-3));
+  const auto last = static_cast<std::uint32_t>(std::lround(t_to / 1e-3));
+  m.cycle = 0;
   cycle.reset(m);
+  m.cycle = first;
   for (auto _ : st) {
-    m.t += 1e-3;
-    if (t_to > t_from && m.t > t_to) m.t = t_from;
+    ++m.cycle;
+    if (t_to > t_from && m.cycle > last) m.cycle = first;
+    m.t = m.cycle * 1e-3;
     benchmark::DoNotOptimize(cycle.step(m));
   }
 }

@@ -88,6 +88,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
   };
 
   bool in_period = false;
+  bool waiting_for_arm = true;  // no period runs: before the first SYNC, or between a sequence's runs
   std::vector<Pending> run;
   run.reserve(8);
   std::vector<protocol::Frame> served;  // answers served before the first SYNC, not yet met in the log
@@ -114,7 +115,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
       node.on_frame(f);
       ++r.inputs;
       write(f, cur.rec);
-      if (r.periods == 0)
+      if (waiting_for_arm)
         while (node.jobs_pending()) {
           const auto& out = node.service_jobs();
           served.insert(served.end(), out.frames.begin(), out.frames.begin() + static_cast<std::ptrdiff_t>(out.count));
@@ -122,6 +123,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
       continue;
     }
     if (f.id == sync_def->id) {
+      waiting_for_arm = false;
       if (in_period && r.structure_error.empty())
         r.structure_error = "line " + std::to_string(cur.line) + ": SYNC before the previous period's outputs";
       if (!served.empty()) {  // answers the node gave before this SYNC that the log does not have
@@ -151,7 +153,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
         break;
       }
     }
-    if (!in_period && r.periods == 0) {  // before the first SYNC: the answers served so far
+    if (!in_period && waiting_for_arm) {  // before the run's first SYNC: the answers served so far
       compare(run, served.data(), served.size(), cur.rec);
       served.clear();
       continue;
@@ -169,6 +171,10 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
     const auto& out = node.end_cycle(timing);
     in_period = false;
     compare(run, out.frames.data(), out.count, cur.rec);
+    if (options.run_periods != 0 && r.periods % options.run_periods == 0) {  // between the runs of a sequence
+      node.forget_senders();
+      waiting_for_arm = true;
+    }
   }
   if (!served.empty()) compare({}, served.data(), served.size(), cur.rec);  // answers the log never shows
   if (in_period && r.structure_error.empty()) r.structure_error = "the log ends inside a period (no outputs after the last SYNC)";

@@ -9,7 +9,9 @@
 // logged frame, the only thing the node is given that is not a frame.
 // Before the first SYNC (a lockstep controller waiting for the arm) the node's job answers are
 // served as the lockstep shell serves them (ControllerNode::service_jobs after each input), and
-// compared with the controller frames the log has there.
+// compared with the controller frames the log has there. A lockstep sequence (excavator_controller
+// --runs) is replayed with `run_periods`: after every that many periods the node forgets the
+// senders and serves jobs, as the controller did between its runs.
 #include <cstdint>
 #include <string>
 
@@ -25,6 +27,7 @@ namespace exc {
 struct ReplayOptions {
   protocol::LogReadOptions read;      // log parsing (strict by default)
   std::string output_path;            // write the log with the replayed outputs (empty: none)
+  std::uint64_t run_periods = 0;      // a sequence's run length in periods (0: one run)
 };
 
 struct ReplayMismatch {

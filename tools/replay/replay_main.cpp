@@ -39,6 +39,13 @@ int main(int argc, char** argv) {
   app.add_option("--dbc", dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("-o,--output", output_path,
                  "Write the log with the replayed outputs in place of the logged ones (re-recording goldens)");
+  std::uint64_t run_periods = 0;
+  app.add_option("--run-periods", run_periods,
+                 "A sequence's black box (excavator_bench --then; excavator_controller --runs): each run's\n"
+                 "length in periods (its --duration x 1000); between runs the node forgets the senders and\n"
+                 "serves jobs, as the controller did (0: one run)")
+      ->check(CLI::Range(std::uint64_t{0}, std::uint64_t{1} << 32))
+      ->capture_default_str();
   app.add_flag("--skip-bad-lines", skip_bad, "Skip and count malformed log lines instead of stopping at the first");
   app.add_flag("--json", json, "Print the result as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Only the verdict line");
@@ -58,6 +65,7 @@ int main(int argc, char** argv) {
     exc::ReplayOptions opt;
     opt.read.skip_bad_lines = skip_bad;
     opt.output_path = output_path;
+    opt.run_periods = run_periods;
     const auto t0 = std::chrono::steady_clock::now();
     const exc::ReplayResult r = exc::replay_log(machine, dbc, config, log_path, opt);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

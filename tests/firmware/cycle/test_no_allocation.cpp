@@ -64,6 +64,7 @@ TEST(NoAllocation, ThePaperControllersCycleAllocatesNothing) {
     double sink = 0;
     for (int k = 0; k < 1000; ++k) {
       m.t = 1e-3 * k;
+      m.cycle = static_cast<std::uint32_t>(k);
       m.q[0] += 1e-6;
       m.p_cap[1] += 100.0;
       sink += cycle.step(m).spool.sum();

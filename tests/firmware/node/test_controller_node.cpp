@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include "tests/support/node_harness.hpp"
 
@@ -207,6 +209,68 @@ TEST(ControllerNode, MeasurementIsTheDecodedSensorValue) {
     EXPECT_NEAR(b.node.last_measurement().q[j], b.sc.controller.q_initial[j], b.machine.sensors.encoder_resolution());
   EXPECT_NEAR(b.node.last_measurement().p_cap[0], 5e6, b.machine.sensors.pressure_resolution());
   EXPECT_NEAR(b.node.last_measurement().p_rod[2], 3e6, b.machine.sensors.pressure_resolution());
+}
+
+// A run armed at any cycle is the run armed at cycle 0, to the last bit, when the sensors answer
+// the same: the controller's time counts periods from the arm ((N + k) T - N T is not k T in
+// floating point). Between runs the senders are forgotten (a restarted plant's counters start
+// again); without that the restarted sensors' first answers are refused and the arm with them.
+TEST(ControllerNode, ALaterRunSeesTheSameTimesAsTheFirst) {
+  NodeHarness first, later;
+  auto run = [](NodeHarness& h, exc::protocol::FrameCodec& sensors, int periods) {
+    std::vector<exc::ControllerTelemetry> out;
+    for (int k = 0; k < periods; ++k) {
+      h.node.begin_cycle();
+      for (int j = 0; j < 3; ++j) {  // the joints move a little, the same in both runs
+        exc::protocol::EncoderMsg e;
+        e.position_counts = h.counts(h.sc.controller.q_initial[j] + 2e-3 * std::sin(0.01 * k + j));
+        e.sync_cycle = h.node.cycle();
+        exc::protocol::Frame f;
+        EXPECT_TRUE(sensors.encode(j, e, f));
+        h.node.on_frame(f);
+      }
+      exc::protocol::ValveStatusMsg v;
+      v.sync_cycle = h.node.cycle();
+      v.last_cmd_cycle = h.node.cycle() - 1;
+      for (std::size_t i = 0; i < 3; ++i) {
+        v.p_cap_counts[i] = static_cast<std::uint16_t>(exc::pressure_pa_to_counts(5e6 + 1e4 * k, h.machine.sensors));
+        v.p_rod_counts[i] = static_cast<std::uint16_t>(exc::pressure_pa_to_counts(3e6, h.machine.sensors));
+      }
+      exc::protocol::Frame f;
+      EXPECT_TRUE(sensors.encode(v, f));
+      h.node.on_frame(f);
+      if (k % 50 == 49) h.node.on_frame(h.heartbeat());  // the operator is heard
+      h.node.end_cycle();
+      out.push_back(exc::node_telemetry(h.node));
+    }
+    return out;
+  };
+  first.node.on_frame(first.request(1));
+  const auto a = run(first, first.sensors, 600);
+
+  later.node.on_frame(later.request(1));  // a first run of its own, then a disarm
+  run(later, later.sensors, 4321);
+  later.node.on_frame(later.request(2));
+  later.node.forget_senders();
+  exc::protocol::FrameCodec restarted(later.dbc);  // the plant started again: its counters from 0
+  later.node.on_frame(later.request(1));
+  const std::uint32_t arm_cycle = later.node.cycle();
+  const auto b = run(later, restarted, 600);
+  ASSERT_EQ(later.node.counters().arms, 2u);
+  EXPECT_EQ(later.node.counters().rejected_total, 0u);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    SCOPED_TRACE("period " + std::to_string(k) + " of the run");
+    ASSERT_EQ(b[k].cycle, arm_cycle + k);
+    ASSERT_EQ(a[k].mode, static_cast<std::uint8_t>(exc::NodeMode::kArmed));
+    ASSERT_EQ(b[k].mode, a[k].mode);
+    // Bit for bit: the reference, the errors, the observer, the command.
+    ASSERT_EQ(a[k].r_ref, b[k].r_ref);
+    ASSERT_EQ(a[k].eps, b[k].eps);
+    ASSERT_EQ(a[k].bound, b[k].bound);
+    ASSERT_EQ(a[k].d_hat, b[k].d_hat);
+    ASSERT_EQ(a[k].force_desired, b[k].force_desired);
+    ASSERT_EQ(a[k].spool, b[k].spool);
+  }
 }
 
 TEST(ControllerNode, DbcScalingMustAgreeWithTheMachineFile) {
