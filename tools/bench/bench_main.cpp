@@ -433,6 +433,7 @@ int main(int argc, char** argv) {
     // A sequence: run r's periods are [r n, (r + 1) n), n as the controller counts them from --duration.
     const auto run_cycles = static_cast<std::uint32_t>(std::llround(std::stod(std::to_string(sc.duration)) / 1e-3));
     std::size_t run = 0;
+    std::int64_t last_status = exc::hal::monotonic_ns();  // when the last CTRL_STATUS came
     // Each run's wall time: from its arm request to its last period's status (or the end).
     std::vector<std::chrono::steady_clock::time_point> run_begins{wall0}, run_ends;
     // Once the controller has reported the run's last period it waits, no period running: the
@@ -469,6 +470,7 @@ int main(int argc, char** argv) {
       if (op_port->wait_readable(std::chrono::milliseconds(1)))
         while (op_port->receive(f))
           if (codec.decode(f, d) == exc::protocol::Reject::kNone && d.kind == exc::protocol::MessageKind::kCtrlStatus) {
+            last_status = exc::hal::monotonic_ns();
             if (d.ctrl_status.mode == static_cast<std::uint8_t>(exc::NodeMode::kArmed)) armed = true;
             if (!have_cycle) {  // the arm (an OPERATOR_CMD) went out before this cycle
               have_cycle = true;
@@ -493,6 +495,13 @@ int main(int argc, char** argv) {
             }
             if (run + 1 < runs.size() && d.ctrl_status.cycle + 1 >= (run + 1) * run_cycles) next_run();
           }
+      // The status of a run's last period lost on the way: its plant has ended, so the controller
+      // has its last answers and, a second later, has long finished that period.
+      if (lockstep && run + 1 < runs.size() && exc::hal::monotonic_ns() - last_status > 1'000'000'000 &&
+          plants.back()->wait_exit(0.0)) {
+        std::cerr << "excavator_bench: warning: run " << run + 1 << ": its last period's status not seen; the plant has ended\n";
+        next_run();
+      }
       if (lockstep) continue;
       now = exc::hal::monotonic_ns();
       if (!armed && now < arm_give_up && now - last_ask > 50'000'000) {
