@@ -263,3 +263,11 @@ if(EXC_BUILD_PLANT)
   exc_add_udp_test(cli_operator_sends_jobs bash ${CMAKE_CURRENT_SOURCE_DIR}/operator_jobs.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
   set_tests_properties(cli_operator_sends_jobs PROPERTIES TIMEOUT 60)
 endif()
+
+# The README's programs table names every program built; every program's --help works; every option
+# the README and docs/ quote for one of them is one its --help lists. With the plant, so that the
+# whole set is built (benchmark_firmware too: with Google Benchmark); natively only.
+if(EXC_BUILD_PLANT AND NOT CMAKE_CROSSCOMPILING AND TARGET benchmark_firmware)
+  add_test(NAME docs_match_programs
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs_match_programs.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+endif()
