@@ -156,6 +156,26 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
                 static_cast<unsigned long long>(r.telemetry_dropped));
 }
 
+// --check-config: what the controller would run with, in a few lines.
+void print_config(const exc::ControllerConfig& c, const std::string& source, const std::string& machine_path,
+                  const std::string& dbc_path) {
+  std::printf("excavator_controller: configuration OK (no bus opened, nothing sent)\n");
+  std::printf("  machine file %s, DBC %s, %s\n", machine_path.c_str(), dbc_path.c_str(), source.c_str());
+  std::printf("  controller %s", std::string(exc::controller_kind_name(c.kind)).c_str());
+  if (!c.contouring()) {
+    std::printf(" (joint reference)\n");
+    return;
+  }
+  std::printf(", task frame %s\n", c.task_frame == exc::TaskFrameMode::kMoving ? "moving" : "switched");
+  std::printf("  barrier crossing: %s\n", c.barrier_fault ? "fault (a crossed barrier stops the machine)"
+                                                           : "record (counted only: a bench setting, never a machine's)");
+  const auto& b = c.bounds;
+  std::printf("  bounds: normal %g -> %g mm, tangential %g -> %g mm, orientation %g -> %g rad, decay %g %g %g 1/s\n",
+              b[0].b0 * 1e3, b[0].binf * 1e3, b[1].b0 * 1e3, b[1].binf * 1e3, b[2].b0, b[2].binf, b[0].k, b[1].k, b[2].k);
+  std::printf("  contour: %s\n", c.reference == exc::ReferenceKind::kJobs ? "none until a job is sent over the bus"
+                                                                          : "the scenario's (job 1)");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -198,6 +218,11 @@ int main(int argc, char** argv) {
   app.add_option("--lockstep-timeout-s", lockstep_timeout_s, "Lockstep: longest wait for an answer or the arm request")
       ->check(exc::cli::finite_range(0.01, 600.0))
       ->capture_default_str();
+  bool check_config = false;
+  app.add_flag("--check-config", check_config,
+               "Load the machine file, the DBC and the tuning (or scenario), check that they agree, print\n"
+               "what the controller would run with (the controller, the barrier setting, the bounds), and\n"
+               "exit: no bus opened, nothing sent");
   unsigned runs = 1;
   app.add_option("--runs", runs,
                  "Lockstep: this many runs of --duration, each begun by an arm request, in one process (a\n"
@@ -254,6 +279,11 @@ int main(int argc, char** argv) {
       duration = sc.duration;
     }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
+    if (check_config) {
+      const exc::ControllerNode checked(machine, dbc, config, 1e-3);  // throws where they disagree
+      print_config(config, source, choice.machine_path, bus.dbc_path);
+      return 0;
+    }
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
     if (bus.bus == "auto" && !quiet) std::cout << "excavator_controller: " << exc::hal::describe_auto_choice() << "\n";
     const auto port = exc::open_bus_port(spec, exc::protocol::controller_rx_ids(dbc), "controller");

@@ -25,6 +25,13 @@ out=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --machine "$roo
       --tuning "$root/etc/excavator/tuning.toml" --bus socketcan:nosuch0 2>&1) && fail "opened nosuch0?"
 grep -q "nosuch0" <<<"$out" || fail "controller did not get as far as the bus: $out"
 echo "ok installed controller loads the installed machine file, DBC and tuning (stops at the bus: $out)"
+# The shipped configuration is a machine's: a crossed barrier faults (record is a bench setting).
+cfg=$(${EXC_PKG_EMULATOR:-} "$root/usr/bin/excavator_controller" --machine "$root/etc/excavator/machine.toml" \
+      --dbc "$root/usr/share/excavator/excavator.dbc" --tuning "$root/etc/excavator/tuning.toml" --check-config 2>&1) ||
+  fail "installed controller --check-config on the installed files exited $?: $cfg"
+grep -q "barrier crossing: fault" <<<"$cfg" || fail "the installed tuning does not fault on a crossed barrier: $cfg"
+grep -q "contour: none until a job" <<<"$cfg" || fail "the installed configuration holds a contour: $cfg"
+echo "ok installed configuration: $(grep 'barrier crossing' <<<"$cfg" | sed 's/^ *//')"
 # The ECU starts without a scenario: neither the unit nor its settings name one.
 for f in lib/systemd/system/excavator-controller.service etc/default/excavator-controller; do
   if grep -v '^#' "$root/$f" | grep -qi 'scenario'; then fail "/$f names a scenario"; fi
