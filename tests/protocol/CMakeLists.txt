@@ -46,6 +46,11 @@ endif()
 add_test(NAME busload_project_dbc_meets_60_percent COMMAND busload --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
 set_tests_properties(busload_project_dbc_meets_60_percent PROPERTIES
   PASS_REGULAR_EXPRESSION "verdict: PASS: worst-case load as mapped 56\\.46 % <= target 60\\.00 %; all classic CAN 214\\.73 % would not fit")
+# The bus load docs/bus.md quotes is busload's for the DBC as it is (natively: a docs check).
+if(NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME docs_bus_load_is_busload
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs_bus_load.sh $<TARGET_FILE:busload> ${PROJECT_SOURCE_DIR})
+endif()
 add_test(NAME busload_rejects_bad_bitrate COMMAND busload --bitrate -5)
 set_tests_properties(busload_rejects_bad_bitrate PROPERTIES PASS_REGULAR_EXPRESSION "--bitrate: -5 is not a positive bit rate")
 add_test(NAME busload_rejects_unconvertible_target COMMAND busload --target-percent lots)
