@@ -1,7 +1,8 @@
 // Jobs through the controller node (frames in, frames out): a job sent over the bus is checked,
 // stored and answered in JOB_ACK, chosen with ContourSelect at the arm and followed; each
 // refusal names its reason and changes nothing stored; the running job is not replaced while
-// armed; nothing is allocated while a definition is received and checked.
+// armed; nothing is allocated while a definition is received and checked, nor from the arm of a
+// next pass through its approach move.
 #include <gtest/gtest.h>
 
 #include <optional>
@@ -333,6 +334,34 @@ TEST(NodeJobs, NothingIsAllocatedWhileAJobIsReceivedAndChecked) {
   EXPECT_EQ(n, 0);
   ASSERT_EQ(h.acks.size(), 1u);
   EXPECT_EQ(h.acks[0].result, 0);
+}
+
+// The next pass, from the arm that starts it through the approach move to the contour's takeover
+// (the move planned and checked, the controllers built again in place), allocates nothing.
+TEST(NodeJobs, NothingIsAllocatedFromTheNextPassArmThroughItsApproach) {
+  using exc::PassState;
+  ASSERT_TRUE(exc::test::counter_sees_an_allocation());
+  JobHarness h;
+  h.acks.reserve(16);
+  h.period_with();
+  h.arm(1);
+  ASSERT_EQ(h.node.mode(), exc::NodeMode::kArmed);
+  const double end_s = h.sc.controller.contour.motion_end();
+  for (int k = 0; k < static_cast<int>(end_s * 1e3) + 10 && h.last_pass != static_cast<std::uint8_t>(PassState::kEnded); ++k)
+    h.period_one(h.heartbeat());
+  ASSERT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kEnded));
+  expect_answer(h.send(h.frames_of(line(2), 5)), JobResult::kAccepted, 2, 5);
+  const long n = exc::test::allocations_in([&] {
+    h.arm(2);
+    for (int k = 0; k < 1500 && h.node.approaching(); ++k) h.period_one(h.heartbeat());
+    for (int k = 0; k < 10; ++k) h.period_with();
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(h.node.counters().passes, 1u);
+  EXPECT_EQ(h.node.counters().approaches, 1u);
+  EXPECT_FALSE(h.node.approaching()) << "the contour took over";
+  EXPECT_EQ(h.node.mode(), exc::NodeMode::kArmed);
+  EXPECT_EQ(h.last_pass, static_cast<std::uint8_t>(PassState::kContour));
 }
 
 }  // namespace
