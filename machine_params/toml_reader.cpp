@@ -225,42 +225,81 @@ bool toml_unreachable_code_point(unsigned long c) {
   const unsigned long block = (c - 0xA0) / 0x3FA;
   return ((1ull << block) & 0x7FFFFFFFFFFFF75Eull) == 0 && block != 5 && block != 7;
 }
+
+// Where a byte of a TOML document is, as far as the guard below needs to know: a '#' starts a
+// comment only outside strings, and a multi-line string may end on a line that starts with '#'.
+enum class TomlSpan { kOutside, kComment, kBasic, kLiteral, kMultiBasic, kMultiLiteral };
+
+// The number of consecutive `q` at s[i].
+std::size_t run_of(std::string_view s, std::size_t i, char q) {
+  std::size_t n = 0;
+  while (i + n < s.size() && s[i + n] == q) ++n;
+  return n;
+}
+
+// The span after the ASCII byte s[i], which was in `span`; advances i over a delimiter's other
+// quotes and over an escaped quote or backslash.
+TomlSpan next_span(std::string_view s, std::size_t& i, TomlSpan span) {
+  const char b = s[i];
+  if (b == '\n') return span == TomlSpan::kMultiBasic || span == TomlSpan::kMultiLiteral ? span : TomlSpan::kOutside;
+  const bool escapes = span == TomlSpan::kBasic || span == TomlSpan::kMultiBasic;
+  if (escapes && b == '\\' && i + 1 < s.size() && (s[i + 1] == '"' || s[i + 1] == '\\')) {
+    ++i;
+    return span;
+  }
+  switch (span) {
+    case TomlSpan::kOutside:
+      if (b == '#') return TomlSpan::kComment;
+      if (b != '"' && b != '\'') return span;
+      if (run_of(s, i, b) >= 3) {
+        i += 2;
+        return b == '"' ? TomlSpan::kMultiBasic : TomlSpan::kMultiLiteral;
+      }
+      return b == '"' ? TomlSpan::kBasic : TomlSpan::kLiteral;
+    case TomlSpan::kBasic: return b == '"' ? TomlSpan::kOutside : span;
+    case TomlSpan::kLiteral: return b == '\'' ? TomlSpan::kOutside : span;
+    case TomlSpan::kMultiBasic:
+    case TomlSpan::kMultiLiteral: {
+      const char quote = span == TomlSpan::kMultiBasic ? '"' : '\'';
+      const std::size_t n = b == quote ? run_of(s, i, quote) : 0;
+      if (n < 3) return span;
+      i += n - 1;  // the delimiter and up to two quotes of the string before it (more is toml++'s error)
+      return TomlSpan::kOutside;
+    }
+    case TomlSpan::kComment: return span;
+  }
+  return span;
+}
+
+std::string unsafe_character_problem(std::size_t line, unsigned long c) {
+  std::string hex;
+  for (int shift = 12; shift >= 0; shift -= 4) hex += "0123456789ABCDEF"[(c >> shift) & 0xF];
+  return "TOML syntax error at line " + std::to_string(line) + ": character U+" + hex +
+         " (the TOML reader, toml++ 3.3.0, has undefined behaviour on U+00A1..U+0499, U+2C5E..U+3057 and "
+         "U+FB26..U+FEFE outside comments: marzer/tomlplusplus#190; leave it out or write a string's as \\u" +
+         hex + ")";
+}
 }  // namespace
 
 std::string toml_unsafe_text(std::string_view s) {
   std::size_t line = 1;
-  bool comment_line = false;  // the line's first non-blank character is '#'
-  bool line_start = true;     // nothing but blanks so far on this line
+  TomlSpan span = TomlSpan::kOutside;
   std::size_t i = s.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;  // a byte order mark, which toml++ skips
   for (; i < s.size(); ++i) {
     const auto b = static_cast<unsigned char>(s[i]);
-    if (b == '\n') {
-      ++line;
-      comment_line = false;
-      line_start = true;
+    if (b < 0x80) {
+      if (b == '\n') ++line;
+      span = next_span(s, i, span);
       continue;
     }
-    if (line_start && b != ' ' && b != '\t' && b != '\r') {
-      line_start = false;
-      comment_line = b == '#';
-    }
-    if (b < 0xC0 || b > 0xF7) continue;  // ASCII, or not the start of a UTF-8 sequence (toml++ refuses those)
+    // In a comment toml++ only checks for control characters. Anywhere else it may ask whether a
+    // character is whitespace (outside strings, after a line-ending backslash), so all is refused.
+    if (span == TomlSpan::kComment || b < 0xC0 || b > 0xF7) continue;  // not a UTF-8 lead byte: toml++ refuses those
     // Decoded leniently: toml++ throws on a malformed sequence before it classifies anything.
     const std::size_t len = b >= 0xF0 ? 4 : b >= 0xE0 ? 3 : 2;
     unsigned long c = b & (0x7Fu >> len);
     for (std::size_t k = 1; k < len && i + k < s.size(); ++k) c = (c << 6) | (static_cast<unsigned char>(s[i + k]) & 0x3Fu);
-    if (!toml_unreachable_code_point(c)) continue;
-    // On a line that starts with '#' (a comment, or text in a multi-line string) toml++ looks at
-    // such a character only after a backslash and blanks (an escape or a line-ending backslash).
-    std::size_t j = i;
-    while (j > 0 && (s[j - 1] == ' ' || s[j - 1] == '\t')) --j;
-    if (comment_line && !(j > 0 && s[j - 1] == '\\')) continue;
-    std::string hex;
-    for (int shift = 12; shift >= 0; shift -= 4) hex += "0123456789ABCDEF"[(c >> shift) & 0xF];
-    return "TOML syntax error at line " + std::to_string(line) + ": character U+" + hex +
-           " (the TOML reader, toml++ 3.3.0, has undefined behaviour on U+00A1..U+0499, U+2C5E..U+3057 and "
-           "U+FB26..U+FEFE outside comment lines: marzer/tomlplusplus#190; leave it out or write a string's as \\u" +
-           hex + ")";
+    if (toml_unreachable_code_point(c)) return unsafe_character_problem(line, c);
   }
   return {};
 }

@@ -57,8 +57,9 @@ class TomlReader {
 // Text the TOML parser must not be given: toml++ 3.3.0 (Debian 12) reaches
 // __builtin_unreachable, undefined behaviour, when it asks whether certain non-ASCII characters
 // are whitespace (is_non_ascii_horizontal_whitespace; marzer/tomlplusplus#190, #295), which it
-// does outside strings and comments and in multi-line strings. Returns the first such character
-// that is not on a comment line as a problem naming its line, or "" (call before toml::parse).
+// may do anywhere but in a comment. Returns the first such character outside a comment (the guard
+// follows TOML's strings to know where comments are) as a problem naming its line, or "" (call
+// before toml::parse). Cost: one pass over the text, no allocation unless it finds one.
 std::string toml_unsafe_text(std::string_view text);
 
 }  // namespace exc

@@ -105,6 +105,10 @@ TEST(FuzzFindings, TomlReadersRefuseTheCharactersTomlPlusPlusMishandles) {
       "s = \"\"\"\\\n\xC2\xA7\"\"\"\n",     // U+00A7 after a line-ending backslash (tomlplusplus#190)
       "\xCC\xAA",                           // U+032A alone (tomlplusplus#295)
       "x = \"\"\"\\\n  # \\  \xE3\x81\x82\n\"\"\"\n",  // U+3042 after a backslash on a '#' line in a string
+      "x = \"\"\"\\\n  # s = \"\"\"\xC3\xA9\n",          // U+00E9 after a string closed on a '#' line (fuzz_scenario)
+      "x = '''\n# '''\xC3\xA9\n",                        // the same after a literal one
+      "x = \"\"\"\n# \xC3\xA9\n\"\"\"\n",                // U+00E9 in a multi-line string, on a '#' line
+      "k = \"a\\\"#\"\xC3\xA9\n",                        // an escaped quote does not end the string
   };
   for (const char* in : inputs) {
     SCOPED_TRACE(in);
@@ -149,6 +153,13 @@ TEST(FuzzFindings, TheGuardKeepsCommentLinesAndCharactersTomlPlusPlusHandles) {
   EXPECT_EQ(exc::toml_unsafe_text(with_comments), "");
   EXPECT_EQ(error_of_machine(with_comments), "");
   EXPECT_EQ(exc::toml_unsafe_text("s = \"\xE4\xB8\xAD \xE2\x86\x92 \xC2\xA0\"\n"), "");  // U+4E2D, U+2192, U+00A0
+  // A comment after a value, and '#' in strings that closed before the comment.
+  for (const char* in : {"a = 1 # 45\xC2\xB0\n", "a = \"x#\" # \xC3\xA9\n", "a = '#' # \xC3\xA9\n",
+                         "a = \"\"\"\n#\"\"\" # \xC3\xA9\n", "a = \"\\\\\" # \xC3\xA9\n", "a = '''#''''' # \xC3\xA9\n"}) {
+    SCOPED_TRACE(in);
+    EXPECT_EQ(exc::toml_unsafe_text(in), "");
+    EXPECT_EQ(error_of_machine(in).find("character U+"), std::string::npos) << error_of_machine(in);
+  }
   EXPECT_EQ(exc::toml_unsafe_text(machine), "");
 }
 
