@@ -4,7 +4,8 @@
 # vcan0 when it exists, else the userspace UDP bus; the bench says which), lockstep.
 # With no arguments: the frame map's bus load, the paper's comparison (Case 1 and Case 2, each
 # with the proposed controller, SMOC and ESOC: six 10 s runs through the MuJoCo + hydraulics
-# plant), then the figures and the results table (out/report/), and the hold_pose scenario.
+# plant), then the figures and the results table (out/report/), the trench pass, docs/results.md
+# (rewritten from these runs), and the hold_pose scenario.
 # With scenario files as arguments: just those, each to out/<scenario>/ with its figure.
 # --vcan: the same on a kernel vcan0, in the qemu VM where this kernel has no CAN (tools/vm/run.sh).
 # Environment: BENCH_BUS (default auto: socketcan:vcan0 or udp), BENCH_MODE (lockstep | realtime).
@@ -14,7 +15,8 @@ if [[ ${1:-} == -h || ${1:-} == --help ]]; then
   cat <<'USAGE'
 usage: tools/bench.sh [--vcan]                 the paper's six runs -> out/runs/, figures + results.md -> out/report/;
                                               the trench pass (curved contour, both task frames) -> out/trench/,
-                                              figures + trench_pass.md -> out/report/
+                                              figures + trench_pass.md -> out/report/; docs/results.md rewritten
+                                              from these runs (tools/report/results_doc.py)
        tools/bench.sh [--vcan] FILE.toml ...    the given scenarios -> out/<scenario>/ (CSV, JSON, PNG)
 
   --vcan   on a kernel vcan0: natively where this kernel has CAN, else in the qemu VM with
@@ -64,6 +66,9 @@ for k in proposed smoc esoc; do
   done
 done
 /usr/bin/python3 tools/report/report_trench.py --runs out/trench --output out/report
+# docs/results.md is these runs' figures in the words of tools/report/results.md.in.
+/usr/bin/python3 tools/report/results_doc.py --runs out/runs --trench out/trench --output docs/results.md
 bench --scenario scenarios/hold_pose.toml --output out/hold_pose >/dev/null
 /usr/bin/python3 tools/report/plot_run.py out/hold_pose/hold_pose.csv --output out/hold_pose
-echo "results: out/report/results.md and out/report/trench_pass.md, figures: out/report/*.png"
+echo "results: out/report/results.md and out/report/trench_pass.md, figures: out/report/*.png;"
+echo "docs/results.md rewritten from these runs (git diff docs/results.md shows what changed)"

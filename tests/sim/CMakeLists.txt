@@ -66,7 +66,8 @@ target_link_libraries(test_approach PRIVATE exc_lockstep)
 exc_test(test_digging test_digging.cpp)
 target_link_libraries(test_digging PRIVATE exc_lockstep)
 
-# The paper-case numbers the README's headline table and docs/results.md quote, cell by cell,
-# against fresh runs of the six (excavator_sim; the bench gives the same bits).
-add_test(NAME docs_results_tables_match_runs
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/results_tables_match_runs.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+# docs/results.md is what tools/report/results_doc.py makes of fresh runs (the six paper runs and
+# the six trench runs, excavator_sim; the bench gives the same bits), and the README's headline
+# table quotes the same runs, cell by cell.
+add_test(NAME docs_results_are_the_runs
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/results_are_the_runs.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
