@@ -11,12 +11,14 @@
 
 #include "firmware/cycle/control_cycle.hpp"
 #include "firmware/supervisor/supervisor.hpp"
+#include "sim/lockstep/signal_activity.hpp"
 
 namespace exc {
 
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kActivityCutoffHz = 20.0;  // above it a spool's or force's motion is chatter, not tracking
 
 // Shortest text that reads back to the same double: exact and byte-for-byte reproducible.
 class CsvRow {
@@ -163,10 +165,13 @@ struct RunMetrics::Impl {
   StepTracker tracker;
   std::size_t next_step = 0;
   CsvRow row;
+  // Per joint: the commanded spool of the controlled periods, and in the steady window the
+  // commanded spool and the cylinder force (for the activity metrics, computed at the end).
+  std::array<std::vector<double>, 3> spool_run, spool_steady, force_steady;
 };
 
 RunMetrics::RunMetrics(const Scenario& sc, std::ostream* csv)
-    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, 0, false, {}, 0, {}})) {
+    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, 0, false, {}, 0, {}, {}, {}, {}})) {
   impl_->s.steady_window_start = sc.duration - sc.settle_window;
   impl_->s.min_supply_pressure = std::numeric_limits<double>::infinity();
   auto& pieces = impl_->s.pieces;
@@ -240,6 +245,12 @@ void RunMetrics::accumulate_errors(Impl& m, const ControllerTelemetry& c, const 
   s.max_abs_spool = std::max(s.max_abs_spool, spool.cwiseAbs().maxCoeff());
   for (double v : p.f_cyl) s.max_abs_cylinder_force = std::max(s.max_abs_cylinder_force, std::abs(v));
   if (c.flags & kFlagSpoolSaturated) ++s.saturated_cycles;
+  for (std::size_t j = 0; j < 3; ++j) {
+    m.spool_run[j].push_back(c.spool[j]);
+    if (!steady) continue;
+    m.spool_steady[j].push_back(c.spool[j]);
+    m.force_steady[j].push_back(p.f_cyl[j]);
+  }
   if (c.flags & (kFlagNonFiniteInput | kFlagNonFiniteForce)) ++s.refused_cycles;
   s.end_stop_hit = s.end_stop_hit || p.end_stop;
   s.min_supply_pressure = std::min(s.min_supply_pressure, p.p_supply_min);
@@ -285,6 +296,12 @@ RunSummary RunMetrics::finish(double period) {
   s.rms_tip_error = std::sqrt(m.sum_sq_tip / n);
   for (std::size_t i = 0; i < 3; ++i) s.rms_eps[i] = std::sqrt(m.sum_sq_eps[i] / n);
   s.rms_velocity_estimate_error = std::sqrt(m.sum_sq_qd / (3.0 * n));
+  s.spool_saturated_share = static_cast<double>(s.saturated_cycles) / n;
+  for (std::size_t j = 0; j < 3; ++j) {
+    s.spool_total_variation_per_s[j] = total_variation_per_s(m.spool_run[j], period);
+    s.spool_power_above_20hz[j] = power_above(m.spool_steady[j], period, kActivityCutoffHz);
+    s.cylinder_force_ripple[j] = std::sqrt(power_above(m.force_steady[j], period, kActivityCutoffHz));
+  }
   if (!std::isfinite(s.min_supply_pressure)) s.min_supply_pressure = 0.0;
   return s;
 }
@@ -344,6 +361,10 @@ nlohmann::ordered_json summary_json(const Scenario& sc, const RunSummary& s) {
   j["steady_max_tip_error"] = num(s.steady_max_tip_error);
   j["min_supply_pressure"] = num(s.min_supply_pressure);
   j["saturated_cycles"] = s.saturated_cycles;
+  j["spool_total_variation_per_s"] = nums(s.spool_total_variation_per_s);
+  j["spool_power_above_20hz"] = nums(s.spool_power_above_20hz);
+  j["spool_saturated_share"] = num(s.spool_saturated_share);
+  j["cylinder_force_ripple"] = nums(s.cylinder_force_ripple);
   j["refused_cycles"] = s.refused_cycles;
   j["end_stop_hit"] = s.end_stop_hit;
   j["task_frame"] = sc.controller.task_frame == TaskFrameMode::kMoving ? "moving" : "switched";
@@ -403,6 +424,11 @@ std::string summary_text(const Scenario& sc, const RunSummary& s) {
   }
   o << "  max |spool| " << s.max_abs_spool << " (saturated in " << s.saturated_cycles << " cycles), max |cylinder force| "
     << s.max_abs_cylinder_force << " N, min supply " << s.min_supply_pressure / 1e6 << " MPa\n"
+    << "  spool travel per s " << s.spool_total_variation_per_s[0] << " / " << s.spool_total_variation_per_s[1] << " / "
+    << s.spool_total_variation_per_s[2] << ", power above 20 Hz " << s.spool_power_above_20hz[0] << " / "
+    << s.spool_power_above_20hz[1] << " / " << s.spool_power_above_20hz[2] << ", force ripple "
+    << s.cylinder_force_ripple[0] << " / " << s.cylinder_force_ripple[1] << " / " << s.cylinder_force_ripple[2]
+    << " N (boom / arm / bucket)\n"
     << "  end stop hit: " << (s.end_stop_hit ? "yes" : "no") << ", refused cycles: " << s.refused_cycles << "\n";
   return o.str();
 }

@@ -60,6 +60,11 @@ struct RunSummary {
   double max_abs_cylinder_force = 0; // N
   double min_supply_pressure = 0;    // Pa
   std::uint64_t saturated_cycles = 0;
+  // Spool activity (the chatter a valve lives with) and force ripple, per joint:
+  std::array<double, 3> spool_total_variation_per_s{};  // 1/s, commanded spool, controlled periods
+  std::array<double, 3> spool_power_above_20hz{};       // normalised^2, commanded spool, steady window
+  double spool_saturated_share = 0;                     // saturated_cycles / controlled periods
+  std::array<double, 3> cylinder_force_ripple{};        // N, rms of the part above 20 Hz, steady window
   std::uint64_t refused_cycles = 0;
   bool end_stop_hit = false;
   std::vector<PieceMetrics> pieces;

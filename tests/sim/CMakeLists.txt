@@ -10,6 +10,10 @@ target_link_libraries(test_paper_claims PRIVATE exc_lockstep)
 exc_test(test_trench_pass test_trench_pass.cpp)
 target_link_libraries(test_trench_pass PRIVATE exc_lockstep)
 
+# The spool-activity metrics of the summary against closed forms and a direct DFT.
+exc_test(test_signal_activity test_signal_activity.cpp)
+target_link_libraries(test_signal_activity PRIVATE exc_lockstep)
+
 exc_test(test_answer_loss test_answer_loss.cpp)
 target_link_libraries(test_answer_loss PRIVATE exc_lockstep)
 

@@ -43,7 +43,8 @@ COLUMNS = (["t_s", "x_m", "y_m", "x_ref_m", "y_ref_m", "eps_n_m", "eps_t_m", "ep
 KEYS = ("max_abs_eps_n", "max_abs_eps_t", "max_abs_eps_phi", "rms_eps_n", "steady_max_abs_eps_n",
         "steady_window_s", "bound_violations_n", "bound_violations_t", "bound_violations_phi",
         "d_hat_rise_time_90", "d_hat_step_times_s", "rms_velocity_estimate_error",
-        "max_abs_cylinder_force", "max_abs_spool", "saturated_cycles", "wall_s")
+        "max_abs_cylinder_force", "max_abs_spool", "saturated_cycles", "spool_total_variation_per_s",
+        "spool_power_above_20hz", "spool_saturated_share", "cylinder_force_ripple", "wall_s")
 
 
 class InputError(Exception):
@@ -295,6 +296,11 @@ def steady_d_rms(data, summary):
             for j in J3]
 
 
+def triple(values, spec):
+    """Per-joint values as 'boom / arm / bucket'."""
+    return " / ".join(format(v, spec) for v in values)
+
+
 def mm(x):
     return f"{1e3 * x:.3f}"
 
@@ -382,8 +388,9 @@ def write_markdown(path, runs, claim_rows, figures):
              "| case | controller | max \\|ε_n\\| (mm) | rms ε_n (mm) | steady max \\|ε_n\\| (mm) "
              "| max \\|ε_t\\| (mm) | max \\|ε_φ\\| (mrad) | violations n / t / φ | d̂ 90 % rise per step (ms) "
              "| rms q̇ est. error (rad/s) | max \\|f_cyl\\| (kN) | max \\|u\\| (kN) | max \\|spool\\| "
-             "| saturated cycles | wall (s) |",
-             "|" + "---|" * 15]
+             "| saturated cycles | spool travel per s (boom / arm / bucket) | spool rms above 20 Hz "
+             "| f_cyl ripple above 20 Hz (N) | wall (s) |",
+             "|" + "---|" * 18]
     for c in CASES:
         for k in CONTROLLERS:
             s = runs[c, k][1]
@@ -395,7 +402,9 @@ def write_markdown(path, runs, claim_rows, figures):
                 f"{s['bound_violations_phi']} | {fmt_rise(s['d_hat_rise_time_90'])} "
                 f"| {s['rms_velocity_estimate_error']:.4f} | {s['max_abs_cylinder_force'] / 1e3:.2f} "
                 f"| {max_u(runs[c, k][0]) / 1e3:.2f} "
-                f"| {s['max_abs_spool']:.3f} | {s['saturated_cycles']} | {s['wall_s']:.3f} |")
+                f"| {s['max_abs_spool']:.3f} | {s['saturated_cycles']} | {triple(s['spool_total_variation_per_s'], '.1f')} "
+                f"| {triple([math.sqrt(p) for p in s['spool_power_above_20hz']], '.3f')} "
+                f"| {triple(s['cylinder_force_ripple'], '.0f')} | {s['wall_s']:.3f} |")
     lines += ["", "## The paper's claims vs this run", "",
               "| claim | case 1 result | case 2 result | holds? |", "|---|---|---|---|"]
     for text, cells, holds in claim_rows:

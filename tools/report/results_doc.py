@@ -5,6 +5,7 @@ The figures of docs/results.md are never typed: its template (tools/report/resul
 the words and these placeholders, which this tool replaces with what the runs give:
   {{paper_table}}    the six paper runs, one row each (errors, violations, observer rise, forces)
   {{claims_table}}   the paper's claims against the runs (the verdicts of report.py's claims())
+  {{activity_table}} the six runs' spool activity and force ripple (docs/output_format.md)
   {{trench_table}}   the trench pass: corners' max |eps_n| and violations, moving vs switched frame
   {{trench_gains}}   switched / moving corner error per controller, in words
   {{RUN KEY UNIT}}   one number of a run's summary: RUN case1_proposed .. case2_esoc, KEY a summary
@@ -57,6 +58,19 @@ def claims_table(runs):
     return "\n".join(lines)
 
 
+def activity_table(runs):
+    lines = ["| run | spool travel per s, boom / arm / bucket | spool rms above 20 Hz, boom / arm / bucket "
+             "| spool saturated | cylinder force ripple above 20 Hz, boom / arm / bucket N |", "|---|---|---|---|---|"]
+    for c in report.CASES:
+        for k in report.CONTROLLERS:
+            s = runs[c, k][1]
+            rms = [p ** 0.5 for p in s["spool_power_above_20hz"]]
+            lines.append(f"| case{c}_{k} | {report.triple(s['spool_total_variation_per_s'], '.1f')} "
+                         f"| {report.triple(rms, '.3f')} | {100 * s['spool_saturated_share']:.1f} % "
+                         f"| {report.triple(s['cylinder_force_ripple'], '.0f')} |")
+    return "\n".join(lines)
+
+
 def trench_table(trench):
     lines = ["| controller | corners max \\|eps_n\\| moving | switched | violations n/t/phi moving | switched |",
              "|---|---|---|---|---|"]
@@ -94,6 +108,7 @@ def value(runs, run, key, unit):
 
 def render(template, runs, trench):
     blocks = {"paper_table": lambda: paper_table(runs), "claims_table": lambda: claims_table(runs),
+              "activity_table": lambda: activity_table(runs),
               "trench_table": lambda: trench_table(trench), "trench_gains": lambda: trench_gains(trench)}
 
     def fill(m):
