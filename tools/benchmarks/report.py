@@ -159,6 +159,7 @@ def build(raw):
     strace_c = read(raw, "strace_c.txt", required=False) or ""
     noalloc = read(raw, "no_allocation.txt")
     lock = read_json(raw, "lockstep/case1_proposed.json")
+    inproc = read_json(raw, "inprocess/case1_proposed.json")
     busload = read(raw, "busload.txt")
     replay = read(raw, "replay.txt")
     rss = read_json(raw, "rss.json")
@@ -225,13 +226,18 @@ def build(raw):
     lock_rtf = lock["simulated_s"] / lock["wall_s"]
     rows.append(("Lockstep bench (two processes on the UDP bus), real-time factor", "≥ 20x",
                  f"{lock_rtf:.1f}x ({lock['wall_s']:.2f} s wall for {lock['simulated_s']:.0f} s)", verdict(lock_rtf >= 20)))
+    inproc_rtf = inproc["simulated_s"] / inproc["wall_s"]
+    rows.append(("In-process runner (excavator_sim: the same frames on an in-memory bus), real-time factor", "report",
+                 f"{inproc_rtf:.1f}x ({inproc['wall_s']:.2f} s wall for {inproc['simulated_s']:.0f} s)", "reported"))
     plant = rt_bench["bench"]["plant"]
     rows.append(("Real-time plant: its 0.1 ms step without overrun", "longest catch-up ≤ 1 period",
                  f"longest catch-up {plant['longest_stall_s'] * 1e3:.1f} ms, SYNCs late > 0.5 ms: {plant['late_syncs']}",
                  verdict(plant["longest_stall_s"] <= 1e-3)))
-    m = re.search(r"as mapped.*?([0-9.]+)\s*%", busload)
+    # The target covers the periodic messages and the event messages at their minimum gap.
+    m = re.search(r"periodic \+ events ([0-9.]+)\s*%", busload)
     load = float(m.group(1)) if m else float("nan")
-    rows.append(("Bus load from the DBC at 1 Mbit/s, worst-case stuffing", "≤ 60 %", f"{load:.1f} %", verdict(load <= 60)))
+    rows.append(("Bus load from the DBC at 1 Mbit/s, worst-case stuffing, periodic + event messages", "≤ 60 %",
+                 f"{load:.2f} %", verdict(load <= 60)))
     m = re.search(r"median ([0-9.]+) s for ([0-9.]+) s of log", replay)
     rep = float(m.group(1)) if m else float("nan")
     rows.append(("Replay of a 60 s log", "≤ 1 s", f"{rep:.3f} s (median)" if m else "not measured", verdict(rep <= 1.0)))
