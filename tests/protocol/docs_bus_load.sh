@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# docs/bus.md quotes busload's verdict lines: they are what busload prints for the DBC now.
+# docs/bus.md quotes busload's verdict lines: they are what busload prints for the DBC now; and
+# BENCHMARKS.md's bus load row (tools/benchmarks/run.sh) is busload's periodic + events figure.
 # usage: docs_bus_load.sh <busload> <repo>
 set -euo pipefail
 busload=$1 repo=$2
@@ -14,3 +15,12 @@ if [[ $quoted != "$printed" ]]; then
 fi
 echo "docs/bus.md quotes busload's verdict as printed:"
 echo "$printed"
+load=$(sed -nE 's/.*periodic \+ events ([0-9.]+) %.*/\1/p' <<<"$out")
+[[ -n $load ]] || { echo "FAIL: busload printed no 'periodic + events' figure"; exit 1; }
+row=$(grep -E '^\| Bus load from the DBC' "$repo/BENCHMARKS.md" || true)
+if [[ $row != *"| $load % |"* ]]; then
+  echo "FAIL: BENCHMARKS.md's bus load row is not busload's $load % (bash tools/benchmarks/run.sh writes it):"
+  echo "  ${row:-no row '| Bus load from the DBC'}"
+  exit 1
+fi
+echo "BENCHMARKS.md: $row"
