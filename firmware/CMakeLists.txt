@@ -4,6 +4,7 @@ add_library(exc_firmware STATIC
   force_loop/force_loop.cpp
   observers/sliding_mode_observer.cpp
   observers/extended_state_observer.cpp
+  observers/super_twisting_observer.cpp
   contouring/channel_laws.cpp
   contouring/contouring_controller.cpp
   contouring/contour_check.cpp

@@ -166,7 +166,8 @@ void print_config(const exc::ControllerConfig& c, const std::string& source, con
     std::printf(" (joint reference)\n");
     return;
   }
-  std::printf(", task frame %s\n", c.task_frame == exc::TaskFrameMode::kMoving ? "moving" : "switched");
+  std::printf(", task frame %s, observer %s\n", c.task_frame == exc::TaskFrameMode::kMoving ? "moving" : "switched",
+              std::string(exc::observer_choice_name(c.observer)).c_str());
   std::printf("  barrier crossing: %s\n", c.barrier_fault ? "fault (a crossed barrier stops the machine)"
                                                            : "record (counted only: a bench setting, never a machine's)");
   const auto& b = c.bounds;
@@ -270,7 +271,7 @@ int main(int argc, char** argv) {
     double duration = choice.duration;
     if (!tuning_path.empty()) {
       config = exc::load_tuning(tuning_path, choice.controller);
-      exc::apply_task_frame(choice, tuning_path, config);
+      exc::apply_overrides(choice, tuning_path, config);
       source = "tuning " + tuning_path;
     } else {
       const exc::Scenario sc = exc::resolve_scenario(choice, machine);

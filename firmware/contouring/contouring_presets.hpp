@@ -36,4 +36,11 @@ inline ContouringConfig table2_contouring_config(ContouringPreset p, const std::
 inline SlidingModeObserverConfig table2_smo_config() noexcept { return {200.0, 150.0, 0.3, false}; }
 inline ExtendedStateObserverConfig table2_eso_config() noexcept { return {200.0}; }
 
+// Table 2's SMO with continuous outputs (docs/controllers.md, eq. (O4)); not the paper's.
+inline SlidingModeObserverConfig filtered_smo_config(double output_filter) noexcept {
+  SlidingModeObserverConfig c = table2_smo_config();
+  c.output_filter = output_filter;
+  return c;
+}
+
 }  // namespace exc

@@ -3,6 +3,7 @@
 // Plain data with no parser behind it; the bench reads it from a scenario file
 // (sim/scenario/scenario.hpp), an ECU could as well take it from anywhere else.
 #include <array>
+#include <string_view>
 
 #include "firmware/contouring/bound_function.hpp"
 #include "firmware/contouring/contour.hpp"
@@ -12,12 +13,33 @@
 #include "firmware/force_loop/force_loop.hpp"
 #include "firmware/model/types.hpp"
 #include "firmware/node/controller_kind.hpp"
+#include "firmware/observers/super_twisting_observer.hpp"
 
 namespace exc {
 
 // kJobs: the contour comes over the bus (JOB_HEADER, JOB_POINTS): none at start, so the node
 // refuses to arm until a job is stored and selected.
 enum class ReferenceKind { kHold, kJointMove, kLineContour, kPathContour, kJobs };
+
+// The contouring controllers' observer: the preset's (Table 2: SMO for proposed and SMOC, ESO for
+// ESOC) or one of the chatter-free variants of docs/controllers.md, which replace it.
+enum class ObserverChoice : std::uint8_t { kPreset, kSuperTwisting, kFilteredSmo };
+
+struct ObserverChoiceInfo {
+  ObserverChoice choice;
+  std::string_view name;  // [controller].observer, and the run summary's "observer"
+};
+inline constexpr std::array<ObserverChoiceInfo, 3> kObserverChoices{{
+    {ObserverChoice::kPreset, "preset"},
+    {ObserverChoice::kSuperTwisting, "super_twisting"},
+    {ObserverChoice::kFilteredSmo, "smo_filtered"},
+}};
+
+constexpr std::string_view observer_choice_name(ObserverChoice c) noexcept {
+  for (const auto& i : kObserverChoices)
+    if (i.choice == c) return i.name;
+  return "?";
+}
 
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::kJointPd;
@@ -39,6 +61,9 @@ struct ControllerConfig {
   double barrier_clamp_fraction = 0.01;   // delta: barrier term held at (1 - delta) b
   ForceLoopConfig force_loop;
   ObserverForceInput observer_input = ObserverForceInput::kMeasured;
+  ObserverChoice observer = ObserverChoice::kPreset;
+  SuperTwistingObserverConfig super_twisting;
+  double smo_output_filter = 0.001;  // s, the filtered SMO's v low-pass (eq. (O4))
 
   bool contouring() const noexcept { return kind != ControllerKind::kJointPd; }
   bool follows_contour() const noexcept {

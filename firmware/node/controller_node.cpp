@@ -67,6 +67,8 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
       difference_(period, config.velocity_filter),
       smo_(model_, table2_smo_config(), period),
       eso_(model_, table2_eso_config(), period),
+      sto_(model_, config.super_twisting, period),
+      smo_filtered_(model_, filtered_smo_config(config.smo_output_filter), period),
       joint_pd_(model_, config.pd,
                 JointReference(config.q_initial, config.q_target, config.move_start, config.move_time)),
       approach_pd_(model_, config.pd, JointReference()),
@@ -106,6 +108,15 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
   last_out_.force_measured.setZero();
 }
 
+Observer* ControllerNode::chosen_observer(ContouringPreset preset) noexcept {
+  switch (config_.observer) {
+    case ObserverChoice::kSuperTwisting: return &sto_;
+    case ObserverChoice::kFilteredSmo: return &smo_filtered_;
+    case ObserverChoice::kPreset: break;
+  }
+  return preset_observer(preset) == ObserverKind::kSlidingMode ? static_cast<Observer*>(&smo_) : &eso_;
+}
+
 // Builds the chosen observer/controller pair in place (no heap: optional storage).
 bool ControllerNode::select(ControllerKind kind) noexcept {
   Observer* observer = &difference_;
@@ -129,7 +140,7 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
     cfg.frame = config_.task_frame;
     contouring_.emplace(model_, config_.contour, cfg);
     controller = &*contouring_;
-    observer = preset_observer(preset) == ObserverKind::kSlidingMode ? static_cast<Observer*>(&smo_) : &eso_;
+    observer = chosen_observer(preset);
   }
   cycle_run_.emplace(model_, machine_, cycle_cfg_, *observer, *controller);
   kind_ = kind;

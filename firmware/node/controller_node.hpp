@@ -32,6 +32,7 @@
 #include "firmware/control/joint_pd_controller.hpp"
 #include "firmware/observers/observer.hpp"
 #include "firmware/observers/sliding_mode_observer.hpp"
+#include "firmware/observers/super_twisting_observer.hpp"
 #include "firmware/supervisor/supervisor.hpp"
 
 namespace exc {
@@ -176,6 +177,7 @@ class ControllerNode {
   void send(const auto& msg) noexcept;
   void send_job_answer() noexcept;  // the oldest waiting JOB_ACK, if any
   bool select(ControllerKind kind) noexcept;
+  Observer* chosen_observer(ContouringPreset preset) noexcept;
   void count_reject(protocol::Reject r) noexcept;
   // Jobs: the period's transfer timeout, the check in progress, and a finished transfer.
   void step_jobs() noexcept;
@@ -206,6 +208,8 @@ class ControllerNode {
   DifferenceVelocityEstimator difference_;
   SlidingModeObserver smo_;
   ExtendedStateObserver eso_;
+  SuperTwistingObserver sto_;
+  SlidingModeObserver smo_filtered_;
   JointPdController joint_pd_;
   JointPdController approach_pd_;  // the approach move's controller (the difference observer's pair)
   bool approaching_ = false;

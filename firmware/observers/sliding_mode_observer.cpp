@@ -21,6 +21,7 @@ Vec3 smo_switching_function(const Vec3& e, double eta, double eps_v, bool per_jo
 void SlidingModeObserver::reset(const Vec3& q) noexcept {
   s1_ = q;
   s2_.setZero();
+  v_filtered_.setZero();
   started_ = false;
 }
 
@@ -34,6 +35,10 @@ StateEstimate SlidingModeObserver::update(const Vec3& q, const Vec3& u) noexcept
   const Vec3 v = smo_switching_function(q - s1_, cfg_.eta, cfg_.eps_v, cfg_.per_joint_norm);
   q_last_ = q;
   v_last_ = v;
+  if (cfg_.output_filter > 0.0) {  // (O4)
+    v_filtered_ += dt_ / (cfg_.output_filter + dt_) * (v - v_filtered_);
+    return {s2_ + v_filtered_, cfg_.omega * v_filtered_};
+  }
   return {s2_ + v, cfg_.omega * v};  // eq. 12
 }
 

@@ -19,6 +19,9 @@ struct SlidingModeObserverConfig {
   // false: v from the Euclidean norm of the 3-vector error (the paper's form, default);
   // true: each joint with its own |e_i| (documented variant).
   bool per_joint_norm = false;
+  // > 0: the filtered variant (docs/controllers.md, eq. (O4)): eq. 12 with v through a first-order
+  // low-pass of this time constant (s); 0: eq. 12 as written.
+  double output_filter = 0.0;
 };
 
 // Eq. 13 (eq. 5 when eps_v = 0): v = eta e / (||e|| + eps_v), and 0 where e = 0.
@@ -37,6 +40,7 @@ class SlidingModeObserver final : public Observer {
   double dt_;
   Vec3 s1_ = Vec3::Zero(), s2_ = Vec3::Zero();
   Vec3 q_last_ = Vec3::Zero(), v_last_ = Vec3::Zero();  // x1 and v at the last sample
+  Vec3 v_filtered_ = Vec3::Zero();
   bool started_ = false;
 };
 

@@ -368,6 +368,7 @@ nlohmann::ordered_json summary_json(const Scenario& sc, const RunSummary& s) {
   j["refused_cycles"] = s.refused_cycles;
   j["end_stop_hit"] = s.end_stop_hit;
   j["task_frame"] = sc.controller.task_frame == TaskFrameMode::kMoving ? "moving" : "switched";
+  j["observer"] = std::string(observer_choice_name(sc.controller.observer));
   nlohmann::ordered_json pieces = nlohmann::ordered_json::array();
   for (const PieceMetrics& p : s.pieces)
     pieces.push_back({{"name", p.name},

@@ -146,6 +146,18 @@ BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, do
   return f;
 }
 
+// [controller]'s observer keys (docs/controllers.md "Chatter-free observers").
+void read_observer(TomlReader& r, ControllerConfig& cc) {
+  std::vector<std::string> names;
+  for (const auto& i : kObserverChoices) names.emplace_back(i.name);
+  const std::string name = r.string_or("observer", "preset", names);
+  for (const auto& i : kObserverChoices)
+    if (i.name == name) cc.observer = i.choice;
+  cc.super_twisting.disturbance_rate_bound = r.number_or("observer_disturbance_rate_bound_rad_s3", 2000.0, 1.0, 1e7);
+  cc.super_twisting.linear_bandwidth = r.number_or("observer_linear_bandwidth_rad_s", 300.0, 0.0, 1e4);
+  cc.smo_output_filter = r.number_or("observer_output_filter_ms", 1.0, 0.0, 100.0, 1e-3);
+}
+
 // [controller] and [bounds]: the controller's tuning, of a scenario or a tuning file. The
 // reference kind must be set already (the checks pair the controller with it).
 void read_tuning(TomlReader& top, const std::string& controller_override, ControllerConfig& cc,
@@ -176,6 +188,7 @@ void read_tuning(TomlReader& top, const std::string& controller_override, Contro
                             ? ObserverForceInput::kMeasured
                             : ObserverForceInput::kCommanded;
     cc.velocity_filter = r.number_or("velocity_filter_ms", 5.0, 0.0, 100.0, 1e-3);
+    read_observer(r, cc);
     cc.task_frame = r.string_or("task_frame", "moving", {"moving", "switched"}) == "moving" ? TaskFrameMode::kMoving
                                                                                            : TaskFrameMode::kSwitched;
     // The supervisor's barrier fault (docs/safety.md): "fault" on a machine; "record" for a bench

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "machine_params/machine_params_toml.hpp"
 #include "sim/scenario/scenario.hpp"
@@ -19,6 +20,7 @@ struct ScenarioChoice {
   int case_number = 0;
   std::string controller;
   std::string task_frame;  // empty: the scenario's
+  std::string observer;    // empty: the scenario's
   double duration = 0.0;
   long long seed = -1;
 };
@@ -41,6 +43,13 @@ inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
                  "tangent frame T(theta(t)) with its rates) | switched (the straight-contour law per leg, T switched\n"
                  "in the middle of each corner; for comparison). The run's name gets _switched.")
       ->check(CLI::IsMember({"moving", "switched"}));
+  std::vector<std::string> observers;
+  for (const auto& i : kObserverChoices) observers.emplace_back(i.name);
+  app.add_option("--observer", c.observer,
+                 "Contouring controllers' observer, overriding [controller].observer: preset (the controller's\n"
+                 "Table 2 observer) | super_twisting | smo_filtered (docs/controllers.md, chatter-free observers).\n"
+                 "The run's name gets _<observer>.")
+      ->check(CLI::IsMember(observers));
   app.add_option("-m,--machine", c.machine_path, "Machine parameter file (TOML)")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
@@ -73,13 +82,25 @@ inline void apply_task_frame(const ScenarioChoice& c, const std::string& source,
   cc.task_frame = c.task_frame == "moving" ? TaskFrameMode::kMoving : TaskFrameMode::kSwitched;
 }
 
+// --observer and --task-frame, when given, on a configuration read from `source`.
+inline void apply_overrides(const ScenarioChoice& c, const std::string& source, ControllerConfig& cc) {
+  apply_task_frame(c, source, cc);
+  if (c.observer.empty()) return;
+  if (!cc.contouring())
+    throw ConfigError(source, {"--observer: controller '" + std::string(controller_kind_name(cc.kind)) +
+                               "' runs no observer of its own (contouring controllers only)"});
+  for (const auto& i : kObserverChoices)
+    if (i.name == c.observer) cc.observer = i.choice;
+}
+
 // The run's name is the scenario's, with _<controller> when --controller overrides it.
 inline Scenario resolve_scenario(const ScenarioChoice& c, const MachineParams& machine) {
   const std::string path = c.case_number != 0 ? case_path(c.case_number) : c.scenario_path;
   Scenario sc = load_scenario(path, machine, c.controller);
   if (!c.controller.empty()) sc.name += "_" + c.controller;
-  apply_task_frame(c, path, sc.controller);
+  apply_overrides(c, path, sc.controller);
   if (sc.controller.task_frame == TaskFrameMode::kSwitched && !c.task_frame.empty()) sc.name += "_switched";
+  if (!c.observer.empty()) sc.name += "_" + c.observer;
   if (c.duration > 0.0) {
     sc.duration = c.duration;
     sc.settle_window = std::min(sc.settle_window, c.duration);

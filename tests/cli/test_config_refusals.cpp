@@ -503,6 +503,22 @@ TEST(TuningFile, EveryNumberHasARangeAndNaNIsRefused) {
 }
 
 // The ECU's tuning names no contour and asks for the barrier fault; anything of a scenario is refused.
+TEST(TuningFile, AnObserverIsOneOfTheTableAndEachNameSelectsItsOwn) {
+  const std::string base = slurp(kTuningFile);
+  const std::string key = "observer = \"preset\"";
+  ASSERT_NE(base.find(key), std::string::npos);
+  for (const auto& i : exc::kObserverChoices) {
+    std::string text = base;
+    text.replace(text.find(key), key.size(), "observer = \"" + std::string(i.name) + "\"");
+    EXPECT_EQ(exc::parse_tuning(text, "tuning.toml").observer, i.choice) << i.name;
+  }
+  std::string bad = base;
+  bad.replace(bad.find(key), key.size(), "observer = \"levant\"");
+  const std::string problems = joined(problems_of(tuning_reader(), bad));
+  EXPECT_NE(problems.find("controller.observer"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("smo_filtered"), std::string::npos) << "names the choices:" << problems;
+}
+
 TEST(TuningFile, TheShippedTuningRunsJobsAndAScenarioIsNoTuning) {
   const exc::ControllerConfig c = exc::load_tuning(kTuningFile);
   EXPECT_EQ(c.kind, exc::ControllerKind::kProposed);
@@ -534,6 +550,7 @@ TEST(TuningFile, EachScenariosTuningReadsBackAsItsControllerSettingsBitForBit) {
     EXPECT_EQ(t.task_frame, c.task_frame) << file;
     EXPECT_EQ(t.barrier_fault, c.barrier_fault) << file;
     EXPECT_EQ(t.observer_input, c.observer_input) << file;
+    EXPECT_EQ(t.observer, c.observer) << file;
     const std::vector<std::pair<double, double>> numbers{
         {t.force_loop.gain, c.force_loop.gain},
         {t.force_loop.motion_compensation, c.force_loop.motion_compensation},
@@ -544,7 +561,10 @@ TEST(TuningFile, EachScenariosTuningReadsBackAsItsControllerSettingsBitForBit) {
         {t.pd.damping_ratio, c.pd.damping_ratio},
         {t.velocity_filter, c.velocity_filter},
         {t.barrier_weight, c.barrier_weight},
-        {t.barrier_clamp_fraction, c.barrier_clamp_fraction}};
+        {t.barrier_clamp_fraction, c.barrier_clamp_fraction},
+        {t.smo_output_filter, c.smo_output_filter},
+        {t.super_twisting.disturbance_rate_bound, c.super_twisting.disturbance_rate_bound},
+        {t.super_twisting.linear_bandwidth, c.super_twisting.linear_bandwidth}};
     for (std::size_t i = 0; i < numbers.size(); ++i) EXPECT_EQ(numbers[i].first, numbers[i].second) << file << " number " << i;
     for (std::size_t i = 0; i < 3; ++i) {
       EXPECT_EQ(t.bounds[i].b0, c.bounds[i].b0) << file << " bound " << i;

@@ -331,6 +331,10 @@ int main(int argc, char** argv) {
       common.push_back("--task-frame");
       common.push_back(choice.task_frame);
     }
+    if (!choice.observer.empty()) {
+      common.push_back("--observer");
+      common.push_back(choice.observer);
+    }
     common.push_back("--duration");
     common.push_back(std::to_string(sc.duration));
     plant_common.insert(plant_common.end(), common.begin(), common.end());

@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
       config = exc::resolve_scenario(choice, machine).controller;
     } else {
       config = exc::load_tuning(tuning_path, choice.controller);
-      exc::apply_task_frame(choice, tuning_path, config);
+      exc::apply_overrides(choice, tuning_path, config);
     }
     const exc::protocol::Dbc dbc = exc::protocol::load_dbc(dbc_path);
     exc::ReplayOptions opt;
