@@ -22,6 +22,7 @@ packages=(
   dpkg-dev systemd               # the package_ tests: dpkg-shlibdeps for cpack's .deb, systemd-analyze verify
   g++-aarch64-linux-gnu qemu-user-static   # the aarch64 ECU build and its tests under emulation
   rt-tests linux-perf            # cyclictest beside our loop, and the profile, in tools/benchmarks/run.sh
+  parallel                       # the sweep's manifest runs under GNU parallel (tests/sweep)
 )
 
 missing=()

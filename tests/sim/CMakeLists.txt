@@ -75,3 +75,9 @@ target_link_libraries(test_digging PRIVATE exc_lockstep)
 # table quotes the same runs, cell by cell.
 add_test(NAME docs_results_are_the_runs
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/results_are_the_runs.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+
+# The sweep tool (tools/sweep/excavator_sweep.py) on tests/sweep/small.toml: 16 runs, a restart,
+# the manifest under GNU parallel (also through --sshlogin ':'), refused sweep files.
+add_test(NAME sweep_small_runs_restarts_and_runs_under_parallel
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/sweep/test_sweep.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(sweep_small_runs_restarts_and_runs_under_parallel PROPERTIES TIMEOUT 300)

@@ -1,0 +1,121 @@
+#!/usr/bin/python3
+"""The sweep tool on tests/sweep/small.toml (16 runs of 2 s): a full run, a restart, the same
+manifest under GNU parallel (locally and through --sshlogin's local login ':'), and refusals.
+
+usage: test_sweep.py BIN_DIR SOURCE_DIR
+"""
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+BIN, SRC = sys.argv[1], sys.argv[2]
+SWEEP = os.path.join(SRC, "tools", "sweep", "excavator_sweep.py")
+SMALL = os.path.join(SRC, "tests", "sweep", "small.toml")
+SIM = os.path.join(BIN, "excavator_sim")
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def sweep(action, sweep_file, out, *extra):
+    r = subprocess.run(["/usr/bin/python3", SWEEP, action, sweep_file, "-o", out, "--sim", SIM, *extra],
+                       capture_output=True, text=True)
+    return r.returncode, r.stderr
+
+
+def rows(out):
+    with open(os.path.join(out, "runs.csv"), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def summaries(out):
+    """Each run's JSON without its wall-clock time (the only key that differs between runs)."""
+    res = {}
+    for d in sorted(os.listdir(os.path.join(out, "runs"))):
+        for f in os.listdir(os.path.join(out, "runs", d)):
+            if f.endswith(".json"):
+                j = json.load(open(os.path.join(out, "runs", d, f)))
+                j.pop("wall_s")
+                res[d] = j
+    return res
+
+
+tmp = tempfile.mkdtemp(prefix="sweep_test_")
+try:
+    a = os.path.join(tmp, "a")
+    rc, err = sweep("run", SMALL, a, "-j", "2")
+    check(rc == 0, f"run: exit 0 ({rc}) {err[-300:] if rc else ''}")
+    r = rows(a)
+    check(len(r) == 16, f"runs.csv has one row per run: {len(r)} of 2 scenarios x 2 variations x 2 controllers x 2 seeds")
+    check(len({x["id"] for x in r}) == 16, "every run has its own id")
+    check(open(os.path.join(a, "errors.png"), "rb").read(8) == b"\x89PNG\r\n\x1a\n", "errors.png is a PNG")
+    summary = open(os.path.join(a, "summary.md")).read()
+    keep = sum(x["keeps_every_bound"] == "True" for x in r)
+    check(f"All runs: {keep}/16 keep every bound." in summary, f"summary.md states the share ({keep}/16)")
+    check("excavator_sweep: 16/16 runs" in err, "progress reaches 16/16")
+    # The variation reaches the plant: the same run with a softer oil differs.
+    by = {x["id"]: x for x in r}
+    nom, soft = by["case1_horizontal-nominal-proposed-preset-s1"], by["case1_horizontal-bulk_modulus_low-proposed-preset-s1"]
+    check(nom["max_abs_eps_n_m"] != soft["max_abs_eps_n_m"], "bulk modulus 0.64 changes the run")
+    machine = open(os.path.join(a, "machines", "bulk_modulus_low.toml")).read()
+    check("bulk_modulus_factor = 0.64  # sweep variation bulk_modulus_low" in machine, "the variation's machine file")
+
+    # Restart: three runs lost and one interrupted mid-write are redone, the others are not.
+    before = summaries(a)
+    lost = sorted(before)[:3]
+    for d in lost:
+        shutil.rmtree(os.path.join(a, "runs", d))
+    os.makedirs(os.path.join(a, "runs", lost[0] + ".partial"))  # an interrupted run leaves this
+    rc, err = sweep("run", SMALL, a, "-j", "2")
+    check(rc == 0 and "16 runs, 13 done before, 3 to run" in err, f"restart runs only the 3 missing: {err.splitlines()[0]}")
+    check(summaries(a) == before, "the redone runs equal the first ones (all but wall_s)")
+    check(not os.path.exists(os.path.join(a, "runs", lost[0] + ".partial")), "the interrupted run's .partial is gone")
+
+    # The manifest under GNU parallel, then through --sshlogin with ':' (the local machine).
+    for name, opts in (("b", ["-j", "2"]), ("c", ["--sshlogin", "2/:"])):
+        out = os.path.join(tmp, name)
+        rc, err = sweep("plan", SMALL, out)
+        check(rc == 0, f"plan {name}")
+        with open(os.path.join(out, "manifest.txt")) as m:
+            p = subprocess.run(["parallel", *opts], stdin=m, capture_output=True, text=True)
+        check(p.returncode == 0, f"parallel {' '.join(opts)} < manifest.txt: exit {p.returncode} {p.stderr[-300:]}")
+        rc, err = sweep("collect", SMALL, out)
+        check(rc == 0 and rows(out) == rows(a), f"parallel {' '.join(opts)}: runs.csv equals the tool's own run")
+
+    # Bad sweep files: refused with exit 2, naming what is wrong; nothing is run.
+    bad_cases = {
+        'controllers = ["proposed", "pid"]': "sweep.controllers",
+        'seeds = [1, 1]': "sweep.seeds",
+        'colour = "red"': "unknown key(s) colour",
+        'scenarios = ["scenarios/none.toml"]': "no file 'scenarios/none.toml'",
+        'duration_s = nan': "sweep.duration_s",
+    }
+    base = open(SMALL).read()
+    for line, expected in bad_cases.items():
+        key = line.split(" =")[0]
+        text = "\n".join(l for l in base.splitlines() if not l.startswith(key + " ="))
+        text = text.replace("[sweep]\n", f"[sweep]\n{line}\n")
+        f = os.path.join(tmp, "bad.toml")
+        open(f, "w").write(text)
+        out = os.path.join(tmp, "bad")
+        rc, err = sweep("run", f, out)
+        check(rc == 2 and expected in err and not os.path.exists(os.path.join(out, "runs")),
+              f"refused ({expected!r}): exit {rc}, {err.strip()}")
+    f = os.path.join(tmp, "bad.toml")
+    open(f, "w").write(base.replace('"plant_truth.bulk_modulus_factor"', '"valve.kv"'))
+    rc, err = sweep("plan", f, os.path.join(tmp, "bad2"))
+    check(rc == 2 and "'valve.kv' is not a key of the machine file's [plant_truth]" in err,
+          f"a variation may set only the plant's truth: {err.strip()}")
+finally:
+    shutil.rmtree(tmp, ignore_errors=True)
+
+print(f"{len(failures)} failure(s)")
+sys.exit(1 if failures else 0)
