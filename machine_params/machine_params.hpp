@@ -104,6 +104,13 @@ struct OperatorLinkParams {
 // How the simulated machine deviates from the datasheet. Only plant_sim/ may read this.
 struct PlantTruth {
   double bulk_modulus_factor = 1, valve_flow_factor = 1, dead_volume_factor = 1, friction_factor = 1;
+  double supply_pressure_factor = 1;  // on the relief valve's cracking pressure
+  double valve_dead_band = 0;         // share of the spool's travel about neutral that opens nothing
+  double pressure_sensor_offset = 0;  // Pa, added to every chamber pressure the sensors read
+  // Soil in the bucket: a rigid mass welded to the bucket (MuJoCo), unknown to the firmware.
+  double payload_mass = 0;                     // kg
+  std::array<double, 2> payload_com{};          // m, in the bucket's frame
+  double payload_izz = 0;                       // kg m^2, about the payload's centre of mass
 };
 
 struct MachineParams {

@@ -218,6 +218,17 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
     p.plant_truth.valve_flow_factor = t.number("valve_flow_factor", 0.1, 10.0);
     p.plant_truth.dead_volume_factor = t.number("dead_volume_factor", 0.1, 10.0);
     p.plant_truth.friction_factor = t.number("friction_factor", 0.0, 10.0);
+    p.plant_truth.supply_pressure_factor = t.number_or("supply_pressure_factor", 1.0, 0.1, 2.0);
+    p.plant_truth.valve_dead_band = t.number_or("valve_dead_band", 0.0, 0.0, 0.5);
+    p.plant_truth.pressure_sensor_offset = t.number_or("pressure_sensor_offset_MPa", 0.0, -5.0, 5.0, 1e6);
+    p.plant_truth.payload_mass = t.number_or("payload_mass_kg", 0.0, 0.0, 1e4);
+    const auto& bucket = p.links[2];
+    p.plant_truth.payload_com = {bucket.com[0], bucket.com[1]};  // where soil sits without a better figure
+    if (t.has("payload_com_mm")) {
+      const auto c = t.numbers<2>("payload_com_mm", -1e4, 1e4, kMm);
+      p.plant_truth.payload_com = {c[0], c[1]};
+    }
+    p.plant_truth.payload_izz = t.number_or("payload_izz_kg_mm2", 0.0, 0.0, 1e12, kMm * kMm);
     t.finish();
   }
   top.finish();

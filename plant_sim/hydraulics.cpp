@@ -12,6 +12,7 @@ HydraulicChannel::HydraulicChannel(const CylinderParams& c, const MachineParams&
       dead_cap_(c.dead_volume_cap * t.dead_volume_factor),
       dead_rod_(c.dead_volume_rod * t.dead_volume_factor),
       kv_(m.valve.kv() * t.valve_flow_factor),
+      dead_band_(t.valve_dead_band),
       tau_(m.valve.spool_time_constant),
       dp_lam_(m.valve.laminar_transition),
       leakage_(m.valve.leakage),
@@ -40,8 +41,13 @@ double HydraulicChannel::chamber_volume_rod(double y) const {
   return dead_rod_ + area_rod_ * (stroke_ - std::clamp(y, 0.0, stroke_));
 }
 
+double HydraulicChannel::opening(double spool) const {
+  if (dead_band_ <= 0.0) return spool;
+  return std::copysign(std::max(std::abs(spool) - dead_band_, 0.0) / (1.0 - dead_band_), spool);
+}
+
 std::array<double, 2> HydraulicChannel::pressure_rates(double y, double yd, double p_supply) const {
-  const double x = s_.spool, p1 = s_.p_cap, p2 = s_.p_rod;
+  const double x = opening(s_.spool), p1 = s_.p_cap, p2 = s_.p_rod;
   double q1, q2;  // flows into the cap and rod chambers through the valve
   if (x >= 0.0) {
     q1 = orifice_flow(x, p_supply - p1);
@@ -58,8 +64,9 @@ std::array<double, 2> HydraulicChannel::pressure_rates(double y, double yd, doub
 }
 
 double HydraulicChannel::step(double dt, double spool_command, double y, double yd, double p_supply) {
-  const double x = s_.spool;
-  const double drawn = x >= 0.0 ? orifice_flow(x, p_supply - s_.p_cap) : orifice_flow(-x, p_supply - s_.p_rod);
+  const double x = s_.spool, open = opening(x);
+  const double drawn =
+      open >= 0.0 ? orifice_flow(open, p_supply - s_.p_cap) : orifice_flow(-open, p_supply - s_.p_rod);
   const auto rates = pressure_rates(y, yd, p_supply);
   s_.p_cap = std::max(p_cav_, s_.p_cap + dt * rates[0]);
   s_.p_rod = std::max(p_cav_, s_.p_rod + dt * rates[1]);
@@ -76,7 +83,7 @@ double HydraulicChannel::friction_force(double yd) const {
 
 HydraulicSupply::HydraulicSupply(const MachineParams& m, const PlantTruth& t)
     : q_pump_(m.supply.pump_flow),
-      p_relief_(m.supply.relief_pressure),
+      p_relief_(m.supply.relief_pressure * t.supply_pressure_factor),
       k_relief_(m.supply.pump_flow / m.supply.relief_override),
       volume_(m.supply.line_volume),
       beta_(m.supply.bulk_modulus * t.bulk_modulus_factor),

@@ -37,10 +37,13 @@ class HydraulicChannel {
   double chamber_volume_rod(double y) const;
   // Flow through one metering land (m^3/s) for opening |x| and drop dp (signed).
   double orifice_flow(double x_abs, double dp) const;
+  // The metering edges' opening for a spool position: 0 within the dead band (overlapped lands),
+  // then linear to full opening at full travel.
+  double opening(double spool) const;
 
  private:
   double area_cap_, area_rod_, stroke_, dead_cap_, dead_rod_;
-  double kv_, tau_, dp_lam_, leakage_, beta_, p_tank_, p_port_relief_, k_port_relief_, p_cav_;
+  double kv_, dead_band_, tau_, dp_lam_, leakage_, beta_, p_tank_, p_port_relief_, k_port_relief_, p_cav_;
   double f_coulomb_, f_viscous_, f_stribeck_, v_stribeck_, v_smooth_;
   CylinderHydraulicState s_;
 };

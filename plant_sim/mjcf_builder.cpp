@@ -62,6 +62,12 @@ std::string build_mjcf(const MachineParams& p, const MjcfOptions& opt) {
     if (i + 1 < kJoints) x << indent << "  " << site_a(i + 1, L.length) << "\n";
     if (i + 1 == kJoints)
       x << indent << "  <site name=\"tip\" pos=\"" << vec3(L.length, 0, 0) << "\" size=\"0.01\"/>\n";
+    if (i + 1 == kJoints && p.plant_truth.payload_mass > 0.0) {  // soil: welded to the bucket (no joint)
+      const PlantTruth& t = p.plant_truth;
+      x << indent << "  <body name=\"payload\" pos=\"" << vec3(t.payload_com[0], t.payload_com[1], 0) << "\">"
+        << "<inertial pos=\"0 0 0\" mass=\"" << num(t.payload_mass) << "\" diaginertia=\""
+        << vec3(t.payload_izz, t.payload_izz, t.payload_izz) << "\"/></body>\n";
+    }
     indent += "  ";
     pivot_x = L.length;
   }

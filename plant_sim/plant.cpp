@@ -31,7 +31,8 @@ Plant::Plant(const MachineParams& p, const PlantConfig& cfg)
       channels_{HydraulicChannel(p.cylinders[0], p, p.plant_truth), HydraulicChannel(p.cylinders[1], p, p.plant_truth),
                 HydraulicChannel(p.cylinders[2], p, p.plant_truth)},
       supply_(p, p.plant_truth),
-      sensors_(p.sensors, cfg.seed) {
+      sensors_(p.sensors, cfg.seed),
+      pressure_offset_(p.plant_truth.pressure_sensor_offset) {
   m_ = load_from_string(build_mjcf(p, cfg.mjcf));
   d_ = mj_makeData(m_);
   if (m_->nv != 3 || m_->ntendon != 3) throw std::runtime_error("generated MJCF must have 3 joints and 3 tendons");
@@ -164,8 +165,8 @@ SensorReadout Plant::read_sensors() {
   SensorReadout r;
   for (std::size_t i = 0; i < 3; ++i) {
     r.encoder_counts[i] = sensors_.encoder(d_->qpos[i]);
-    r.p_cap_counts[i] = sensors_.pressure(channels_[i].state().p_cap);
-    r.p_rod_counts[i] = sensors_.pressure(channels_[i].state().p_rod);
+    r.p_cap_counts[i] = sensors_.pressure(channels_[i].state().p_cap + pressure_offset_);
+    r.p_rod_counts[i] = sensors_.pressure(channels_[i].state().p_rod + pressure_offset_);
   }
   return r;
 }

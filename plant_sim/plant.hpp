@@ -89,6 +89,7 @@ class Plant {
   std::array<HydraulicChannel, 3> channels_;
   HydraulicSupply supply_;
   Sensors sensors_;
+  double pressure_offset_;  // Pa, plant_truth: the transducers' zero drift
   TipWrench wrench_;
   Arr3 spool_cmd_{}, force_cmd_{};
   Arr3 actuator_force_{}, friction_force_{}, d_true_{};

@@ -5,7 +5,7 @@
 namespace exc::plant {
 
 PlantNode::PlantNode(Plant& plant, const protocol::Dbc& dbc, const PlantNodeConfig& cfg)
-    : plant_(plant), cfg_(cfg), codec_(dbc), driver_(ValveDriverConfig{cfg.command_timeout}) {
+    : plant_(plant), cfg_(cfg), codec_(dbc), driver_(ValveDriverConfig{cfg.command_timeout}), timing_(cfg.timing) {
   p_supply_min_ = plant_.supply().pressure();
   plant_.set_valve_commands({0, 0, 0});
 }
@@ -38,6 +38,10 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
     return d.sync.cycle;
   }
   if (d.kind == protocol::MessageKind::kValveCmd) {
+    if (timing_.missed()) {
+      ++counters_.missed_commands;
+      return std::nullopt;
+    }
     const bool acted = driver_.on_command(d.valve_cmd, plant_.time());
     sync_counters();
     if (driver_.latched()) {  // latched by this frame (an inserted command) or still latched
@@ -48,13 +52,15 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
     if (!acted) return std::nullopt;
     const auto& s = driver_.spools();
     const Arr3 spool{s[0], s[1], s[2]};
-    const double due = last_sync_time_ + cfg_.actuation_offset;
-    if (cfg_.actuation_offset <= 0.0 || due <= plant_.time() + 1e-9) {
-      if (cfg_.actuation_offset > 0.0 && due < plant_.time() - 1e-9) ++counters_.late_commands;
-      actuate(spool);
+    const double delayed = cfg_.actuation_offset + timing_.delay();
+    const double due = std::max(last_sync_time_ + delayed, pending_count_ > 0 ? last_due_ : 0.0);
+    if (delayed <= 0.0 || due <= plant_.time() + 1e-9) {
+      if (delayed > 0.0 && due < plant_.time() - 1e-9) ++counters_.late_commands;
+      actuate(spool, last_sync_time_);
     } else if (pending_count_ < pending_.size()) {
-      pending_[(pending_head_ + pending_count_) % pending_.size()] = {due - 1e-9, spool};
+      pending_[(pending_head_ + pending_count_) % pending_.size()] = {due - 1e-9, last_sync_time_, spool};
       ++pending_count_;
+      last_due_ = due;
     }
     return std::nullopt;
   }
@@ -62,9 +68,9 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
   return std::nullopt;
 }
 
-void PlantNode::actuate(const Arr3& spool) noexcept {
+void PlantNode::actuate(const Arr3& spool, double sync_time) noexcept {
   plant_.set_valve_commands(spool);
-  const double dt = std::max(0.0, plant_.time() - last_sync_time_);
+  const double dt = std::max(0.0, plant_.time() - sync_time);
   counters_.sync_to_actuation_sum += dt;
   counters_.sync_to_actuation_max = std::max(counters_.sync_to_actuation_max, dt);
   ++counters_.sync_to_actuation_n;
@@ -100,7 +106,7 @@ const PlantNode::Outgoing& PlantNode::answer() noexcept {
 
 void PlantNode::step(const TipWrench& wrench) noexcept {
   while (pending_count_ > 0 && pending_[pending_head_].due <= plant_.time()) {
-    if (!driver_.latched()) actuate(pending_[pending_head_].spool);
+    if (!driver_.latched()) actuate(pending_[pending_head_].spool, pending_[pending_head_].sync_time);
     pending_head_ = (pending_head_ + 1) % pending_.size();
     --pending_count_;
   }

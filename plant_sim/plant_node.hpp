@@ -10,6 +10,7 @@
 
 #include "protocol/can_frame.hpp"
 #include "protocol/frame_codec.hpp"
+#include "plant_sim/actuation_timing.hpp"
 #include "plant_sim/plant.hpp"
 #include "plant_sim/valve_driver.hpp"
 
@@ -22,6 +23,8 @@ struct PlantNodeConfig {
   // late). The spools then act at the same instant of every period, whatever the transport's
   // jitter. 0 = on arrival. Whole plant timesteps; at most 64 commands in flight.
   double actuation_offset = 0.0;
+  // A random delay on top of the offset and commands that never arrive (actuation_timing.hpp).
+  ActuationTiming timing;
 };
 
 // The machine's true state at one SYNC: what the bench compares the controller against.
@@ -48,6 +51,7 @@ struct PlantNodeCounters {
   std::array<std::uint64_t, protocol::kCommandCounts> command_counts{};  // the driver's, by CommandCount
   std::uint64_t ignored = 0;          // valid frames the plant does not consume
   std::uint64_t late_commands = 0;    // commands that arrived after their actuation instant
+  std::uint64_t missed_commands = 0;  // commands dropped by ActuationTiming (never reach the driver)
   // Plant time from the last SYNC to a command taking effect (the machine's view of the loop
   // delay: answer transport + controller + command transport + actuation offset), s.
   double sync_to_actuation_sum = 0, sync_to_actuation_max = 0;
@@ -87,17 +91,20 @@ class PlantNode {
   double last_sync_time_ = 0;
   std::uint32_t sync_cycle_ = 0;
   void sync_counters() noexcept;
-  void actuate(const Arr3& spool) noexcept;
+  void actuate(const Arr3& spool, double sync_time) noexcept;  // sync_time: the SYNC it answers
   double p_supply_min_ = 0;
   PlantNodeCounters counters_;
   Outgoing out_;
   // Commands received but not yet due (command_delay): a fixed ring, oldest first.
   struct Pending {
     double due = 0;
+    double sync_time = 0;  // the instant of the SYNC the command answers
     Arr3 spool{};
   };
   std::array<Pending, 64> pending_{};
   std::size_t pending_head_ = 0, pending_count_ = 0;
+  ActuationTimingSampler timing_;
+  double last_due_ = 0;  // the last queued command's instant: a later one never acts before it
 };
 
 }  // namespace exc::plant

@@ -43,6 +43,8 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   plant.balance_pressures_for_rest();
   plant::PlantNodeConfig node_cfg = opt.plant_node;
   node_cfg.command_timeout = machine.valve_driver.command_timeout_periods * opt.period;  // the machine file's
+  node_cfg.timing = sc.timing;
+  node_cfg.timing.seed = plant::timing_seed(sc.seed);
   plant::PlantNode plant_node(plant, dbc, node_cfg);
   SyncedPlant synced(plant_node, sc, std::lround(opt.period / opt.plant_step));
   ControllerNode controller(machine, dbc, sc.controller, opt.period);
@@ -233,6 +235,11 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     o.acted = d.acted();
     o.latched = d.latched();
     o.neutral_since_s = d.neutral_since();
+    const plant::PlantNodeCounters& c = plant_node.counters();
+    o.missed_commands = c.missed_commands;
+    o.late_commands = c.late_commands;
+    o.sync_to_actuation_mean_s = c.sync_to_actuation_n ? c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) : 0.0;
+    o.sync_to_actuation_max_s = c.sync_to_actuation_max;
     opt.on_driver(o);
   }
   RunSummary s = metrics.finish(opt.period);

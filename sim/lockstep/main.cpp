@@ -23,7 +23,11 @@ namespace {
 nlohmann::ordered_json driver_json(const exc::DriverOutcome& d) {
   nlohmann::ordered_json j = {{"valve_commands", d.acted},        {"watchdog_trips", d.trips},
                               {"driver_resets", d.resets},        {"driver_latched_at_end", d.latched},
-                              {"driver_neutral_since_s", d.neutral_since_s}};
+                              {"driver_neutral_since_s", d.neutral_since_s},
+                              {"missed_commands", d.missed_commands},
+                              {"late_commands", d.late_commands},
+                              {"sync_to_actuation_mean_s", d.sync_to_actuation_mean_s},
+                              {"sync_to_actuation_max_s", d.sync_to_actuation_max_s}};
   nlohmann::ordered_json& counts = j["command_counts"];
   for (std::size_t i = 0; i < d.counts.size(); ++i)
     counts[exc::protocol::command_count_name(static_cast<exc::protocol::CommandCount>(i))] = d.counts[i];
@@ -33,7 +37,8 @@ nlohmann::ordered_json driver_json(const exc::DriverOutcome& d) {
 std::string driver_text(const exc::DriverOutcome& d) {
   std::string s = "  valve driver: acted on " + std::to_string(d.acted) + " commands, trips " +
                   std::to_string(d.trips) + ", resets " + std::to_string(d.resets) +
-                  (d.latched ? ", latched at the end" : "") + "; not acted on:";
+                  (d.latched ? ", latched at the end" : "") + ", missed (timing) " + std::to_string(d.missed_commands) +
+                  "; not acted on:";
   for (std::size_t i = 0; i + 1 < d.counts.size(); ++i)
     s += std::string(" ") + exc::protocol::command_count_name(static_cast<exc::protocol::CommandCount>(i)) + " " +
          std::to_string(d.counts[i]);

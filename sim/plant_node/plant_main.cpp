@@ -120,6 +120,8 @@ int main(int argc, char** argv) {
     exc::plant::PlantNodeConfig nc;
     // The valve driver's command timeout is the machine file's (valve_driver.command_timeout_periods).
     nc.command_timeout = machine.valve_driver.command_timeout_periods * kPeriod;
+    nc.timing = sc.timing;
+    nc.timing.seed = exc::plant::timing_seed(sc.seed);
     nc.actuation_offset = actuation_offset_us * 1e-6;
     exc::plant::PlantNode node(plant, dbc, nc);
     exc::SyncedPlant synced(node, sc, std::lround(kPeriod / kStep));
@@ -259,7 +261,8 @@ int main(int argc, char** argv) {
       std::printf("  SYNC to actuation (plant time): mean %.0f us, max %.0f us; per 0.1 ms:",
                   c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) * 1e6, c.sync_to_actuation_max * 1e6);
       for (auto n : c.sync_to_actuation_hist) std::printf(" %llu", static_cast<unsigned long long>(n));
-      std::printf("; late commands %llu\n", static_cast<unsigned long long>(c.late_commands));
+      std::printf("; late commands %llu, missed (timing) %llu\n", static_cast<unsigned long long>(c.late_commands),
+                  static_cast<unsigned long long>(c.missed_commands));
     }
     std::printf("  rejected:");
     for (std::size_t i = 1; i < c.rejected.size(); ++i)
@@ -290,6 +293,8 @@ int main(int argc, char** argv) {
       j["sync_to_actuation_mean_s"] =
           c.sync_to_actuation_n ? c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) : 0.0;
       j["sync_to_actuation_max_s"] = c.sync_to_actuation_max;
+      j["missed_commands"] = c.missed_commands;
+      j["late_commands"] = c.late_commands;
       if (faulty) j["faults"] = faulty->json();
       std::ofstream out(summary_path);
       out << j.dump() << "\n";

@@ -146,6 +146,24 @@ BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, do
   return f;
 }
 
+// [timing]: the actuation delay's histogram (the bench's measured one, or the file's own counts
+// per 0.1 ms bin) and the share of commands that never arrive.
+void read_timing(TomlReader& top, plant::ActuationTiming& t) {
+  auto r = top.table("timing");
+  const std::string delay = r.string_or("actuation_delay", "none", {"none", "bench", "counts"});
+  if (delay == "bench") t.delay_weights = plant::kBenchActuationDelayCounts;
+  if (delay == "counts") {
+    t.delay_weights = r.numbers<plant::kDelayBins>("actuation_delay_counts", 0.0, 1e12);
+    double total = 0;
+    for (double w : t.delay_weights) total += w;
+    if (!(total > 0.0)) r.problem(r.path() + ".actuation_delay_counts: at least one count must be above 0");
+  } else if (r.has("actuation_delay_counts")) {
+    r.problem(r.path() + ".actuation_delay_counts: only with actuation_delay = \"counts\"");
+  }
+  t.missed_command_probability = r.number_or("missed_command_probability", 0.0, 0.0, 0.5);
+  r.finish();
+}
+
 // [controller]'s observer keys (docs/controllers.md "Chatter-free observers").
 void read_observer(TomlReader& r, ControllerConfig& cc) {
   std::vector<std::string> names;
@@ -325,6 +343,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     soil.speed_regularisation = r.number_or("speed_regularisation_m_s", 0.01, 1e-4, 1.0);
     r.finish();
   }
+  if (top.has("timing")) read_timing(top, sc.timing);
   top.finish();
 
   // The barrier law has no meaning where an error starts on or past its bound, and the

@@ -12,6 +12,7 @@
 #include "firmware/job/job_definition.hpp"
 #include "firmware/node/controller_config.hpp"
 #include "machine_params/machine_params.hpp"
+#include "plant_sim/actuation_timing.hpp"
 #include "plant_sim/soil_params.hpp"
 
 namespace exc {
@@ -37,6 +38,9 @@ struct Scenario {
   // varying random factor (plant_sim/soil_resistance.hpp).
   std::optional<plant::SoilParams> soil;
   double settle_window = 1.0;     // s: the steady-state window is the run's last this-many seconds
+  // [timing]: a random actuation delay and missed commands the plant node imposes (seeded from
+  // the scenario's seed); none without the table.
+  plant::ActuationTiming timing;
 
   DisturbanceStep wrench_at(double t) const;
   // The joint angles that put the machine exactly on the reference at t s after arming (inverse

@@ -494,6 +494,39 @@ TEST(ScenarioFiles, AContourNumberFinerThanTheBusCarriesIsRefusedByName) {
   }
 }
 
+// [timing]: the preset or the file's own 21 counts, a probability of at most 0.5; each mistake
+// named.
+TEST(ScenarioFiles, TimingIsThePresetOrTwentyOneCountsAndAProbability) {
+  const std::string base = slurp(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml");
+  auto with_timing = [&](const std::string& table) { return base + "\n[timing]\n" + table + "\n"; };
+  const exc::Scenario bench = exc::parse_scenario(with_timing("actuation_delay = \"bench\""), "s.toml", machine());
+  EXPECT_EQ(bench.timing.delay_weights, exc::plant::kBenchActuationDelayCounts);
+  const exc::Scenario own = exc::parse_scenario(
+      with_timing("actuation_delay = \"counts\"\nactuation_delay_counts = [0, 0, 0, 5, 5, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, "
+                  "0, 0, 0, 1]\nmissed_command_probability = 0.02"),
+      "s.toml", machine());
+  EXPECT_EQ(own.timing.delay_weights[3], 5.0);
+  EXPECT_EQ(own.timing.delay_weights[20], 1.0);
+  EXPECT_EQ(own.timing.missed_command_probability, 0.02);
+  EXPECT_FALSE(exc::parse_scenario(base, "s.toml", machine()).timing.active()) << "no table: no perturbation";
+  const std::vector<std::pair<std::string, std::string>> bad{
+      {"actuation_delay = \"lognormal\"", "timing.actuation_delay"},
+      {"actuation_delay = \"counts\"\nactuation_delay_counts = [1, 2]", "timing.actuation_delay_counts"},
+      {"actuation_delay = \"counts\"\nactuation_delay_counts = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, "
+       "0, 0]",
+       "at least one count"},
+      {"actuation_delay_counts = [1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]",
+       "only with actuation_delay = \"counts\""},
+      {"missed_command_probability = 0.6", "timing.missed_command_probability"},
+      {"missed_command_probability = nan", "timing.missed_command_probability"},
+      {"jitter_us = 3", "timing.jitter_us"},
+  };
+  for (const auto& [table, expected] : bad) {
+    const std::string problems = joined(problems_of(scenario_reader(), with_timing(table)));
+    EXPECT_NE(problems.find(expected), std::string::npos) << table << " ->" << problems;
+  }
+}
+
 namespace {
 
 TEST(TuningFile, EveryTableRefusesAnUnknownKey) { expect_unknown_keys_refused(kTuningFile, tuning_reader()); }

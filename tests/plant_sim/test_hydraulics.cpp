@@ -126,3 +126,44 @@ TEST_F(HydraulicsTest, FrictionOpposesMotionWithStribeckPeak) {
 }
 
 }  // namespace
+
+namespace {
+
+// plant_truth.valve_dead_band: overlapped lands open nothing within the band, then the opening
+// grows linearly to full at full travel: spool 0.6 with a 0.2 band meters as spool 0.5 without.
+TEST_F(HydraulicsTest, ADeadBandOpensNothingWithinItThenScalesTheOpening) {
+  exc::PlantTruth lapped{};
+  lapped.valve_dead_band = 0.2;
+  HydraulicChannel with(p.cylinders[0], p, lapped), without(p.cylinders[0], p, nominal);
+  const double y = 0.5 * p.cylinders[0].stroke, ps = 14e6;
+  for (double x : {-0.19, 0.0, 0.15, 0.2}) {
+    with.set_state(CylinderHydraulicState{x, 6e6, 3e6});
+    without.set_state(CylinderHydraulicState{0.0, 6e6, 3e6});
+    const auto a = with.pressure_rates(y, 0.0, ps), b = without.pressure_rates(y, 0.0, ps);
+    EXPECT_EQ(a[0], b[0]) << "spool " << x << ": as closed (leakage only)";
+    EXPECT_EQ(a[1], b[1]) << "spool " << x;
+  }
+  for (double x : {0.6, -0.6, 1.0}) {
+    with.set_state(CylinderHydraulicState{x, 6e6, 3e6});
+    without.set_state(CylinderHydraulicState{(std::abs(x) - 0.2) / 0.8 * (x > 0 ? 1 : -1), 6e6, 3e6});
+    const auto a = with.pressure_rates(y, 0.0, ps), b = without.pressure_rates(y, 0.0, ps);
+    EXPECT_NEAR(a[0], b[0], 1e-9 * std::abs(b[0])) << "spool " << x;
+    EXPECT_NEAR(a[1], b[1], 1e-9 * std::abs(b[1])) << "spool " << x;
+    EXPECT_NEAR(with.step(dt, x, y, 0.0, ps), without.step(dt, without.state().spool, y, 0.0, ps), 1e-12)
+        << "the flow drawn from the supply too";
+  }
+}
+
+// plant_truth.supply_pressure_factor lowers the relief's cracking pressure, and with it the
+// pressure the supply settles at with nothing drawn.
+TEST_F(HydraulicsTest, TheSupplyFactorLowersTheReliefSetting) {
+  exc::PlantTruth worn{};
+  worn.supply_pressure_factor = 0.8;
+  HydraulicSupply a(p, nominal), b(p, worn);
+  const double k = p.supply.pump_flow / p.supply.relief_override;
+  EXPECT_NEAR(a.equilibrium_pressure(), p.supply.relief_pressure + p.supply.pump_flow / k, 1e-6);
+  EXPECT_NEAR(b.equilibrium_pressure(), 0.8 * p.supply.relief_pressure + p.supply.pump_flow / k, 1e-6);
+  EXPECT_NEAR(b.pressure(), b.equilibrium_pressure(), 1e-6) << "it starts there";
+}
+
+}  // namespace

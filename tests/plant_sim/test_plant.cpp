@@ -153,3 +153,69 @@ TEST(Sensors, NoiseIsSeededAndHasTheStatedSigma) {
 }
 
 }  // namespace
+
+namespace {
+
+// plant_truth.payload_*: soil welded to the bucket. MuJoCo then needs, to hold a pose, the
+// firmware model's gravity torques plus the payload's, m g dy_p/dq (finite differences of the
+// payload point's height, from the firmware's kinematics); without the payload's share the
+// machine sags.
+TEST(PlantPayload, HoldingThePoseNeedsThePayloadsGravityTorque) {
+  auto p = params();
+  p.plant_truth.payload_mass = 4.5;  // half the bucket's mass
+  p.plant_truth.payload_com = {0.25, 0.12};
+  p.plant_truth.payload_izz = 0.02;
+  const exc::ExcavatorModel model(p);  // the firmware's: no payload
+  const exc::Vec3 q(0.4, -1.3, -0.9);
+  const double length3 = p.links[2].length;
+  auto payload_height = [&](const exc::Vec3& qq) {
+    const exc::Vec3 tip = model.forward_kinematics(qq);  // x, y, phi of the bucket tip
+    const double c = std::cos(tip[2]), s = std::sin(tip[2]);
+    const double pivot_y = tip[1] - length3 * s;
+    return pivot_y + s * p.plant_truth.payload_com[0] + c * p.plant_truth.payload_com[1];
+  };
+  exc::Vec3 tau_payload;
+  for (int i = 0; i < 3; ++i) {
+    exc::Vec3 dq = exc::Vec3::Zero();
+    dq[i] = 1e-6;
+    tau_payload[i] = p.plant_truth.payload_mass * p.gravity * (payload_height(q + dq) - payload_height(q - dq)) / 2e-6;
+  }
+  auto sag = [&](const exc::Vec3& tau) {
+    PlantConfig cfg;
+    cfg.actuator = ActuatorMode::kIdealForce;
+    cfg.friction = false;
+    Plant plant(p, cfg);
+    plant.set_joint_state({q[0], q[1], q[2]}, {0, 0, 0});
+    const exc::Vec3 u = tau.cwiseQuotient(model.actuator_jacobian(q).diagonal());
+    plant.set_cylinder_forces({u[0], u[1], u[2]});
+    plant.step_for(0.02);
+    const auto qd = plant.qd();
+    return std::abs(qd[0]) + std::abs(qd[1]) + std::abs(qd[2]);
+  };
+  const double with = sag(model.gravity(q) + tau_payload), without = sag(model.gravity(q));
+  std::printf("payload torques %.2f %.2f %.2f N m; |qd| after 20 ms: %.2e with them, %.2e without\n", tau_payload[0],
+              tau_payload[1], tau_payload[2], with, without);
+  EXPECT_LT(with, 1e-6);
+  EXPECT_GT(without, 1e-2);
+}
+
+// plant_truth.pressure_sensor_offset_MPa shifts every chamber pressure the sensors report.
+TEST(Sensors, APressureOffsetShiftsEveryChamberReading) {
+  auto p = params();
+  p.sensors.pressure_noise = 0.0;
+  Plant a(p, PlantConfig{});
+  p.plant_truth.pressure_sensor_offset = 0.3e6;
+  Plant b(p, PlantConfig{});
+  for (Plant* pl : {&a, &b}) {
+    pl->set_joint_state({0.44, -1.31, -0.87}, {0, 0, 0});
+    pl->balance_pressures_for_rest();
+  }
+  const auto ra = a.read_sensors(), rb = b.read_sensors();
+  const double steps = 0.3e6 / p.sensors.pressure_resolution();
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR(static_cast<double>(rb.p_cap_counts[i]) - ra.p_cap_counts[i], steps, 1.0) << "cap " << i;
+    EXPECT_NEAR(static_cast<double>(rb.p_rod_counts[i]) - ra.p_rod_counts[i], steps, 1.0) << "rod " << i;
+  }
+}
+
+}  // namespace

@@ -14,11 +14,18 @@ namespace {
 using exc::protocol::Frame;
 namespace vf = exc::protocol::valve_fault;
 
+exc::plant::PlantNodeConfig node_config(double command_timeout, double actuation_offset = 0.0) {
+  exc::plant::PlantNodeConfig c;
+  c.command_timeout = command_timeout;
+  c.actuation_offset = actuation_offset;
+  return c;
+}
+
 struct Rig {
   exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
   exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
   exc::plant::Plant plant{machine, exc::plant::PlantConfig{}};
-  exc::plant::PlantNode node{plant, dbc, exc::plant::PlantNodeConfig{3e-3}};
+  exc::plant::PlantNode node{plant, dbc, node_config(3e-3)};
   exc::protocol::FrameCodec controller{dbc};
   exc::protocol::FrameCodec reader{dbc};
   std::uint32_t cycle = 0;
@@ -143,7 +150,7 @@ TEST(PlantNode, OnlyCommandsForTheLatestSyncOrTheOneBeforeAreActedOn) {
 // Synchronous actuation: a command takes effect the offset after its SYNC's sampling instant.
 TEST(PlantNode, ActuationOffsetDelaysTheCommandFromTheSync) {
   Rig r;
-  exc::plant::PlantNode node(r.plant, r.dbc, exc::plant::PlantNodeConfig{3e-3, 5e-4});
+  exc::plant::PlantNode node(r.plant, r.dbc, node_config(3e-3, 5e-4));
   // As in lockstep: the SYNC is decoded, the plant steps up to its instant, then samples.
   r.sync(node);
   node.on_frame(r.command(0.0, true, /*reset=*/true));
@@ -172,6 +179,84 @@ TEST(PlantNode, DisabledOrCorruptCommandsNeverMoveTheSpools) {
   r.run(0.002);
   EXPECT_LT(std::abs(r.plant.channel(0).state().spool), 1e-9);
   EXPECT_EQ(r.node.counters().commands, 1u);  // the disabled one was valid: it holds neutral
+}
+
+}  // namespace
+
+namespace {
+
+// The sampler draws each bin as often as its weight says (within 4 sigma of the binomial count)
+// and uniformly within it; a missed command as often as its probability.
+TEST(ActuationTiming, DelaysFollowTheHistogramAndMissesTheirProbability) {
+  exc::plant::ActuationTiming t;
+  t.delay_weights[2] = 1.0;
+  t.delay_weights[3] = 3.0;
+  t.delay_weights[7] = 4.0;
+  t.missed_command_probability = 0.05;
+  exc::plant::ActuationTimingSampler s(t);
+  const int n = 200000;
+  std::array<int, exc::plant::kDelayBins> count{};
+  std::array<double, exc::plant::kDelayBins> within{};  // mean position inside the bin, 0..1
+  int missed = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d = s.delay();
+    const auto bin = static_cast<std::size_t>(d / exc::plant::kDelayBin);
+    ASSERT_LT(bin, exc::plant::kDelayBins);
+    ++count[bin];
+    within[bin] += d / exc::plant::kDelayBin - static_cast<double>(bin);
+    missed += s.missed();
+  }
+  for (std::size_t b = 0; b < exc::plant::kDelayBins; ++b) {
+    const double p = t.delay_weights[b] / 8.0, expected = n * p, sigma = std::sqrt(n * p * (1 - p));
+    EXPECT_NEAR(count[b], expected, 4 * sigma + 1e-9) << "bin " << b;
+    if (count[b] > 0) {
+      EXPECT_NEAR(within[b] / count[b], 0.5, 0.01) << "uniform within bin " << b;
+    }
+  }
+  const double sigma = std::sqrt(n * 0.05 * 0.95);
+  EXPECT_NEAR(missed, n * 0.05, 4 * sigma);
+  exc::plant::ActuationTimingSampler none(exc::plant::ActuationTiming{});
+  EXPECT_EQ(none.delay(), 0.0);
+  EXPECT_FALSE(none.missed());
+}
+
+// In the node: every command acts at its drawn delay after its SYNC, never before the command
+// ahead of it, and a missed command never reaches the valve driver.
+TEST(PlantNode, ARandomDelayActsEachCommandLateButInOrderAndMissedOnesNeverArrive) {
+  Rig r;
+  exc::plant::PlantNodeConfig cfg = node_config(3e-3);
+  cfg.timing.delay_weights[1] = 1.0;   // 0.1-0.2 ms
+  cfg.timing.delay_weights[14] = 1.0;  // 1.4-1.5 ms: after the next SYNC
+  cfg.timing.missed_command_probability = 0.05;
+  cfg.timing.seed = 7;
+  exc::plant::PlantNode node(r.plant, r.dbc, cfg);
+  int sent = 0;
+  for (int k = 0; k < 2000; ++k) {
+    r.sync(node);
+    node.answer();
+    node.on_frame(r.command(k % 2 ? 0.3 : -0.3, true, k == 0));
+    ++sent;
+    for (int i = 0; i < 10; ++i) node.step({});
+    ++r.cycle;
+  }
+  const auto& c = node.counters();
+  std::uint64_t refused = 0;
+  for (std::size_t i = 0; i < c.command_counts.size(); ++i)
+    if (i != static_cast<std::size_t>(exc::protocol::CommandCount::kTrips)) refused += c.command_counts[i];
+  std::printf("sent %d, missed %llu, acted %llu, refused %llu, SYNC to actuation mean %.0f us, max %.0f us\n", sent,
+              static_cast<unsigned long long>(c.missed_commands), static_cast<unsigned long long>(c.commands),
+              static_cast<unsigned long long>(refused),
+              c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) * 1e6, c.sync_to_actuation_max * 1e6);
+  ASSERT_EQ(c.watchdog_trips, 0u) << "this seed never misses three in a row";
+  EXPECT_NEAR(static_cast<double>(c.missed_commands), 0.05 * sent, 4 * std::sqrt(sent * 0.05 * 0.95));
+  EXPECT_EQ(c.missed_commands + c.commands + refused, static_cast<std::uint64_t>(sent))
+      << "every command is missed (never seen by the driver), acted on, or refused by the driver";
+  EXPECT_LE(c.commands - c.sync_to_actuation_n, 1u) << "each command acted on is actuated (the last may be pending)";
+  // A delay at or below 1.5 ms, or more where the command ahead of it was later still.
+  EXPECT_GE(c.sync_to_actuation_max, 1.4e-3 - 1e-9);
+  std::uint64_t early = 0;
+  for (std::size_t b = 0; b < 1; ++b) early += c.sync_to_actuation_hist[b];
+  EXPECT_EQ(early, 0u) << "no command acts within 0.1 ms of its SYNC";
 }
 
 }  // namespace

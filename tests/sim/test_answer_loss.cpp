@@ -3,6 +3,8 @@
 // in both cases, and at 3 % in Case 1 with the supervisor's input timeout out of the way.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "sim/lockstep/lockstep_runner.hpp"
 #include "machine_params/machine_params_toml.hpp"
 #include "sim/scenario/scenario.hpp"
@@ -59,6 +61,34 @@ TEST(AnswerLoss, LostAnswersAreSeen) {
   exc::run_lockstep(m, sc, o);
   EXPECT_GT(predicted, 51u);
   EXPECT_LT(predicted, 149u);
+}
+
+}  // namespace
+
+namespace {
+
+// [timing] in the closed loop: the real-time bench's measured actuation delays and 1 % of the
+// commands missed (scenario [timing], docs/robustness.md). Every bound is kept in both cases, the
+// plant node drops the stated share, and the valves act no sooner than the preset allows.
+TEST(ActuationTiming, TheBenchsDelaysAndOnePercentMissedCommandsKeepEveryBoundInBothCases) {
+  for (const char* file : {"/scenarios/case1_horizontal.toml", "/scenarios/case2_slope45.toml"}) {
+    const exc::MachineParams m = exc::load_machine_params(exc::default_machine_params_path());
+    exc::Scenario sc = exc::load_scenario(std::string(EXC_SOURCE_DIR) + file, m, "proposed");
+    sc.timing.delay_weights = exc::plant::kBenchActuationDelayCounts;
+    sc.timing.missed_command_probability = 0.01;
+    exc::RunOptions o;
+    exc::DriverOutcome driver;
+    o.on_driver = [&](const exc::DriverOutcome& d) { driver = d; };
+    const exc::RunSummary s = exc::run_lockstep(m, sc, o);
+    expect_inside(s, file);
+    const double sent = static_cast<double>(driver.missed_commands + driver.acted);
+    std::printf("  missed %llu of %.0f commands; SYNC to actuation mean %.0f us, max %.0f us; watchdog trips %llu\n",
+                static_cast<unsigned long long>(driver.missed_commands), sent, driver.sync_to_actuation_mean_s * 1e6,
+                driver.sync_to_actuation_max_s * 1e6, static_cast<unsigned long long>(driver.trips));
+    EXPECT_NEAR(static_cast<double>(driver.missed_commands), 0.01 * sent, 4 * std::sqrt(sent * 0.01 * 0.99)) << file;
+    EXPECT_GT(driver.sync_to_actuation_mean_s, 1e-4) << "the preset's mass lies at 0.1-0.3 ms";
+    EXPECT_EQ(driver.trips, 0u) << file;
+  }
 }
 
 }  // namespace

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The sweep tool on tests/sweep/small.toml (16 runs of 2 s): a full run, a restart, the same
+"""The sweep tool on tests/sweep/small.toml (24 runs of 2 s): a full run, a restart, the same
 manifest under GNU parallel (locally and through --sshlogin's local login ':'), and refusals.
 
 usage: test_sweep.py BIN_DIR SOURCE_DIR
@@ -54,19 +54,24 @@ try:
     rc, err = sweep("run", SMALL, a, "-j", "2")
     check(rc == 0, f"run: exit 0 ({rc}) {err[-300:] if rc else ''}")
     r = rows(a)
-    check(len(r) == 16, f"runs.csv has one row per run: {len(r)} of 2 scenarios x 2 variations x 2 controllers x 2 seeds")
-    check(len({x["id"] for x in r}) == 16, "every run has its own id")
+    check(len(r) == 24, f"runs.csv has one row per run: {len(r)} of 2 scenarios x 3 variations x 2 controllers x 2 seeds")
+    check(len({x["id"] for x in r}) == 24, "every run has its own id")
     check(open(os.path.join(a, "errors.png"), "rb").read(8) == b"\x89PNG\r\n\x1a\n", "errors.png is a PNG")
     summary = open(os.path.join(a, "summary.md")).read()
     keep = sum(x["keeps_every_bound"] == "True" for x in r)
-    check(f"All runs: {keep}/16 keep every bound." in summary, f"summary.md states the share ({keep}/16)")
-    check("excavator_sweep: 16/16 runs" in err, "progress reaches 16/16")
+    check(f"All runs: {keep}/24 keep every bound." in summary, f"summary.md states the share ({keep}/24)")
+    check("excavator_sweep: 24/24 runs" in err, "progress reaches 24/24")
     # The variation reaches the plant: the same run with a softer oil differs.
     by = {x["id"]: x for x in r}
     nom, soft = by["case1_horizontal-nominal-proposed-preset-s1"], by["case1_horizontal-bulk_modulus_low-proposed-preset-s1"]
     check(nom["max_abs_eps_n_m"] != soft["max_abs_eps_n_m"], "bulk modulus 0.64 changes the run")
     machine = open(os.path.join(a, "machines", "bulk_modulus_low.toml")).read()
     check("bulk_modulus_factor = 0.64  # sweep variation bulk_modulus_low" in machine, "the variation's machine file")
+    # The timing variation reaches the plant node: its runs miss commands, the others none.
+    missed = {k: v["valve_driver"]["missed_commands"] for k, v in summaries(a).items()}
+    timed = [n for k, n in missed.items() if "-bench_timing-" in k]
+    check(len(timed) == 8 and all(n > 0 for n in timed) and all(n == 0 for k, n in missed.items() if "-bench_timing-" not in k),
+          f"missed commands only where [timing] says so: {sorted(timed)}")
 
     # Restart: three runs lost and one interrupted mid-write are redone, the others are not.
     before = summaries(a)
@@ -75,7 +80,7 @@ try:
         shutil.rmtree(os.path.join(a, "runs", d))
     os.makedirs(os.path.join(a, "runs", lost[0] + ".partial"))  # an interrupted run leaves this
     rc, err = sweep("run", SMALL, a, "-j", "2")
-    check(rc == 0 and "16 runs, 13 done before, 3 to run" in err, f"restart runs only the 3 missing: {err.splitlines()[0]}")
+    check(rc == 0 and "24 runs, 21 done before, 3 to run" in err, f"restart runs only the 3 missing: {err.splitlines()[0]}")
     check(summaries(a) == before, "the redone runs equal the first ones (all but wall_s)")
     check(not os.path.exists(os.path.join(a, "runs", lost[0] + ".partial")), "the interrupted run's .partial is gone")
 
@@ -97,6 +102,8 @@ try:
         'colour = "red"': "unknown key(s) colour",
         'scenarios = ["scenarios/none.toml"]': "no file 'scenarios/none.toml'",
         'duration_s = nan': "sweep.duration_s",
+        'scenarios = ["scenarios/case1_horizontal.toml", "tests/sweep/../../scenarios/case1_horizontal.toml"]':
+            "a name of its own",
     }
     base = open(SMALL).read()
     for line, expected in bad_cases.items():
@@ -110,10 +117,25 @@ try:
         check(rc == 2 and expected in err and not os.path.exists(os.path.join(out, "runs")),
               f"refused ({expected!r}): exit {rc}, {err.strip()}")
     f = os.path.join(tmp, "bad.toml")
+    for old, new, expected in (('actuation_delay = "bench"', 'actuation_delay = "gauss"', "timing.actuation_delay"),
+                               ('missed_command_probability = 0.01', 'missed_command_probability = 0.7', "outside [0, 0.5]"),
+                               ('missed_command_probability = 0.01', 'jitter = 1', "unknown key(s) jitter")):
+        open(f, "w").write(base.replace(old, new))
+        rc, err = sweep("plan", f, os.path.join(tmp, "bad3"))
+        check(rc == 2 and expected in err, f"a bad timing is refused ({expected!r}): {err.strip()}")
     open(f, "w").write(base.replace('"plant_truth.bulk_modulus_factor"', '"valve.kv"'))
     rc, err = sweep("plan", f, os.path.join(tmp, "bad2"))
-    check(rc == 2 and "'valve.kv' is not a key of the machine file's [plant_truth]" in err,
+    check(rc == 2 and "'valve.kv' is not a key a variation may set" in err,
           f"a variation may set only the plant's truth: {err.strip()}")
+    # A sensor-noise variation and the payload reach their tables of the machine file.
+    open(f, "w").write(base.replace('{ "plant_truth.bulk_modulus_factor" = 0.64 }',
+                                    '{ "sensors.encoder_noise_counts" = 2.0, "plant_truth.payload_mass_kg" = 4.5 }'))
+    rc, err = sweep("plan", f, os.path.join(tmp, "noise"))
+    text = open(os.path.join(tmp, "noise", "machines", "bulk_modulus_low.toml")).read()
+    sensors = text[text.index("[sensors]"):text.index("[limits]")]
+    truth = text[text.index("[plant_truth]"):]
+    check(rc == 0 and "encoder_noise_counts = 2.0  # sweep variation" in sensors
+          and "payload_mass_kg = 4.5  # sweep variation" in truth, "sensors and payload keys set in their tables")
 finally:
     shutil.rmtree(tmp, ignore_errors=True)
 

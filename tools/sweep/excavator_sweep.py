@@ -49,11 +49,12 @@ COLUMNS = (
     ("end_stop_hit", "end_stop_hit"), ("keeps_every_bound", "derived"),
 )
 SWEEP_KEYS = {"name", "scenarios", "controllers", "observers", "seeds", "duration_s"}
-VARIATION_KEYS = {"name", "machine"}
-RANDOM_KEYS = {"name", "count", "seed", "machine"}
-# The machine file's keys a variation may set: [plant_truth], what the plant has and the
-# firmware does not know (the firmware reads the nominal sections).
-MACHINE_KEY = re.compile(r"^plant_truth\.[a-z_]+$")
+VARIATION_KEYS = {"name", "machine", "timing"}
+RANDOM_KEYS = {"name", "count", "seed", "machine", "timing"}
+DELAYS = ("none", "bench", "counts")  # a scenario's [timing].actuation_delay (docs/robustness.md)
+# The machine file's keys a variation may set: what the plant has and the firmware does not
+# know. [plant_truth] (the firmware reads the nominal sections), and the sensors' noise.
+SENSOR_NOISE = ("encoder_noise_counts", "pressure_noise_MPa")
 
 
 class SweepError(Exception):
@@ -78,14 +79,14 @@ def unknown_keys(table, allowed, where):
         raise SweepError(f"{where}: unknown key(s) {', '.join(extra)} (allowed: {', '.join(sorted(allowed))})")
 
 
-def machine_overrides(table, where, truth):
+def machine_overrides(table, where, allowed):
     if not isinstance(table, dict):
         raise SweepError(f"{where}.machine: expected a table of \"plant_truth.KEY\" = value")
     out = {}
     for k, v in table.items():
-        if not MACHINE_KEY.match(k) or k.split(".", 1)[1] not in truth:
-            raise SweepError(f"{where}.machine: '{k}' is not a key of the machine file's [plant_truth] "
-                             f"({', '.join('plant_truth.' + t for t in sorted(truth))})")
+        if k not in allowed:
+            raise SweepError(f"{where}.machine: '{k}' is not a key a variation may set "
+                             f"({', '.join(sorted(allowed))})")
         out[k] = v
     return out
 
@@ -101,9 +102,11 @@ def load_sweep(path, machine_path):
         raise SweepError(f"{path}: TOML syntax error: {e}")
     try:
         with open(machine_path, "rb") as f:
-            truth = tomllib.load(f).get("plant_truth", {})
+            m = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as e:
         raise SweepError(f"machine file {machine_path}: {e}")
+    truth = {"plant_truth." + k for k, v in m.get("plant_truth", {}).items() if not isinstance(v, (list, dict))}
+    truth |= {"sensors." + k for k in SENSOR_NOISE if k in m.get("sensors", {})}
     unknown_keys(doc, {"sweep", "variation", "random_variation"}, path)
     s = doc.get("sweep")
     if not isinstance(s, dict):
@@ -115,6 +118,8 @@ def load_sweep(path, machine_path):
     if not isinstance(scen, list) or not scen:
         raise SweepError("sweep.scenarios: expected a list of scenario files")
     sweep["scenarios"] = []
+    if len({os.path.basename(str(p)) for p in scen}) != len(scen):
+        raise SweepError("sweep.scenarios: each file needs a name of its own (it names the runs)")
     for p in scen:
         if not isinstance(p, str):
             raise SweepError(f"sweep.scenarios: expected file names, got {p!r}")
@@ -139,11 +144,13 @@ def load_sweep(path, machine_path):
             raise SweepError(f"sweep.duration_s: {d} outside [0.001, 3600]")
         sweep["duration_s"] = d
     variations = []
-    for i, v in enumerate(doc.get("variation", [{"name": "nominal"}])):
+    default = [] if "random_variation" in doc else [{"name": "nominal"}]
+    for i, v in enumerate(doc.get("variation", default)):
         where = f"variation[{i}]"
         unknown_keys(v, VARIATION_KEYS, where)
         variations.append({"name": name_of(v.get("name"), f"{where}.name"),
-                           "machine": machine_overrides(v.get("machine", {}), where, truth)})
+                           "machine": machine_overrides(v.get("machine", {}), where, truth),
+                           "timing": timing_table(v.get("timing"), where)})
         for k, x in variations[-1]["machine"].items():
             number(x, f"{where}.machine.{k}")
     for i, r in enumerate(doc.get("random_variation", [])):
@@ -169,25 +176,65 @@ def random_variations(r, where, truth):
     for k, lh in ranges.items():
         if not isinstance(lh, list) or len(lh) != 2 or number(lh[0], k) > number(lh[1], k):
             raise SweepError(f"{where}.machine.{k}: expected [low, high] with low <= high, got {lh!r}")
+    timing = timing_table(r.get("timing"), where)
     rng = random.Random(seed)
     return [{"name": f"{name}{j + 1:0{len(str(count))}d}",
-             "machine": {k: rng.uniform(float(lo), float(hi)) for k, (lo, hi) in sorted(ranges.items())}}
+             "machine": {k: rng.uniform(float(lo), float(hi)) for k, (lo, hi) in sorted(ranges.items())},
+             "timing": timing}
             for j in range(count)]
 
 
+def timing_table(t, where):
+    """A variation's [timing] for every scenario it runs, checked as the scenario reader would."""
+    if t is None:
+        return None
+    if not isinstance(t, dict):
+        raise SweepError(f"{where}.timing: expected a table like {{ actuation_delay = \"bench\" }}")
+    unknown_keys(t, {"actuation_delay", "actuation_delay_counts", "missed_command_probability"}, f"{where}.timing")
+    if t.get("actuation_delay", "none") not in DELAYS:
+        raise SweepError(f"{where}.timing.actuation_delay: expected one of {', '.join(DELAYS)}, got {t['actuation_delay']!r}")
+    counts = t.get("actuation_delay_counts")
+    if (t.get("actuation_delay") == "counts") != (counts is not None):
+        raise SweepError(f"{where}.timing: actuation_delay_counts goes with actuation_delay = \"counts\", and only with it")
+    if counts is not None and (not isinstance(counts, list) or len(counts) != 21
+                               or any(number(c, f"{where}.timing.actuation_delay_counts") < 0 for c in counts)
+                               or sum(counts) <= 0):
+        raise SweepError(f"{where}.timing.actuation_delay_counts: expected 21 counts >= 0, not all 0")
+    p = number(t.get("missed_command_probability", 0.0), f"{where}.timing.missed_command_probability")
+    if not 0.0 <= p <= 0.5:
+        raise SweepError(f"{where}.timing.missed_command_probability: {p} outside [0, 0.5]")
+    return t
+
+
+def timing_text(t):
+    lines = ["", "# [timing] of the sweep's variation", "[timing]"]
+    for k, v in t.items():
+        value = json.dumps(v) if isinstance(v, str) else (
+            "[" + ", ".join(repr(float(x)) for x in v) + "]" if isinstance(v, list) else repr(float(v)))
+        lines.append(f"{k} = {value}")
+    return "\n".join(lines) + "\n"
+
+
+def scenario_text(text, timing):
+    """The scenario with its own [timing] table, if any, replaced by the variation's."""
+    text = re.sub(r"(?ms)^\[timing\]\s*$.*?(?=^\[|\Z)", "", text)
+    return text.rstrip("\n") + "\n" + timing_text(timing)
+
+
 def machine_text(base_text, overrides, variation):
-    """The machine file with [plant_truth] keys replaced (repr: each reads back as the same double)."""
-    section = re.search(r"(?ms)^\[plant_truth\]\s*$(.*?)(?=^\[|\Z)", base_text)
-    if section is None:
-        raise SweepError("machine file: no [plant_truth] table")
-    body = section.group(1)
+    """The machine file with the variation's keys replaced (repr: each reads back as the same double)."""
+    text = base_text
     for k, v in overrides.items():
-        key = k.split(".", 1)[1]
+        table, key = k.split(".", 1)
+        section = re.search(rf"(?ms)^\[{table}\]\s*$(.*?)(?=^\[|\Z)", text)
+        if section is None:
+            raise SweepError(f"machine file: no [{table}] table")
         body, n = re.subn(rf"(?m)^[ \t]*{re.escape(key)}[ \t]*=.*$", f"{key} = {float(v)!r}  # sweep variation {variation}",
-                          body, count=1)
+                          section.group(1), count=1)
         if n != 1:
-            raise SweepError(f"machine file: no line '{key} = ...' in [plant_truth]")
-    return base_text[:section.start(1)] + body + base_text[section.end(1):]
+            raise SweepError(f"machine file: no line '{key} = ...' in [{table}]")
+        text = text[:section.start(1)] + body + text[section.end(1):]
+    return text
 
 
 def runs_of(sweep):
@@ -201,7 +248,8 @@ def runs_of(sweep):
                     for seed in sweep["seeds"]:
                         rid = f"{sname}-{var['name']}-{ctrl}-{obs}-s{seed}"
                         runs.append({"id": rid, "scenario": sname, "scenario_path": scen, "controller": ctrl,
-                                     "observer": obs, "variation": var["name"], "seed": seed})
+                                     "observer": obs, "variation": var["name"], "seed": seed,
+                                     "timing": var["timing"] is not None})
     return runs
 
 
@@ -209,7 +257,9 @@ def command(run, sweep, out, sim):
     """The run as one shell line: skips a done run, writes under .partial, renames when complete."""
     final = os.path.join(out, "runs", run["id"])
     part = final + ".partial"
-    args = [sim, "--scenario", run["scenario_path"], "--controller", run["controller"], "--observer", run["observer"],
+    scenario = (os.path.join(out, "scenarios", run["variation"], os.path.basename(run["scenario_path"]))
+                if run["timing"] else run["scenario_path"])
+    args = [sim, "--scenario", scenario, "--controller", run["controller"], "--observer", run["observer"],
             "--seed", str(run["seed"]), "-m", os.path.join(out, "machines", run["variation"] + ".toml"), "-o", part]
     if sweep["duration_s"] is not None:
         args += ["--duration", repr(sweep["duration_s"])]
@@ -229,6 +279,11 @@ def plan(args):
     for v in sweep["variations"]:
         with open(os.path.join(out, "machines", v["name"] + ".toml"), "w") as f:
             f.write(machine_text(machine_base, v["machine"], v["name"]))
+        if v["timing"] is not None:  # the scenarios with the variation's [timing]
+            os.makedirs(os.path.join(out, "scenarios", v["name"]), exist_ok=True)
+            for scen in sweep["scenarios"]:
+                with open(os.path.join(out, "scenarios", v["name"], os.path.basename(scen)), "w") as f:
+                    f.write(scenario_text(open(scen).read(), v["timing"]))
     runs = runs_of(sweep)
     with open(os.path.join(out, "manifest.txt"), "w") as f:
         for r in runs:
@@ -336,6 +391,12 @@ def collect_runs(sweep, runs, out):
           file=sys.stderr)
 
 
+def share(k, n):
+    """'100 %' only when all: 199 of 200 is 99.5 %, never rounded up to all."""
+    p = 100.0 * k / n
+    return f"{p:.0f} %" if p == round(p) else f"{math.floor(p * 10) / 10:.1f} %"
+
+
 def write_summary(sweep, runs, rows, out):
     lines = [f"# Sweep {sweep['name']}", "",
              f"{len(rows)} of {len(runs)} runs done. A run keeps every bound when no sample of the true tip's "
@@ -350,7 +411,7 @@ def write_summary(sweep, runs, rows, out):
         keep = sum(r["keeps_every_bound"] for r in g)
         tv = sorted(r["boom_spool_total_variation_per_s"] for r in g)
         med = tv[len(tv) // 2] if len(tv) % 2 else 0.5 * (tv[len(tv) // 2 - 1] + tv[len(tv) // 2])
-        lines.append(f"| {scen} | {ctrl} | {obs} | {len(g)} | {keep}/{len(g)} ({100.0 * keep / len(g):.0f} %) "
+        lines.append(f"| {scen} | {ctrl} | {obs} | {len(g)} | {keep}/{len(g)} ({share(keep, len(g))}) "
                      f"| {1e3 * max(r['max_abs_eps_n_m'] for r in g):.3f} | {1e3 * max(r['max_abs_eps_t_m'] for r in g):.3f} "
                      f"| {1e3 * max(r['max_abs_eps_phi_rad'] for r in g):.2f} | {med:.0f} |")
     keep = sum(r["keeps_every_bound"] for r in rows)
