@@ -5,6 +5,9 @@
 //   real time: plant time follows the wall clock from the first SYNC; the plant wakes on each
 //              frame and computes the 0.1 ms steps up to now, each frame acting at the plant
 //              time of its receive timestamp
+// In lockstep the plant also watches the operator's OPERATOR_CMD on a port of its own and holds
+// a SYNC's answer while the operator, once heard, has been silent for half the controller's
+// heartbeat timeout (sim/lockstep/operator_pace.hpp says why), up to --operator-wait-s.
 #include <CLI/CLI.hpp>
 
 #include <array>
@@ -26,6 +29,7 @@
 #include "sim/faults/fault_injecting_port.hpp"
 #include "protocol/node_filters.hpp"
 #include "plant_sim/plant.hpp"
+#include "sim/lockstep/operator_pace.hpp"
 #include "sim/lockstep/plant_driver.hpp"
 #include "plant_sim/plant_node.hpp"
 #include "tools/common/record_file.hpp"
@@ -73,6 +77,13 @@ int main(int argc, char** argv) {
                  "Valve commands take effect this long after the SYNC (synchronous actuation, whole 0.1 ms\n"
                  "steps; 0: on arrival, late ones on arrival and counted)")
       ->check(exc::cli::finite_range(0.0, 5000.0))
+      ->capture_default_str();
+  double operator_wait_s = 2.0;
+  app.add_option("--operator-wait-s", operator_wait_s,
+                 "Lockstep: hold a SYNC's answer up to this long (wall clock) while the operator, once heard,\n"
+                 "has been silent for half the machine's heartbeat timeout, so that a stall of the operator's\n"
+                 "process is no heartbeat fault in simulated time (0: never hold)")
+      ->check(exc::cli::finite_range(0.0, 60.0))
       ->capture_default_str();
   std::string summary_path;
   app.add_option("--summary-json", summary_path, "Write the exit summary as JSON to this file too");
@@ -126,6 +137,53 @@ int main(int argc, char** argv) {
     exc::plant::PlantNode node(plant, dbc, nc);
     exc::SyncedPlant synced(node, sc, std::lround(kPeriod / kStep));
     const auto n_cycles = static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
+    // Lockstep: the operator's frames on a port of their own (no fault rule and no plant counter
+    // sees them), opened before "ready" so that the bench's first heartbeat is heard.
+    const bool watch_operator = lockstep && operator_wait_s > 0;
+    exc::OperatorPace pace(watch_operator ? static_cast<std::uint64_t>(std::lround(machine.operator_link.heartbeat_timeout / kPeriod / 2))
+                                          : 0);
+    const std::uint32_t operator_id = dbc.find("OPERATOR_CMD")->id;
+    const auto op_port = watch_operator ? exc::open_bus_port(exc::parse_bus_option(bus.bus), {operator_id}, "plant-operator-watch") : nullptr;
+    exc::protocol::FrameCodec op_codec(dbc);
+    std::uint64_t op_refused = 0, op_cycle = 0;
+    auto hear_operator = [&] {
+      exc::protocol::Frame of;
+      exc::protocol::Decoded od;
+      bool any = false;
+      while (op_port && op_port->receive(of)) {
+        if (op_codec.decode(of, od) != exc::protocol::Reject::kNone || od.kind != exc::protocol::MessageKind::kOperatorCmd) {
+          ++op_refused;  // never counted as the operator heard
+          continue;
+        }
+        pace.heard(op_cycle);
+        any = true;
+      }
+      return any;
+    };
+    // Before answering SYNC `cycle`: the operator's frames so far (heard at this SYNC: those from
+    // before the first SYNC too, as a sequence's next plant starts behind the arm), then the
+    // hold if it is silent.
+    auto pace_operator = [&](std::uint64_t cycle) {
+      op_cycle = cycle;
+      hear_operator();
+      if (!pace.must_hold(cycle)) return;
+      const std::int64_t t0 = exc::hal::monotonic_ns();
+      const auto limit = static_cast<std::int64_t>(operator_wait_s * 1e9);
+      for (;;) {
+        const std::int64_t waited = exc::hal::monotonic_ns() - t0;
+        if (g_stop || waited >= limit) {
+          pace.gave_up();
+          std::cerr << "excavator_plant: warning: at SYNC " << cycle << " the operator has been silent for "
+                    << pace.max_silence() << " periods and " << operator_wait_s << " s of wall time; going on without it\n";
+          return;
+        }
+        op_port->wait_readable(std::chrono::milliseconds(std::min<std::int64_t>(100, (limit - waited) / 1'000'000 + 1)));
+        if (hear_operator()) {
+          pace.held(static_cast<double>(exc::hal::monotonic_ns() - t0) * 1e-9);
+          return;
+        }
+      }
+    };
     std::vector<exc::plant::PlantTruth> truth;
     truth.reserve(n_cycles + 16);
 
@@ -165,6 +223,7 @@ int main(int argc, char** argv) {
         while (port->receive(f) && answered < n_cycles)
           if (const auto sync = node.on_frame(f)) {
             plant_now_ns = static_cast<std::int64_t>(*sync) * period_ns;
+            if (watch_operator) pace_operator(*sync);
             answer(synced.on_sync(*sync));
           }
       }
@@ -264,6 +323,12 @@ int main(int argc, char** argv) {
       std::printf("; late commands %llu, missed (timing) %llu\n", static_cast<unsigned long long>(c.late_commands),
                   static_cast<unsigned long long>(c.missed_commands));
     }
+    if (watch_operator)
+      std::printf("  operator (lockstep pace): %llu OPERATOR_CMD heard, %llu refused; answers held for it %llu (longest %.1f ms),\n"
+                  "  holds given up after %g s %llu\n",
+                  static_cast<unsigned long long>(pace.frames()), static_cast<unsigned long long>(op_refused),
+                  static_cast<unsigned long long>(pace.holds()), pace.longest_hold_s() * 1e3, operator_wait_s,
+                  static_cast<unsigned long long>(pace.given_up()));
     std::printf("  rejected:");
     for (std::size_t i = 1; i < c.rejected.size(); ++i)
       std::printf(" %s %llu", exc::protocol::reject_name(static_cast<exc::protocol::Reject>(i)),
@@ -295,6 +360,9 @@ int main(int argc, char** argv) {
       j["sync_to_actuation_max_s"] = c.sync_to_actuation_max;
       j["missed_commands"] = c.missed_commands;
       j["late_commands"] = c.late_commands;
+      if (watch_operator)
+        j["operator_pace"] = {{"heard", pace.frames()}, {"refused", op_refused}, {"holds", pace.holds()},
+                              {"longest_hold_s", pace.longest_hold_s()}, {"given_up", pace.given_up()}};
       if (faulty) j["faults"] = faulty->json();
       std::ofstream out(summary_path);
       out << j.dump() << "\n";

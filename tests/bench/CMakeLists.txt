@@ -17,6 +17,11 @@ exc_add_udp_test(bench_lockstep_sequence_equals_files
 # A digging sequence: three trench passes at growing depth, an arm per pass.
 exc_add_udp_test(bench_lockstep_digging
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/digging.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR} @UDP_PORT@)
+# A stall of the bench (the operator) in lockstep: the plant holds, the run stays armed and equal
+# to the in-process run; without the hold the same stall is an operator-heartbeat fault.
+exc_add_udp_test(bench_lockstep_operator_stall
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/operator_stall.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
+set_tests_properties(bench_lockstep_operator_stall PROPERTIES TIMEOUT 120)
 add_test(NAME report_trench_pass
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_trench.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 exc_add_udp_test(bench_realtime_case1 bash ${CMAKE_CURRENT_SOURCE_DIR}/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)

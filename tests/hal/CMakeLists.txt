@@ -40,10 +40,11 @@ set_tests_properties(udp_bus_hub_rejects_bad_peer PROPERTIES PASS_REGULAR_EXPRES
 
 # Kernel SocketCAN (EXC_VM_TESTS; tools/vm/run.sh: natively where this kernel has CAN, else in a
 # qemu VM with Debian's kernel and vcan). PROCESSORS 2: a VM under TCG keeps both cores busy, so
-# it does not run beside timing-sensitive tests.
+# it does not run beside timing-sensitive tests. --timeout 500: the VM's limit comes before
+# ctest's, so a hung VM ends with its console printed.
 if(EXC_VM_TESTS)
   add_test(NAME vm_socketcan
-           COMMAND bash ${PROJECT_SOURCE_DIR}/tools/vm/run.sh --env EXC_REQUIRE_VCAN=1 --env GTEST_COLOR=no --
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tools/vm/run.sh --timeout 500 --env EXC_REQUIRE_VCAN=1 --env GTEST_COLOR=no --
                    $<TARGET_FILE:test_hal_socketcan>)
   set_tests_properties(vm_socketcan PROPERTIES PROCESSORS 2 TIMEOUT 600)
 endif()

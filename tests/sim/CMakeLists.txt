@@ -14,6 +14,10 @@ target_link_libraries(test_trench_pass PRIVATE exc_lockstep)
 exc_test(test_signal_activity test_signal_activity.cpp)
 target_link_libraries(test_signal_activity PRIVATE exc_lockstep)
 
+# The lockstep plant's hold for a lagging operator.
+exc_test(test_operator_pace test_operator_pace.cpp)
+target_link_libraries(test_operator_pace PRIVATE exc_lockstep)
+
 exc_test(test_answer_loss test_answer_loss.cpp)
 target_link_libraries(test_answer_loss PRIVATE exc_lockstep)
 

@@ -15,7 +15,9 @@
 // that the controller's operator-heartbeat monitor (machine file [operator]) stays satisfied: in
 // real time every heartbeat period of wall time; in lockstep, where the controller's time is its
 // cycle count and runs faster than the wall clock, every kLockstepHeartbeatCycles controller
-// cycles as its CTRL_STATUS frames show them. Sending never blocks (a refused frame is counted).
+// cycles as its CTRL_STATUS frames show them; the plant holds its answers while the bench lags
+// (--operator-wait-s), so that a stall of this process is no fault in simulated time. Sending
+// never blocks (a refused frame is counted).
 #include <CLI/CLI.hpp>
 
 #include <sys/stat.h>
@@ -151,7 +153,7 @@ int main(int argc, char** argv) {
   std::string hub_listen = "127.0.0.1:29536";
   bool json = false, quiet = false, no_pin = false;
   int rt_priority = 0;
-  double spin_us = 150.0, actuation_offset_us = 0.0;
+  double spin_us = 150.0, actuation_offset_us = 0.0, operator_wait_s = 2.0;
   exc::add_scenario_options(app, choice);
   int passes = 1;
   double pass_depth_m = 0.1;
@@ -178,6 +180,12 @@ int main(int argc, char** argv) {
   app.add_option("--actuation-offset-us", actuation_offset_us,
                  "Plant: valve commands take effect this long after the SYNC (see excavator_plant)")
       ->check(exc::cli::finite_range(0.0, 5000.0))
+      ->capture_default_str();
+  app.add_option("--operator-wait-s", operator_wait_s,
+                 "Lockstep: the plant holds a SYNC's answer up to this long while this bench (the operator) has\n"
+                 "been silent for half the heartbeat timeout, so a stall of the bench is no heartbeat fault in\n"
+                 "simulated time (see excavator_plant; 0: never hold)")
+      ->check(exc::cli::finite_range(0.0, 60.0))
       ->capture_default_str();
   app.add_option("--spin-us", spin_us, "Real time: the controller's spin before each deadline (see excavator_controller)")
       ->check(exc::cli::finite_range(0.0, 500.0))
@@ -347,7 +355,8 @@ int main(int argc, char** argv) {
       auto plant_args = plant_common;
       plant_args.insert(plant_args.end(), {"--scenario", r.path, "--seed", std::to_string(r.sc.seed), "--truth", r.truth, "--summary-json",
                                            r.summary, "--rt-priority", std::to_string(std::max(0, rt_priority - 2)),
-                                           "--actuation-offset-us", std::to_string(actuation_offset_us)});
+                                           "--actuation-offset-us", std::to_string(actuation_offset_us),
+                                           "--operator-wait-s", std::to_string(operator_wait_s)});
       for (const std::string& rule : fault_choice.inject) plant_args.insert(plant_args.end(), {"--inject", rule});
       if (!fault_choice.inject_file.empty()) plant_args.insert(plant_args.end(), {"--inject-file", fault_choice.inject_file});
       if (fault_choice.any()) plant_args.insert(plant_args.end(), {"--inject-seed", std::to_string(fault_choice.seed)});
