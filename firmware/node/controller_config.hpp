@@ -40,6 +40,12 @@ constexpr std::string_view observer_choice_name(ObserverChoice c) noexcept {
     if (i.choice == c) return i.name;
   return "?";
 }
+// The choice of a name of the table; false (and `out` untouched) for any other name.
+constexpr bool observer_choice_from_name(std::string_view name, ObserverChoice& out) noexcept {
+  for (const auto& i : kObserverChoices)
+    if (i.name == name) return out = i.choice, true;
+  return false;
+}
 
 struct ControllerConfig {
   ControllerKind kind = ControllerKind::kJointPd;

@@ -168,9 +168,7 @@ void read_timing(TomlReader& top, plant::ActuationTiming& t) {
 void read_observer(TomlReader& r, ControllerConfig& cc) {
   std::vector<std::string> names;
   for (const auto& i : kObserverChoices) names.emplace_back(i.name);
-  const std::string name = r.string_or("observer", "preset", names);
-  for (const auto& i : kObserverChoices)
-    if (i.name == name) cc.observer = i.choice;
+  observer_choice_from_name(r.string_or("observer", "preset", names), cc.observer);  // string_or took only these
   cc.super_twisting.disturbance_rate_bound = r.number_or("observer_disturbance_rate_bound_rad_s3", 2000.0, 1.0, 1e7);
   cc.super_twisting.linear_bandwidth = r.number_or("observer_linear_bandwidth_rad_s", 300.0, 0.0, 1e4);
   cc.smo_output_filter = r.number_or("observer_output_filter_ms", 1.0, 0.0, 100.0, 1e-3);

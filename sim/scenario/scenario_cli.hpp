@@ -89,8 +89,7 @@ inline void apply_overrides(const ScenarioChoice& c, const std::string& source, 
   if (!cc.contouring())
     throw ConfigError(source, {"--observer: controller '" + std::string(controller_kind_name(cc.kind)) +
                                "' runs no observer of its own (contouring controllers only)"});
-  for (const auto& i : kObserverChoices)
-    if (i.name == c.observer) cc.observer = i.choice;
+  observer_choice_from_name(c.observer, cc.observer);  // CLI::IsMember took only the table's names
 }
 
 // The run's name is the scenario's, with _<controller> when --controller overrides it.
