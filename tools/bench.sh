@@ -4,11 +4,14 @@
 # vcan0 when it exists, else the userspace UDP bus; the bench says which), lockstep.
 # With no arguments: the frame map's bus load, the paper's comparison (Case 1 and Case 2, each
 # with the proposed controller, SMOC and ESOC: six 10 s runs through the MuJoCo + hydraulics
-# plant), then the figures and the results table (out/report/), the trench pass, docs/results.md
+# plant), then the robustness sweeps (sweeps/*.toml, in process, about 5 min on 2 cores; their
+# runs.csv copied to docs/sweeps/, which the README and docs/robustness.md quote; BENCH_SWEEPS=0
+# skips them), the figures and the results table (out/report/), the trench pass, docs/results.md
 # (rewritten from these runs), and the hold_pose scenario.
 # With scenario files as arguments: just those, each to out/<scenario>/ with its figure.
 # --vcan: the same on a kernel vcan0, in the qemu VM where this kernel has no CAN (tools/vm/run.sh).
-# Environment: BENCH_BUS (default auto: socketcan:vcan0 or udp), BENCH_MODE (lockstep | realtime).
+# Environment: BENCH_BUS (default auto: socketcan:vcan0 or udp), BENCH_MODE (lockstep | realtime),
+# BENCH_SWEEPS (1 | 0).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
@@ -16,11 +19,17 @@ if [[ ${1:-} == -h || ${1:-} == --help ]]; then
 usage: tools/bench.sh [--vcan]                 the paper's six runs -> out/runs/, figures + results.md -> out/report/;
                                               the trench pass (curved contour, both task frames) -> out/trench/,
                                               figures + trench_pass.md -> out/report/; docs/results.md rewritten
-                                              from these runs (tools/report/results_doc.py)
+                                              from these runs (tools/report/results_doc.py); the robustness
+                                              sweeps (sweeps/*.toml, about 5 min) -> out/sweeps/, their runs.csv
+                                              -> docs/sweeps/, tables + figures in out/report/results.md
        tools/bench.sh [--vcan] FILE.toml ...    the given scenarios -> out/<scenario>/ (CSV, JSON, PNG)
 
   --vcan   on a kernel vcan0: natively where this kernel has CAN, else in the qemu VM with
-           Debian's kernel (tools/vm/run.sh; about 25 s a run under emulation). Builds here first.
+           Debian's kernel (tools/vm/run.sh; about 25 s a run under emulation). Builds here first;
+           leaves out the sweeps (in process, they do not touch the bus).
+
+Environment: BENCH_BUS (auto | socketcan:IF | udp), BENCH_MODE (lockstep | realtime),
+BENCH_SWEEPS=0 (leave out the robustness sweeps).
 USAGE
   exit 0
 fi
@@ -33,11 +42,12 @@ if [[ -z ${EXC_BENCH_BUILT:-} ]]; then
   bash tools/setup.sh
   cmake --preset default >/dev/null
   cmake --build --preset default -j "$(nproc)" --target excavator_bench excavator_controller excavator_plant \
-    udp_bus_hub busload
+    udp_bus_hub busload excavator_sim
 fi
 if ((vcan)); then
-  # The same script again on the kernel bus, without the build (it is done, and slow under TCG).
-  exec bash tools/vm/run.sh --timeout 3600 --env EXC_BENCH_BUILT=1 --env BENCH_BUS=socketcan:vcan0 \
+  # The same script again on the kernel bus, without the build (it is done, and slow under TCG)
+  # and without the sweeps (in process: they do not touch the bus, and would take hours there).
+  exec bash tools/vm/run.sh --timeout 3600 --env EXC_BENCH_BUILT=1 --env BENCH_BUS=socketcan:vcan0 --env BENCH_SWEEPS=0 \
     --env BENCH_MODE="${BENCH_MODE:-lockstep}" -- bash tools/bench.sh "$@"
 fi
 bin=./build/default/bin
@@ -58,7 +68,22 @@ for c in 1 2; do
     bench --case "$c" --controller "$k" --output out/runs
   done
 done
-/usr/bin/python3 tools/report/report.py --runs out/runs --output out/report
+# Robustness: the controllers on plants the firmware does not know (docs/robustness.md). Each
+# sweep's runs.csv is kept as docs/sweeps/<sweep>.csv: the README's and docs/robustness.md's
+# numbers are read from there (tests/sweep/robustness_claims.py checks them and reruns a sample).
+sweeps=()
+if [[ ${BENCH_SWEEPS:-1} != 0 ]]; then
+  for s in hydraulics_pm20 hydraulics_pm20_observers payload_hydraulics_200; do
+    rm -rf "out/sweeps/$s"  # fresh: a sweep resumes with the runs it has, which an older build made
+    /usr/bin/python3 tools/sweep/excavator_sweep.py run "sweeps/$s.toml" -o "out/sweeps/$s" -j "$(nproc)"
+    mkdir -p docs/sweeps
+    cp "out/sweeps/$s/runs.csv" "docs/sweeps/$s.csv"
+    cp "out/sweeps/$s/errors.png" "docs/sweeps/$s.png"
+    sweeps+=("out/sweeps/$s")
+  done
+  /usr/bin/python3 tools/report/robustness_doc.py  # docs/robustness.md's tables from docs/sweeps/
+fi
+/usr/bin/python3 tools/report/report.py --runs out/runs --output out/report --sweeps "${sweeps[@]}"
 # Beyond the paper: the trench pass (a curved contour, soil), moving task frame vs switched.
 for k in proposed smoc esoc; do
   for f in moving switched; do
@@ -72,3 +97,6 @@ bench --scenario scenarios/hold_pose.toml --output out/hold_pose >/dev/null
 /usr/bin/python3 tools/report/plot_run.py out/hold_pose/hold_pose.csv --output out/hold_pose
 echo "results: out/report/results.md and out/report/trench_pass.md, figures: out/report/*.png;"
 echo "docs/results.md rewritten from these runs (git diff docs/results.md shows what changed)"
+if ((${#sweeps[@]})); then
+  echo "docs/sweeps/*.csv and docs/robustness.md's tables rewritten from the sweeps (git diff shows what changed)"
+fi

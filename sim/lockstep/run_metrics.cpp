@@ -239,6 +239,7 @@ void RunMetrics::accumulate_errors(Impl& m, const ControllerTelemetry& c, const 
     if (steady) s.steady_max_abs_eps[i] = std::max(s.steady_max_abs_eps[i], e);
     piece.max_abs_eps[i] = std::max(piece.max_abs_eps[i], e);
     if (!(e < bound[static_cast<Eigen::Index>(i)])) ++s.bound_violations[i], ++piece.bound_violations[i];
+    if (const double b = bound[static_cast<Eigen::Index>(i)]; b > 0) s.max_error_ratio[i] = std::max(s.max_error_ratio[i], e / b);
     if (c.flags & (kFlagBarrierClampedN << i)) ++s.barrier_clamped[i];
   }
   m.sum_sq_qd += (qd_hat - qd_true).squaredNorm();
@@ -342,6 +343,7 @@ nlohmann::ordered_json summary_json(const Scenario& sc, const RunSummary& s) {
   j["bound_violations_n"] = s.bound_violations[0];
   j["bound_violations_t"] = s.bound_violations[1];
   j["bound_violations_phi"] = s.bound_violations[2];
+  j["max_error_ratio"] = nums(s.max_error_ratio);
   j["barrier_clamped_cycles"] = counts(s.barrier_clamped);
   std::vector<double> worst, step_t;
   nlohmann::ordered_json per = nlohmann::ordered_json::array();

@@ -49,6 +49,7 @@ struct RunSummary {
   // (moving along a path, whatever frame the controller uses; T(0) for joint references).
   std::array<double, 3> max_abs_eps{}, rms_eps{}, steady_max_abs_eps{};
   std::array<std::uint64_t, 3> bound_violations{};  // samples with |eps_i| >= b_i(t)
+  std::array<double, 3> max_error_ratio{};          // max over samples of |eps_i| / b_i(t): the margin
   std::array<std::uint64_t, 3> barrier_clamped{};   // cycles the controller clamped the barrier term
   double max_tip_error = 0;          // m, |tip - reference| (position) over the run
   double rms_tip_error = 0;          // m

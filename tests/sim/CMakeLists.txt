@@ -85,3 +85,13 @@ add_test(NAME docs_results_are_the_runs
 add_test(NAME sweep_small_runs_restarts_and_runs_under_parallel
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/sweep/test_sweep.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(sweep_small_runs_restarts_and_runs_under_parallel PROPERTIES TIMEOUT 300)
+# The robustness numbers of the README and docs/robustness.md are docs/sweeps/*.csv's, and 20 of
+# those runs, run again, give the same rows; the claims docs/robustness.md makes hold over them.
+add_test(NAME sweep_robustness_claims_are_the_committed_runs
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/sweep/robustness_claims.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(sweep_robustness_claims_are_the_committed_runs PROPERTIES TIMEOUT 300)
+# docs/robustness.md's table of delay margins against the force-loop gain (100 runs) made again.
+add_test(NAME delay_margin_table_is_the_runs
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/sweep/delay_margin.py --doc ${PROJECT_SOURCE_DIR}/docs/robustness.md
+                 --check --sim $<TARGET_FILE:excavator_sim> -j 2)
+set_tests_properties(delay_margin_table_is_the_runs PROPERTIES TIMEOUT 300 PROCESSORS 2)

@@ -6,6 +6,7 @@ bench_lockstep_bus_equals_inprocess_case*):
                     (the main job rewrites it so; a difference is shown as a diff)
   README.md         its headline table, cell by cell: the run's number rounded to the cell's
                     decimals must be the cell; a row whose run is unknown, or a run missing, fails
+                    (its last columns, the variation sets', are tests/sweep/robustness_claims.py's)
 
 usage: results_are_the_runs.py BIN REPO
 Exit status: 0 both hold, 1 a difference (each named), 2 bad use.
@@ -68,8 +69,8 @@ def check(name, text, header, columns, runs, problems):
         if run not in runs:
             problems.append(f"{name}:{number}: row {run}: no such run")
             continue
-        if len(row) != len(columns):
-            problems.append(f"{name}:{number}: row {run} has {len(row)} cells, the table {len(columns)} columns")
+        if len(row) < len(columns):  # columns after these: the sweeps' (tests/sweep/robustness_claims.py)
+            problems.append(f"{name}:{number}: row {run} has {len(row)} cells, the runs give {len(columns)} columns")
             continue
         for i, (cell, column) in enumerate(zip(row, columns)):
             cells += 1

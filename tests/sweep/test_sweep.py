@@ -51,7 +51,7 @@ def summaries(out):
 tmp = tempfile.mkdtemp(prefix="sweep_test_")
 try:
     a = os.path.join(tmp, "a")
-    rc, err = sweep("run", SMALL, a, "-j", "2")
+    rc, err = sweep("run", SMALL, a, "-j", "2", "--keep-csv")
     check(rc == 0, f"run: exit 0 ({rc}) {err[-300:] if rc else ''}")
     r = rows(a)
     check(len(r) == 24, f"runs.csv has one row per run: {len(r)} of 2 scenarios x 3 variations x 2 controllers x 2 seeds")
@@ -61,10 +61,24 @@ try:
     keep = sum(x["keeps_every_bound"] == "True" for x in r)
     check(f"All runs: {keep}/24 keep every bound." in summary, f"summary.md states the share ({keep}/24)")
     check("excavator_sweep: 24/24 runs" in err, "progress reaches 24/24")
+    # max_error_ratio is the largest |eps_i| / b_i(t) of the run's own per-sample CSV.
+    worst = 0.0
+    for x in r:
+        d = os.path.join(a, "runs", x["id"])
+        with open(os.path.join(d, next(f for f in os.listdir(d) if f.endswith(".csv"))), newline="") as f:
+            samples = list(csv.DictReader(f))
+        for e, unit in (("n", "m"), ("t", "m"), ("phi", "rad")):
+            direct = max(abs(float(y[f"eps_{e}_{unit}"])) / float(y[f"b_{e}_{unit}"]) for y in samples)
+            worst = max(worst, abs(direct - float(x[f"max_error_ratio_{e}"])))
+    check(worst < 1e-12, f"max_error_ratio_* equal max |eps|/b of each run's CSV (largest difference {worst:.1e})")
+    check(all((float(x["max_error_ratio_n"]) < 1) == (x["bound_violations_n"] == "0") for x in r),
+          "max_error_ratio_n under 1 exactly when no eps_n sample reaches its bound")
     # The variation reaches the plant: the same run with a softer oil differs.
     by = {x["id"]: x for x in r}
     nom, soft = by["case1_horizontal-nominal-proposed-preset-s1"], by["case1_horizontal-bulk_modulus_low-proposed-preset-s1"]
     check(nom["max_abs_eps_n_m"] != soft["max_abs_eps_n_m"], "bulk modulus 0.64 changes the run")
+    check(soft["plant_truth.bulk_modulus_factor"] == "0.64" and nom["plant_truth.bulk_modulus_factor"] == "",
+          "runs.csv has the variation's value, blank where it sets none")
     machine = open(os.path.join(a, "machines", "bulk_modulus_low.toml")).read()
     check("bulk_modulus_factor = 0.64  # sweep variation bulk_modulus_low" in machine, "the variation's machine file")
     # The timing variation reaches the plant node: its runs miss commands, the others none.
@@ -79,7 +93,7 @@ try:
     for d in lost:
         shutil.rmtree(os.path.join(a, "runs", d))
     os.makedirs(os.path.join(a, "runs", lost[0] + ".partial"))  # an interrupted run leaves this
-    rc, err = sweep("run", SMALL, a, "-j", "2")
+    rc, err = sweep("run", SMALL, a, "-j", "2", "--keep-csv")
     check(rc == 0 and "24 runs, 21 done before, 3 to run" in err, f"restart runs only the 3 missing: {err.splitlines()[0]}")
     check(summaries(a) == before, "the redone runs equal the first ones (all but wall_s)")
     check(not os.path.exists(os.path.join(a, "runs", lost[0] + ".partial")), "the interrupted run's .partial is gone")
@@ -94,6 +108,9 @@ try:
         check(p.returncode == 0, f"parallel {' '.join(opts)} < manifest.txt: exit {p.returncode} {p.stderr[-300:]}")
         rc, err = sweep("collect", SMALL, out)
         check(rc == 0 and rows(out) == rows(a), f"parallel {' '.join(opts)}: runs.csv equals the tool's own run")
+        check(not any(f.endswith(".csv") for d in os.listdir(os.path.join(out, "runs"))
+                      for f in os.listdir(os.path.join(out, "runs", d))),
+              f"parallel {' '.join(opts)}: without --keep-csv the runs keep no per-sample CSV")
 
     # Bad sweep files: refused with exit 2, naming what is wrong; nothing is run.
     bad_cases = {

@@ -8,6 +8,8 @@ Reads case{1,2}_{proposed,smoc,esoc}.{csv,json} as written by
   case{N}_velocity.png     joint velocity vs the observers' estimates (Fig. 7 / 11)
   case{N}_control.png      control signal u (desired cylinder force) and spool command (Fig. 8)
 plus results.md: a metrics table and the paper's claims checked against these runs.
+With --sweeps DIR ... (folders excavator_sweep.py wrote), results.md also gets each sweep's
+table and its figure, copied as robustness_<sweep>.png.
 Needs Debian's python3-numpy and python3-matplotlib (run with /usr/bin/python3).
 Exit code 2 when an input file or column is missing or unreadable.
 """
@@ -16,6 +18,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import sys
 
 import numpy as np
@@ -49,6 +52,10 @@ KEYS = ("max_abs_eps_n", "max_abs_eps_t", "max_abs_eps_phi", "rms_eps_n", "stead
 
 class InputError(Exception):
     pass
+
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "sweep"))
+import excavator_sweep  # noqa: E402  (the sweep's own table: one definition of its columns)
 
 
 def load_csv(path):
@@ -380,7 +387,7 @@ def verdict(holds):
     return " ".join(f"case {c}: {'yes' if h else 'no'}," for c, h in zip(CASES, holds)).rstrip(",")
 
 
-def write_markdown(path, runs, claim_rows, figures):
+def write_markdown(path, runs, claim_rows, figures, sweep_lines=()):
     lines = ["# Contouring runs: results", "",
              "P = proposed, S = SMOC, E = ESOC. Errors are the true task-frame errors; a violation is a "
              "sample with \\|ε_i\\| ≥ b_i(t). max \\|f_cyl\\| is the summary's max_abs_cylinder_force (true "
@@ -410,8 +417,32 @@ def write_markdown(path, runs, claim_rows, figures):
     for text, cells, holds in claim_rows:
         lines.append(f"| {text} | " + " | ".join(cells) + f" | {verdict(holds)} |")
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures), ""]
+    lines += sweep_lines
     with open(path, "w") as f:
         f.write("\n".join(lines))
+
+
+def robustness(sweep_dirs, output, written):
+    """results.md's sweep section: each sweep's table (from its runs.csv) and figure."""
+    if not sweep_dirs:
+        return []
+    lines = ["## Robustness sweeps", "",
+             "Each sweep (docs/robustness.md) runs the controllers on many plants the firmware does not know; a "
+             "run keeps every bound when no sample reaches it. The figures show max \\|ε_i\\| / b_i(t) per run "
+             "against 1, the bound.", ""]
+    for d in sweep_dirs:
+        name = os.path.basename(os.path.normpath(d))
+        rows = excavator_sweep.read_runs_csv(os.path.join(d, "runs.csv"))
+        if not rows:
+            raise ValueError(f"{d}/runs.csv has no runs")
+        keep = sum(r["keeps_every_bound"] for r in rows)
+        png = os.path.join(output, f"robustness_{name}.png")
+        shutil.copyfile(os.path.join(d, "errors.png"), png)
+        written.append(png)
+        lines += [f"### {name}: {len(rows)} runs, {keep} keep every bound", ""]
+        lines += excavator_sweep.summary_table(rows)
+        lines += ["", f"![{name}]({os.path.basename(png)})", ""]
+    return lines
 
 
 def main():
@@ -420,6 +451,8 @@ def main():
                     help="folder with the six runs' CSV and JSON (default: out/runs)")
     ap.add_argument("--output", default="out/report",
                     help="folder for the PNGs and results.md (default: out/report)")
+    ap.add_argument("--sweeps", nargs="*", default=[], metavar="DIR",
+                    help="sweep folders (excavator_sweep.py -o DIR): their tables and figures join the report")
     a = ap.parse_args()
     try:
         runs = load_all(a.runs)
@@ -441,8 +474,13 @@ def main():
             fn(c, case_runs, path)
             written.append(path)
     rows = claims(runs)
+    try:
+        sweep_lines = robustness(a.sweeps, a.output, written)
+    except (OSError, KeyError, ValueError) as e:
+        print(f"error: --sweeps: {e}", file=sys.stderr)
+        return 2
     md = os.path.join(a.output, "results.md")
-    write_markdown(md, runs, rows, [os.path.basename(p) for p in written])
+    write_markdown(md, runs, rows, [os.path.basename(p) for p in written if p.endswith(".png")], sweep_lines)
     written.append(md)
 
     for c in CASES:

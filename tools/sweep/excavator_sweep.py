@@ -9,9 +9,10 @@ one run of excavator_sim in its own process (docs/robustness.md describes the fi
   excavator_sweep.py run SWEEP.toml -o DIR      plan, then run what is not done yet on every core
                                                 (-j), with progress and ETA; then collect
   excavator_sweep.py collect SWEEP.toml -o DIR  DIR/runs.csv (a row per run), DIR/summary.md,
-                                                DIR/errors.png (max |eps| per controller, bounds)
+                                                DIR/errors.png (max |eps|/b per controller)
 
-Restartable: a run is done when DIR/runs/<id>/ holds its JSON; it is written under
+Each run keeps its summary (JSON) and log; --keep-csv keeps its per-sample CSV too (about 10 MB
+for a 10 s run). Restartable: a run is done when DIR/runs/<id>/ holds its JSON; it is written under
 DIR/runs/<id>.partial/ and renamed when complete, so an interrupted sweep resumes where it stopped.
 The manifest's lines are plain shell commands that skip a done run, so `parallel < manifest.txt`
 (GNU parallel, also across machines with --sshlogin) does the same work as `run`.
@@ -44,6 +45,8 @@ COLUMNS = (
     ("max_abs_eps_phi_rad", "max_abs_eps_phi"), ("rms_eps_n_m", "rms_eps_n"),
     ("bound_violations_n", "bound_violations_n"), ("bound_violations_t", "bound_violations_t"),
     ("bound_violations_phi", "bound_violations_phi"),
+    ("max_error_ratio_n", ("max_error_ratio", 0)), ("max_error_ratio_t", ("max_error_ratio", 1)),
+    ("max_error_ratio_phi", ("max_error_ratio", 2)),
     ("boom_spool_total_variation_per_s", ("spool_total_variation_per_s", 0)),
     ("spool_saturated_share", "spool_saturated_share"), ("refused_cycles", "refused_cycles"),
     ("end_stop_hit", "end_stop_hit"), ("keeps_every_bound", "derived"),
@@ -253,19 +256,22 @@ def runs_of(sweep):
     return runs
 
 
-def command(run, sweep, out, sim):
+def command(run, sweep, out, sim, keep_csv=False):
     """The run as one shell line: skips a done run, writes under .partial, renames when complete."""
     final = os.path.join(out, "runs", run["id"])
     part = final + ".partial"
     scenario = (os.path.join(out, "scenarios", run["variation"], os.path.basename(run["scenario_path"]))
                 if run["timing"] else run["scenario_path"])
     args = [sim, "--scenario", scenario, "--controller", run["controller"], "--observer", run["observer"],
-            "--seed", str(run["seed"]), "-m", os.path.join(out, "machines", run["variation"] + ".toml"), "-o", part]
+            "--seed", str(run["seed"]), "-m", os.path.join(out, "machines", run["variation"] + ".toml")]
     if sweep["duration_s"] is not None:
         args += ["--duration", repr(sweep["duration_s"])]
     q = shlex.quote
+    # The summary only (a 10 s run's per-sample CSV is 10 MB: 12 GB for 1200 runs), unless --keep-csv.
+    sim_line = (f"{' '.join(q(a) for a in args + ['-o', part])} > {q(part)}/log.txt 2>&1" if keep_csv else
+                f"{' '.join(q(a) for a in args + ['--json', '--quiet'])} > {q(part)}/run.json 2> {q(part)}/log.txt")
     return (f"test -d {q(final)} || {{ rm -rf {q(part)} && mkdir -p {q(part)} && "
-            f"{' '.join(q(a) for a in args)} > {q(part)}/log.txt 2>&1 && mv {q(part)} {q(final)}; }}")
+            f"{sim_line} && mv {q(part)} {q(final)}; }}")
 
 
 def plan(args):
@@ -287,7 +293,7 @@ def plan(args):
     runs = runs_of(sweep)
     with open(os.path.join(out, "manifest.txt"), "w") as f:
         for r in runs:
-            f.write(command(r, sweep, out, os.path.abspath(args.sim)) + "\n")
+            f.write(command(r, sweep, out, os.path.abspath(args.sim), getattr(args, "keep_csv", False)) + "\n")
     return sweep, runs, out
 
 
@@ -365,26 +371,27 @@ def read_result(out, run):
     return row
 
 
-def bounds_of(scenario_path):
-    """The scenario's final bounds b_inf (m, m, rad), for the figure."""
-    with open(scenario_path, "rb") as f:
-        b = tomllib.load(f)["bounds"]
-    return (b["normal_mm"][1] * 1e-3, b["tangential_mm"][1] * 1e-3, b["orientation_rad"][1])
-
-
 def collect(args):
     sweep = load_sweep(args.sweep, args.machine)
     collect_runs(sweep, runs_of(sweep), os.path.abspath(args.output))
     return 0
 
 
+def varied_keys(sweep):
+    """The machine keys any variation of the sweep sets: runs.csv's last columns."""
+    return sorted({k for v in sweep["variations"] for k in v["machine"]})
+
+
 def collect_runs(sweep, runs, out):
     rows = [read_result(out, r) for r in runs if done(out, r)]
+    machine = {v["name"]: v["machine"] for v in sweep["variations"]}
+    keys = varied_keys(sweep)
     with open(os.path.join(out, "runs.csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow([c for c, _ in COLUMNS])
-        for row in rows:
-            w.writerow([row[c] for c, _ in COLUMNS])
+        w.writerow([c for c, _ in COLUMNS] + keys)
+        for row in rows:  # a variation's values as its machine file has them (repr), blank where it sets none
+            m = machine[row["variation"]]
+            w.writerow([row[c] for c, _ in COLUMNS] + [repr(float(m[k])) if k in m else "" for k in keys])
     write_summary(sweep, runs, rows, out)
     write_figure(sweep, rows, out)
     print(f"excavator_sweep: {len(rows)} of {len(runs)} runs collected: {out}/runs.csv, summary.md, errors.png",
@@ -397,13 +404,12 @@ def share(k, n):
     return f"{p:.0f} %" if p == round(p) else f"{math.floor(p * 10) / 10:.1f} %"
 
 
-def write_summary(sweep, runs, rows, out):
-    lines = [f"# Sweep {sweep['name']}", "",
-             f"{len(rows)} of {len(runs)} runs done. A run keeps every bound when no sample of the true tip's "
-             "eps_n, eps_t or eps_phi reaches its prescribed bound.", "",
-             "| scenario | controller | observer | runs | keep every bound | worst max \\|eps_n\\| mm "
-             "| worst max \\|eps_t\\| mm | worst max \\|eps_phi\\| mrad | median boom spool travel /s |",
-             "|---|---|---|---|---|---|---|---|---|"]
+def summary_table(rows):
+    """The markdown table of summary.md (also docs/robustness.md's): per scenario, controller and observer."""
+    lines = ["| scenario | controller | observer | runs | keep every bound | worst max \\|eps_n\\| mm "
+             "| worst max \\|eps_t\\| mm | worst max \\|eps_phi\\| mrad | worst max \\|eps\\|/b n / t / phi "
+             "| median boom spool travel /s |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     groups = {}
     for r in rows:
         groups.setdefault((r["scenario"], r["controller"], r["observer"]), []).append(r)
@@ -413,34 +419,57 @@ def write_summary(sweep, runs, rows, out):
         med = tv[len(tv) // 2] if len(tv) % 2 else 0.5 * (tv[len(tv) // 2 - 1] + tv[len(tv) // 2])
         lines.append(f"| {scen} | {ctrl} | {obs} | {len(g)} | {keep}/{len(g)} ({share(keep, len(g))}) "
                      f"| {1e3 * max(r['max_abs_eps_n_m'] for r in g):.3f} | {1e3 * max(r['max_abs_eps_t_m'] for r in g):.3f} "
-                     f"| {1e3 * max(r['max_abs_eps_phi_rad'] for r in g):.2f} | {med:.0f} |")
+                     f"| {1e3 * max(r['max_abs_eps_phi_rad'] for r in g):.2f} "
+                     f"| {' / '.join('%.3f' % max(r['max_error_ratio_' + e] for r in g) for e in ERRORS)} | {med:.0f} |")
+    return lines
+
+
+def write_summary(sweep, runs, rows, out):
+    lines = [f"# Sweep {sweep['name']}", "",
+             f"{len(rows)} of {len(runs)} runs done. A run keeps every bound when no sample of the true tip's "
+             "eps_n, eps_t or eps_phi reaches its prescribed bound.", ""]
+    lines += summary_table(rows)
     keep = sum(r["keeps_every_bound"] for r in rows)
     lines += ["", f"All runs: {keep}/{len(rows)} keep every bound."]
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
 
 
+def read_runs_csv(path):
+    """runs.csv back as rows: numbers as numbers, keeps_every_bound and end_stop_hit as bools."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    text = {"id", "scenario", "controller", "observer", "variation"}
+    for r in rows:
+        for k, v in r.items():
+            if k in ("keeps_every_bound", "end_stop_hit"):
+                r[k] = v == "True"
+            elif k not in text and v != "":
+                r[k] = int(v) if re.fullmatch(r"-?\d+", v) else float(v)
+    return rows
+
+
 def write_figure(sweep, rows, out):
+    """Per scenario and error, the distribution of max |eps_i| / b_i(t) per controller: 1 is the bound."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     scen = sorted({r["scenario"] for r in rows})
     fig, axes = plt.subplots(len(scen) or 1, 3, figsize=(12, 3.2 * max(len(scen), 1)), squeeze=False)
-    paths = {os.path.splitext(os.path.basename(p))[0]: p for p in sweep["scenarios"]}
-    keys = sorted({(r["controller"], r["observer"]) for r in rows})
+    order = {c: n for n, c in enumerate(sweep["controllers"])} | {o: n for n, o in enumerate(sweep["observers"])}
+    keys = sorted({(r["controller"], r["observer"]) for r in rows}, key=lambda k: (order[k[0]], order[k[1]]))
     for i, s in enumerate(scen):
-        b = bounds_of(paths[s])
         for k, e in enumerate(ERRORS):
             ax = axes[i][k]
-            scale = 1e3
-            col = f"max_abs_eps_{e}_" + ("rad" if e == "phi" else "m")
-            data = [[scale * r[col] for r in rows if r["scenario"] == s and
+            data = [[r[f"max_error_ratio_{e}"] for r in rows if r["scenario"] == s and
                      (r["controller"], r["observer"]) == key] for key in keys]
             ax.boxplot(data, labels=[c if o == "preset" else f"{c}\n{o}" for c, o in keys], whis=(0, 100))
-            ax.axhline(scale * b[k], color="black", linestyle="--", linewidth=1, label="final bound b_inf")
-            ax.set_title(f"{s}: max |eps_{e}|")
-            ax.set_ylabel("mrad" if e == "phi" else "mm")
-            ax.legend(loc="upper left", fontsize=7)
+            ax.axhline(1.0, color="black", linestyle="--", linewidth=1, label="the bound b(t)")
+            ax.set_yscale("log")
+            ax.set_title(f"{s}: max |eps_{e}| / b_{e}(t)", fontsize=9)
+            ax.legend(loc="best", fontsize=7)
+    fig.suptitle(f"Sweep {sweep['name']}: {len(rows)} runs; a run keeps a bound while its box stays under 1 "
+                 "(box: quartiles, whiskers: the extremes)", fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "errors.png"), dpi=110)
     plt.close(fig)
@@ -456,6 +485,8 @@ def main():
                     help="machine file the variations start from (default: config/machine.toml)")
     ap.add_argument("--sim", default=os.path.join(REPO, "build", "default", "bin", "excavator_sim"),
                     help="the excavator_sim to run (default: build/default/bin/excavator_sim)")
+    ap.add_argument("--keep-csv", action="store_true",
+                    help="plan, run: keep each run's per-sample CSV too (about 1 MB per simulated second)")
     args = ap.parse_args()
     if args.jobs < 1:
         print("excavator_sweep: --jobs: expected at least 1", file=sys.stderr)
