@@ -153,6 +153,37 @@ try:
     truth = text[text.index("[plant_truth]"):]
     check(rc == 0 and "encoder_noise_counts = 2.0  # sweep variation" in sensors
           and "payload_mass_kg = 4.5  # sweep variation" in truth, "sensors and payload keys set in their tables")
+
+    # A random variation's timing drawn per plant: each plant its own fixed delay (on the 0.1 ms
+    # steps) and missed share, within the ranges; runs.csv has the drawn values; the runs act on them.
+    late = os.path.join(tmp, "late.toml")
+    head = ('[sweep]\nname = "late"\nscenarios = ["scenarios/case1_horizontal.toml"]\ncontrollers = ["proposed"]\n'
+            'seeds = [1]\nduration_s = 2.0\n\n[[random_variation]]\nname = "late"\ncount = 3\nseed = 7\n')
+    open(late, "w").write(head + "timing = { actuation_delay_ms = [0.2, 1.0], missed_command_probability = [0.01, 0.05] }\n")
+    out = os.path.join(tmp, "late")
+    rc, err = sweep("run", late, out, "-j", "2")
+    check(rc == 0, f"a sweep drawing timing per plant runs ({rc}) {err[-300:] if rc else ''}")
+    r = rows(out) if rc == 0 else []
+    delays = [float(x["timing.actuation_delay_ms"]) for x in r]
+    shares = [float(x["timing.missed_command_probability"]) for x in r]
+    check(len(r) == 3 and len(set(delays)) > 1 and len(set(shares)) == 3, f"three plants, their own draws: {delays}, {shares}")
+    check(all(0.2 <= d <= 1.0 and abs(d * 10 - round(d * 10)) < 1e-9 for d in delays) and all(0.01 <= p <= 0.05 for p in shares),
+          "each delay within [0.2, 1.0] ms on a 0.1 ms step, each share within [0.01, 0.05]")
+    for x, d, p in zip(r, delays, shares):
+        v = summaries(out)[x["id"]]["valve_driver"]
+        n = v["valve_commands"] + v["missed_commands"] if "valve_commands" in v else 2000
+        sigma = (n * p * (1 - p)) ** 0.5
+        check(abs(v["missed_commands"] - n * p) < 4 * sigma + 1,
+              f"{x['id']}: {v['missed_commands']} commands missed of about {n} at p = {p:.4f} (4 sigma {4 * sigma:.1f})")
+        check(abs(v["sync_to_actuation_mean_s"] - d * 1e-3) < 1e-9 and abs(v["sync_to_actuation_max_s"] - d * 1e-3) < 1e-9,
+              f"{x['id']}: every command acts {v['sync_to_actuation_mean_s'] * 1e3:.3f} ms (mean; max "
+              f"{v['sync_to_actuation_max_s'] * 1e3:.3f}) after its SYNC for a drawn delay of {d:.1f} ms")
+    for timing, expected in (("{ actuation_delay_ms = [1.5, 3.0] }", "timing.actuation_delay_ms: expected [low, high] within [0.1, 2.1]"),
+                             ('{ actuation_delay = "bench", actuation_delay_ms = [0.1, 0.2] }', "excludes actuation_delay"),
+                             ("{ missed_command_probability = [0.2, 0.1] }", "timing.missed_command_probability: expected [low, high]")):
+        open(late, "w").write(head + f"timing = {timing}\n")
+        rc, err = sweep("plan", late, os.path.join(tmp, "late_bad"))
+        check(rc == 2 and expected in err, f"a bad timing range is refused ({expected!r}): {err.strip()}")
 finally:
     shutil.rmtree(tmp, ignore_errors=True)
 

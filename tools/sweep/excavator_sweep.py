@@ -55,6 +55,7 @@ SWEEP_KEYS = {"name", "scenarios", "controllers", "observers", "seeds", "duratio
 VARIATION_KEYS = {"name", "machine", "timing"}
 RANDOM_KEYS = {"name", "count", "seed", "machine", "timing"}
 DELAYS = ("none", "bench", "counts")  # a scenario's [timing].actuation_delay (docs/robustness.md)
+DELAY_BINS, DELAY_BIN_MS = 21, 0.1    # [timing].actuation_delay_counts: bins 0-0.1, ... 2.0-2.1 ms
 # The machine file's keys a variation may set: what the plant has and the firmware does not
 # know. [plant_truth] (the firmware reads the nominal sections), and the sensors' noise.
 SENSOR_NOISE = ("encoder_noise_counts", "pressure_noise_MPa")
@@ -154,6 +155,7 @@ def load_sweep(path, machine_path):
         variations.append({"name": name_of(v.get("name"), f"{where}.name"),
                            "machine": machine_overrides(v.get("machine", {}), where, truth),
                            "timing": timing_table(v.get("timing"), where)})
+        variations[-1]["columns"] = dict(variations[-1]["machine"])
         for k, x in variations[-1]["machine"].items():
             number(x, f"{where}.machine.{k}")
     for i, r in enumerate(doc.get("random_variation", [])):
@@ -179,12 +181,51 @@ def random_variations(r, where, truth):
     for k, lh in ranges.items():
         if not isinstance(lh, list) or len(lh) != 2 or number(lh[0], k) > number(lh[1], k):
             raise SweepError(f"{where}.machine.{k}: expected [low, high] with low <= high, got {lh!r}")
-    timing = timing_table(r.get("timing"), where)
+    timing, drawn = random_timing(r.get("timing"), where)
     rng = random.Random(seed)
-    return [{"name": f"{name}{j + 1:0{len(str(count))}d}",
-             "machine": {k: rng.uniform(float(lo), float(hi)) for k, (lo, hi) in sorted(ranges.items())},
-             "timing": timing}
-            for j in range(count)]
+    out = []
+    for j in range(count):
+        v = {"name": f"{name}{j + 1:0{len(str(count))}d}",
+             "machine": {k: rng.uniform(float(lo), float(hi)) for k, (lo, hi) in sorted(ranges.items())}}
+        # Timing ranges draw after the machine keys: a sweep without them draws what it drew before.
+        t = dict(timing) if timing is not None else None
+        values = {k: rng.uniform(lo, hi) for k, (lo, hi) in drawn.items()}
+        if "actuation_delay_ms" in values:  # one fixed delay per plant, on the plant's 0.1 ms steps
+            # A delay in bin b (b to b+1 tenths of a ms) acts at the plant step that ends the bin.
+            steps = max(1, min(DELAY_BINS, round(values["actuation_delay_ms"] / DELAY_BIN_MS)))
+            values["actuation_delay_ms"] = steps * DELAY_BIN_MS
+            t |= {"actuation_delay": "counts",
+                  "actuation_delay_counts": [1.0 if i == steps - 1 else 0.0 for i in range(DELAY_BINS)]}
+        if "missed_command_probability" in values:
+            t["missed_command_probability"] = values["missed_command_probability"]
+        v["timing"] = timing_table(t, where) if t is not None else None
+        v["columns"] = v["machine"] | {"timing." + k: x for k, x in values.items()}
+        out.append(v)
+    return out
+
+
+def random_timing(t, where):
+    """A random variation's timing: a table as a variation's, whose missed_command_probability may
+    be a range [low, high], and which may draw one fixed delay per plant, actuation_delay_ms =
+    [low, high] (in place of actuation_delay). The fixed part (checked) and the ranges."""
+    if t is None:
+        return None, {}
+    if not isinstance(t, dict):
+        return timing_table(t, where), {}
+    fixed, drawn = dict(t), {}
+    for k, lo_hi in (("missed_command_probability", (0.0, 0.5)), ("actuation_delay_ms", (DELAY_BIN_MS, DELAY_BINS * DELAY_BIN_MS))):
+        v = fixed.get(k)
+        if k == "actuation_delay_ms" or isinstance(v, list):
+            if v is None:
+                continue
+            if (not isinstance(v, list) or len(v) != 2 or not lo_hi[0] <= number(v[0], f"{where}.timing.{k}")
+                    <= number(v[1], f"{where}.timing.{k}") <= lo_hi[1]):
+                raise SweepError(f"{where}.timing.{k}: expected [low, high] within [{lo_hi[0]:g}, {lo_hi[1]:g}], got {v!r}")
+            drawn[k] = (float(v[0]), float(v[1]))
+            del fixed[k]
+    if "actuation_delay_ms" in drawn and ("actuation_delay" in fixed or "actuation_delay_counts" in fixed):
+        raise SweepError(f"{where}.timing: actuation_delay_ms draws the delay; it excludes actuation_delay and its counts")
+    return timing_table(fixed, where), drawn
 
 
 def timing_table(t, where):
@@ -199,7 +240,7 @@ def timing_table(t, where):
     counts = t.get("actuation_delay_counts")
     if (t.get("actuation_delay") == "counts") != (counts is not None):
         raise SweepError(f"{where}.timing: actuation_delay_counts goes with actuation_delay = \"counts\", and only with it")
-    if counts is not None and (not isinstance(counts, list) or len(counts) != 21
+    if counts is not None and (not isinstance(counts, list) or len(counts) != DELAY_BINS
                                or any(number(c, f"{where}.timing.actuation_delay_counts") < 0 for c in counts)
                                or sum(counts) <= 0):
         raise SweepError(f"{where}.timing.actuation_delay_counts: expected 21 counts >= 0, not all 0")
@@ -378,13 +419,14 @@ def collect(args):
 
 
 def varied_keys(sweep):
-    """The machine keys any variation of the sweep sets: runs.csv's last columns."""
-    return sorted({k for v in sweep["variations"] for k in v["machine"]})
+    """The machine keys any variation of the sweep sets, and the timing values a random variation
+    draws (timing.*): runs.csv's last columns."""
+    return sorted({k for v in sweep["variations"] for k in v["columns"]})
 
 
 def collect_runs(sweep, runs, out):
     rows = [read_result(out, r) for r in runs if done(out, r)]
-    machine = {v["name"]: v["machine"] for v in sweep["variations"]}
+    machine = {v["name"]: v["columns"] for v in sweep["variations"]}
     keys = varied_keys(sweep)
     with open(os.path.join(out, "runs.csv"), "w", newline="") as f:
         w = csv.writer(f)
