@@ -68,7 +68,7 @@ cleanup() {
   local p
   for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
-  rm -rf "$out"
+  [[ -n ${KEEP_OUT:-} ]] && cp -r "$out" "$KEEP_OUT"; rm -rf "$out"
 }
 trap cleanup EXIT
 trap 'exit 143' TERM INT  # so that a ctest timeout still runs the cleanup

@@ -610,7 +610,10 @@ def plant_case(v, run):
         print(f"  armed for the remaining {len(after)} periods (to the stop)")
     else:
         off = status[off_k]
-        vs_f = max((f.raw["Faults"] for f in ans2 if f.id == run.id["VALVE_STATUS"] and f.t <= per[off_k]["sync"].t), default=0)
+        # The driver's statuses up to its answer to off_k's SYNC (the one the controller judged
+        # in that period), so before the next SYNC.
+        t_next = per[off_k + 1]["sync"].t if off_k + 1 < len(per) else float("inf")
+        vs_f = max((f.raw["Faults"] for f in ans2 if f.id == run.id["VALVE_STATUS"] and f.t < t_next), default=0)
         why = explain(run, per, off, rearm_k, off_k, vs_f)
         v.check(why is not None, f"after the re-arm it left armed in cycle {off['cycle']} for {fault_names(off['faults'])}"
                                  + (f" (the machine's load; {why})" if why else ", no stall measured on the recording explains it"))
