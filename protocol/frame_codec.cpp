@@ -106,13 +106,24 @@ constexpr auto kValveStatusFields = std::make_tuple(
 constexpr auto kValveCmdFields = std::make_tuple(
     phys("Enable", &Vc::enable), phys("DriverReset", &Vc::driver_reset), raw("SyncCycle", &Vc::sync_cycle, kCommandCycleMask),
     phys("Spool1", &Vc::spool, 0), phys("Spool2", &Vc::spool, 1), phys("Spool3", &Vc::spool, 2));
-// Loop statistics saturate: an overlong period is reported as the largest value, not dropped.
+// Counts saturate: a long run reports the largest value, not nothing.
 constexpr auto kCtrlStatusFields = std::make_tuple(
     phys("Mode", &Cs::mode), phys("ControllerKind", &Cs::controller_kind), phys("Contour", &Cs::contour),
-    phys("PassState", &Cs::pass_state), phys("Faults", &Cs::faults), phys("Cycle", &Cs::cycle), saturate("ExecTime", &Cs::exec_time_s),
-    saturate("WakeLatency", &Cs::wake_latency_s), saturate("Overruns", &Cs::overruns),
-    saturate("RejectedTotal", &Cs::rejected_total), saturate("MaxExecTime", &Cs::max_exec_time_s),
-    phys("FirstFault", &Cs::first_fault), phys("FaultCycle", &Cs::fault_cycle));
+    phys("PassState", &Cs::pass_state), phys("Faults", &Cs::faults), phys("Cycle", &Cs::cycle),
+    saturate("Overruns", &Cs::overruns), phys("FirstFault", &Cs::first_fault), phys("FaultCycle", &Cs::fault_cycle));
+// A view's data saturates: an error beyond the range, an overlong period, is reported at the
+// range's end rather than not at all.
+using Ct = CtrlTelemetryMsg;
+constexpr auto kCtrlTelemetryFields = std::make_tuple(
+    phys("Mode", &Ct::mode), phys("Controlled", &Ct::controlled), phys("InputsComplete", &Ct::inputs_complete),
+    phys("Cycle", &Ct::cycle), phys("Flags", &Ct::flags), saturate("EpsN", &Ct::eps, 0), saturate("EpsT", &Ct::eps, 1),
+    saturate("EpsPhi", &Ct::eps, 2), saturate("BoundN", &Ct::bound, 0), saturate("BoundT", &Ct::bound, 1),
+    saturate("BoundPhi", &Ct::bound, 2), saturate("DHat1", &Ct::d_hat, 0), saturate("DHat2", &Ct::d_hat, 1),
+    saturate("DHat3", &Ct::d_hat, 2), saturate("Spool1", &Ct::spool, 0), saturate("Spool2", &Ct::spool, 1),
+    saturate("Spool3", &Ct::spool, 2), saturate("TipX", &Ct::tip, 0), saturate("TipY", &Ct::tip, 1),
+    saturate("RefX", &Ct::ref, 0), saturate("RefY", &Ct::ref, 1), saturate("ExecTime", &Ct::exec_time_s),
+    saturate("WakeLatency", &Ct::wake_latency_s), saturate("MaxExecTime", &Ct::max_exec_time_s),
+    saturate("RejectedTotal", &Ct::rejected_total));
 constexpr auto kCtrlRejectsFields = std::make_tuple(
     saturate("UnknownId", &Cr::counts, at(Reject::kUnknownId)), saturate("WrongFormat", &Cr::counts, at(Reject::kWrongFormat)),
     saturate("WrongLength", &Cr::counts, at(Reject::kWrongLength)), saturate("BadCrc", &Cr::counts, at(Reject::kBadCrc)),
@@ -170,6 +181,7 @@ constexpr std::array<MessageNames, kKinds> kMessages = {{
     names_of(MessageKind::kJobHeader, "JOB_HEADER", kJobHeaderTable),
     names_of(MessageKind::kJobPoints, "JOB_POINTS", kJobPointsTable),
     names_of(MessageKind::kJobAck, "JOB_ACK", kJobAckTable),
+    names_of(MessageKind::kCtrlTelemetry, "CTRL_TELEMETRY", kCtrlTelemetryFields),
 }};
 constexpr bool in_kind_order() {
   for (std::size_t k = 0; k < kKinds; ++k)
@@ -702,6 +714,9 @@ bool FrameCodec::encode(const JobPointsMsg& msg, Frame& out) noexcept {
 bool FrameCodec::encode(const JobAckMsg& msg, Frame& out) noexcept {
   return encode_fields(MessageKind::kJobAck, kJobAckTable, msg, out);
 }
+bool FrameCodec::encode(const CtrlTelemetryMsg& msg, Frame& out) noexcept {
+  return encode_fields(MessageKind::kCtrlTelemetry, kCtrlTelemetryFields, msg, out);
+}
 
 // ---------------------------------------------------------------------------------------------
 // Decode
@@ -760,6 +775,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
     case MessageKind::kJobHeader: unpack(u, kJobHeaderTable, out.job_header); break;
     case MessageKind::kJobPoints: unpack(u, kJobPointsTable, out.job_points); break;
     case MessageKind::kJobAck: unpack(u, kJobAckTable, out.job_ack); break;
+    case MessageKind::kCtrlTelemetry: unpack(u, kCtrlTelemetryFields, out.ctrl_telemetry); break;
     case MessageKind::kCount: break;
   }
   return verdict;

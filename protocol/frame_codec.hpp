@@ -15,7 +15,7 @@ namespace exc::protocol {
 
 enum class MessageKind : std::uint8_t {
   kOperatorCmd, kSync, kEncBoom, kEncArm, kEncBucket, kValveStatus, kValveCmd, kCtrlStatus, kCtrlRejects,
-  kJobHeader, kJobPoints, kJobAck,
+  kJobHeader, kJobPoints, kJobAck, kCtrlTelemetry,
   kCount
 };
 
@@ -98,10 +98,25 @@ struct CtrlStatusMsg {
   std::uint8_t pass_state = 0;       // 0 none, 1 approach, 2 contour, 3 ended (PassState of the node)
   std::uint32_t faults = 0;
   std::uint32_t cycle = 0;
-  double exec_time_s = 0, wake_latency_s = 0, max_exec_time_s = 0;  // encode saturates to the DBC max
-  std::uint16_t overruns = 0, rejected_total = 0;
+  std::uint16_t overruns = 0;        // periods missed so far (encode saturates to the DBC max)
   std::uint8_t first_fault = 0;      // 0 none, else the supervisor's fault number + 1
   std::uint32_t fault_cycle = 0;     // cycle in which it was detected
+};
+// What the controller computed in one period (CTRL_TELEMETRY, every 10th): for live views and
+// logs, never acted on. Every value saturates to its signal's range on encode.
+struct CtrlTelemetryMsg {
+  std::uint8_t mode = 0;            // as CtrlStatusMsg::mode
+  bool controlled = false;          // the valves followed this period's command
+  bool inputs_complete = false;     // every sensor answered this period's SYNC
+  std::uint32_t cycle = 0;
+  std::uint32_t flags = 0;          // the period flags (firmware/control/period_flags.hpp)
+  std::array<double, 3> eps{};      // task-frame errors n, t (m), phi (rad)
+  std::array<double, 3> bound{};    // their bounds b_i(t) (the maximum: none, or beyond)
+  std::array<double, 3> d_hat{};    // disturbance estimates per joint, rad/s^2
+  std::array<double, 3> spool{};    // as sent in VALVE_CMD, -1..1
+  std::array<double, 2> tip{}, ref{};  // measured tip and reference point x, y, m
+  double exec_time_s = 0, wake_latency_s = 0, max_exec_time_s = 0;
+  std::uint16_t rejected_total = 0;
 };
 struct CtrlRejectsMsg {
   // Indexed by Reject - 1 (kUnknownId .. kOutOfRange... in enum order, 7 reasons).
@@ -160,6 +175,7 @@ struct Decoded {
   JobHeaderMsg job_header;
   JobPointsMsg job_points;
   JobAckMsg job_ack;
+  CtrlTelemetryMsg ctrl_telemetry;
   bool crc_valid_content = false;  // see FrameCodec::decode
   int joint() const noexcept;  // 0..2 for an encoder message, -1 otherwise
 };
@@ -188,8 +204,8 @@ struct SignalLayout {
   std::int64_t raw_lo = 0, raw_hi = 0;
   double x_lo = 0, x_hi = 0;
 };
-// Own signals of the largest message (VALVE_STATUS: 19) plus CRC and AliveCounter.
-inline constexpr std::size_t kMaxSignals = 21;
+// Own signals of the largest message (CTRL_TELEMETRY: 25) plus CRC and AliveCounter.
+inline constexpr std::size_t kMaxSignals = 27;
 struct MessageLayout {
   E2eProfile profile = E2eProfile::kP01;
   std::uint16_t counter_modulus = 15;  // P01: 0..14; P05: 0..255
@@ -214,8 +230,9 @@ class FrameCodec {
   // message's alive counter (0..14) and writes the CRC. False, and the counter not advanced, if
   // a value is non-finite or outside the DBC's [min, max] (nothing to send; `out` is left as
   // it was). Physical values round to the nearest raw step; within half a step outside
-  // [min, max] they are taken as min or max. CtrlStatusMsg's times and counts and
-  // CtrlRejectsMsg's counts saturate to [min, max] instead (only NaN and infinity refused).
+  // [min, max] they are taken as min or max. CtrlStatusMsg's counts, CtrlRejectsMsg's counts
+  // and every CtrlTelemetryMsg value saturate to [min, max] instead (only NaN and infinity
+  // refused).
   // timestamp_ns is set to 0.
   bool encode(const OperatorCmdMsg& m, Frame& out) noexcept;
   bool encode(const SyncMsg& m, Frame& out) noexcept;
@@ -227,6 +244,7 @@ class FrameCodec {
   bool encode(const JobHeaderMsg& m, Frame& out) noexcept;
   bool encode(const JobPointsMsg& m, Frame& out) noexcept;
   bool encode(const JobAckMsg& m, Frame& out) noexcept;
+  bool encode(const CtrlTelemetryMsg& m, Frame& out) noexcept;
 
   // Checks and decodes one received frame. On kNone `out` holds the message; on anything else
   // `out.kind` says which message it claimed to be (kCount for an unknown id) and nothing else

@@ -454,12 +454,9 @@ void ControllerNode::encode_outputs(bool control, const LoopTiming& timing) noex
   st.contour = active_slot_;
   st.pass_state = static_cast<std::uint8_t>(pass_state());
   st.cycle = cycle_;
-  st.exec_time_s = timing.exec_time_s;
-  st.max_exec_time_s = timing.max_exec_time_s;
-  st.wake_latency_s = timing.wake_latency_s;
   st.overruns = saturate16(timing.overruns);
-  st.rejected_total = saturate16(counters_.rejected_total);
   send(st);
+  if (cycle_ % kTelemetryEveryPeriods == 0) send_telemetry(control, cmd.spool, timing);
 
   if (cycle_ % kRejectsEveryPeriods == 0) {
     protocol::CtrlRejectsMsg rj;
@@ -470,6 +467,40 @@ void ControllerNode::encode_outputs(bool control, const LoopTiming& timing) noex
   }
   send_job_answer();
   last_period_ = PeriodRecord{cycle_, fresh_ == kAllInputs, control, cmd.spool};
+}
+
+namespace {
+// A view's value: what cannot be sent (NaN, infinity) as 0; the period's flags say why.
+double or_zero(double v) noexcept { return std::isfinite(v) ? v : 0.0; }
+}  // namespace
+
+void ControllerNode::send_telemetry(bool control, const std::array<double, 3>& spool, const LoopTiming& timing) noexcept {
+  protocol::CtrlTelemetryMsg tm;
+  tm.mode = static_cast<std::uint8_t>(supervisor_.mode());
+  tm.controlled = control;
+  tm.inputs_complete = fresh_ == kAllInputs;
+  tm.cycle = cycle_;
+  tm.flags = last_out_.flags | (control ? 0u : static_cast<std::uint32_t>(kFlagNotControlled));
+  const Vec3 tip = model_.forward_kinematics(meas_.q);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    tm.eps[i] = or_zero(last_out_.control.eps[k]);
+    // No bound (infinite) saturates to the signal's maximum, as a bound beyond it does.
+    const double b = last_out_.control.bound[k];
+    tm.bound[i] = std::isnan(b) ? 0.0 : std::min(b, kTelemetryNoBound);
+    tm.d_hat[i] = or_zero(last_out_.d_hat[k]);
+    tm.spool[i] = spool[i];
+  }
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto k = static_cast<Eigen::Index>(i);
+    tm.tip[i] = or_zero(tip[k]);
+    tm.ref[i] = or_zero(last_out_.control.r_ref[k]);
+  }
+  tm.exec_time_s = timing.exec_time_s;
+  tm.max_exec_time_s = timing.max_exec_time_s;
+  tm.wake_latency_s = timing.wake_latency_s;
+  tm.rejected_total = saturate16(counters_.rejected_total);
+  send(tm);
 }
 
 // ---------------------------------------------------------------------------------------------

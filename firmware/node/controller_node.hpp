@@ -101,7 +101,7 @@ struct PeriodRecord {
 
 class ControllerNode {
  public:
-  static constexpr std::size_t kMaxOut = 4;
+  static constexpr std::size_t kMaxOut = 5;  // VALVE_CMD, CTRL_STATUS, CTRL_REJECTS, JOB_ACK, CTRL_TELEMETRY
   // Jobs (docs/bus.md): a transfer not finished this long after its header is refused as
   // incomplete; a received contour is checked this many samples a period, so that a path's
   // 2001 samples spread over 100 periods (ContourChecker: one IK and one 3x3 inverse each).
@@ -161,6 +161,8 @@ class ControllerNode {
 
  private:
   static constexpr std::uint32_t kRejectsEveryPeriods = 100;  // CTRL_REJECTS' cycle time
+  static constexpr std::uint32_t kTelemetryEveryPeriods = 10;  // CTRL_TELEMETRY's
+  static constexpr double kTelemetryNoBound = 1e9;  // beyond every bound signal's range: saturates
 
   void handle_request(const protocol::OperatorCmdMsg& op) noexcept;
   void on_answer(protocol::Reject r, const protocol::Decoded& d, const protocol::Frame& f) noexcept;
@@ -176,6 +178,8 @@ class ControllerNode {
   void encode_outputs(bool control, const LoopTiming& timing) noexcept;
   void send(const auto& msg) noexcept;
   void send_job_answer() noexcept;  // the oldest waiting JOB_ACK, if any
+  // CTRL_TELEMETRY: the period as computed (`spool` as sent in VALVE_CMD); one forward kinematics.
+  void send_telemetry(bool control, const std::array<double, 3>& spool, const LoopTiming& timing) noexcept;
   bool select(ControllerKind kind) noexcept;
   Observer* chosen_observer(ContouringPreset preset) noexcept;
   void count_reject(protocol::Reject r) noexcept;

@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
       cs.mode = 2;
       cs.controller_kind = 1;
       cs.cycle = k;
-      cs.exec_time_s = 40e-6 + 1e-7 * (k % 50);
+      cs.overruns = static_cast<std::uint16_t>(k / 1000);
       codec.encode(cs, f);
       put(210);
       if (k % 100 == 99) {

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # canrecord records the lockstep bench on the userspace UDP bus: every frame of the 2000 periods
 # of a 2 s run (SYNC, the three encoders, VALVE_STATUS, VALVE_CMD and CTRL_STATUS once a period,
-# CTRL_REJECTS every 100th, the one arm request), counts matching the bench's JSON summary, and
+# CTRL_TELEMETRY every 10th, CTRL_REJECTS every 100th, the one arm request), counts matching the bench's JSON summary, and
 # every frame decodes through the DBC with E2E (one receiver of all messages) without a reject.
 #
 # The bench starts its own hub on the port, then the plant, the controller, then arms: canrecord
@@ -65,7 +65,8 @@ ctrl, plant = s["bench"]["controller"], s["bench"]["plant"]
 answered = plant["syncs_answered"]
 want = {"SYNC": ctrl["cycles"], "ENC_BOOM": answered, "ENC_ARM": answered, "ENC_BUCKET": answered,
         "VALVE_STATUS": answered, "VALVE_CMD": ctrl["cycles"], "CTRL_STATUS": ctrl["cycles"],
-        "CTRL_REJECTS": ctrl["cycles"] // 100, "OPERATOR_CMD": operator_frames}
+        "CTRL_REJECTS": ctrl["cycles"] // 100, "CTRL_TELEMETRY": (ctrl["cycles"] + 9) // 10,
+        "OPERATOR_CMD": operator_frames}
 # The contour went as a job (a line: one JOB_HEADER), answered once.
 want["JOB_HEADER"] = min(job_frames, 1)
 want["JOB_POINTS"] = job_frames - want["JOB_HEADER"]

@@ -144,14 +144,21 @@ TEST(DescribeFrame, PressuresInPascalAndTimesInSeconds) {
   CtrlStatusMsg cs;
   cs.mode = 2;
   cs.cycle = 123456;
-  cs.exec_time_s = 42.3e-6;
   ASSERT_TRUE(tx.encode(cs, f));
   s = describe_frame(dbc(), f);
-  EXPECT_EQ(s.rfind("CTRL_STATUS 0x701 FD+BRS [32] ", 0), 0u) << s;
+  EXPECT_EQ(s.rfind("CTRL_STATUS 0x701 FD+BRS [20] ", 0), 0u) << s;
   EXPECT_NE(s.find("Cycle=123456 "), std::string::npos) << s;
   EXPECT_NE(s.find("Mode=2 "), std::string::npos) << s;
+
+  CtrlTelemetryMsg tm;
+  tm.exec_time_s = 42.3e-6;
+  tm.eps = {-0.00123, 0, 0};
+  ASSERT_TRUE(tx.encode(tm, f));
+  s = describe_frame(dbc(), f);
+  EXPECT_EQ(s.rfind("CTRL_TELEMETRY 0x703 FD+BRS [64] ", 0), 0u) << s;
   EXPECT_NEAR(value_after(s, "ExecTime="), 42.3e-6, 0.5e-7) << s;
   EXPECT_NE(s.find("ExecTime=0.0000423 s"), std::string::npos) << s;
+  EXPECT_NE(s.find("EpsN=-0.00123 m"), std::string::npos) << s;
 }
 
 TEST(DescribeFrame, ClassicSync) {

@@ -77,9 +77,10 @@ cycles = s["bench"]["controller"]["cycles"]
 op = re.search(r"operator: (\d+) heartbeats, (\d+) arm request\(s\), (\d+) job frames", open(sys.argv[3]).read())
 if op is None:
     sys.exit("FAIL: the bench did not report its operator frames")
-# 7 frames a period, CTRL_REJECTS every 100th, the operator's frames, one JOB_ACK per job sent
+# 7 frames a period, CTRL_TELEMETRY every 10th, CTRL_REJECTS every 100th, the operator's frames,
+# one JOB_ACK per job sent
 jobs = s["bench"]["controller"]["jobs"]
-want = (7 * cycles + cycles // 100 + int(op.group(1)) + int(op.group(2)) + int(op.group(3))
+want = (7 * cycles + (cycles + 9) // 10 + cycles // 100 + int(op.group(1)) + int(op.group(2)) + int(op.group(3))
         + jobs["accepted"] + jobs["refused"])
 print("bench over %s: %d cycles; recorded %d frames, expected %d" % (s["bench"]["bus"], cycles, frames, want))
 sys.exit(0 if s["bench"]["bus"] == "socketcan:vcan0" and cycles == 2000 and frames == want else 1)

@@ -93,7 +93,7 @@ inline std::string describe(const Frame& f) {
 // The DBC message behind each MessageKind (the typed messages of frame_codec.hpp, in enum order).
 inline constexpr std::array<const char*, kKinds> kMessageNames = {
     "OPERATOR_CMD", "SYNC", "ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS",
-    "JOB_HEADER", "JOB_POINTS", "JOB_ACK"};
+    "JOB_HEADER", "JOB_POINTS", "JOB_ACK", "CTRL_TELEMETRY"};
 
 // ---------------------------------------------------------------------------------------------
 // Bits and CRC, written out again (the codec's own helpers are what is under test).
@@ -243,7 +243,7 @@ struct Field {
   }
 
 // The most own signals of one message: VALVE_STATUS's 19.
-inline constexpr std::size_t kMaxFields = 19;
+inline constexpr std::size_t kMaxFields = 25;
 struct MessageFields {
   std::size_t n = 0;
   std::array<Field, kMaxFields> f{};
@@ -311,11 +311,7 @@ std::array<MessageFields, kKinds> build_message_fields() {
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("PassState", kPhys, kU8, ctrl_status.pass_state));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Faults", kPhys, kU32, ctrl_status.faults));  // 32 flag bits
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Cycle", kPhys, kU32, ctrl_status.cycle));
-  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("ExecTime", kSaturate, kDouble, ctrl_status.exec_time_s));
-  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("WakeLatency", kSaturate, kDouble, ctrl_status.wake_latency_s));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("Overruns", kSaturate, kU16, ctrl_status.overruns));
-  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("RejectedTotal", kSaturate, kU16, ctrl_status.rejected_total));
-  add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("MaxExecTime", kSaturate, kDouble, ctrl_status.max_exec_time_s));
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("FirstFault", kPhys, kU8, ctrl_status.first_fault));  // [0|32]
   add(MessageKind::kCtrlStatus, EXC_FUZZ_FIELD("FaultCycle", kPhys, kU32, ctrl_status.fault_cycle));
   // counts[r - 1] for Reject r, in the enum's order (not the DBC's)
@@ -360,6 +356,32 @@ std::array<MessageFields, kKinds> build_message_fields() {
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Result", kPhys, kU8, job_ack.result));
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("Detail", kPhys, kU16, job_ack.detail));
   add(MessageKind::kJobAck, EXC_FUZZ_FIELD("StoredJobs", kPhys, kU16, job_ack.stored_jobs));
+  // Every value saturates (a view's data), flags and the cycle whole.
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Mode", kPhys, kU8, ctrl_telemetry.mode));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Controlled", kPhys, kBool, ctrl_telemetry.controlled));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("InputsComplete", kPhys, kBool, ctrl_telemetry.inputs_complete));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Cycle", kPhys, kU32, ctrl_telemetry.cycle));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Flags", kPhys, kU32, ctrl_telemetry.flags));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("EpsN", kSaturate, kDouble, ctrl_telemetry.eps[0]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("EpsT", kSaturate, kDouble, ctrl_telemetry.eps[1]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("EpsPhi", kSaturate, kDouble, ctrl_telemetry.eps[2]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("BoundN", kSaturate, kDouble, ctrl_telemetry.bound[0]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("BoundT", kSaturate, kDouble, ctrl_telemetry.bound[1]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("BoundPhi", kSaturate, kDouble, ctrl_telemetry.bound[2]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("DHat1", kSaturate, kDouble, ctrl_telemetry.d_hat[0]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("DHat2", kSaturate, kDouble, ctrl_telemetry.d_hat[1]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("DHat3", kSaturate, kDouble, ctrl_telemetry.d_hat[2]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Spool1", kSaturate, kDouble, ctrl_telemetry.spool[0]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Spool2", kSaturate, kDouble, ctrl_telemetry.spool[1]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("Spool3", kSaturate, kDouble, ctrl_telemetry.spool[2]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("TipX", kSaturate, kDouble, ctrl_telemetry.tip[0]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("TipY", kSaturate, kDouble, ctrl_telemetry.tip[1]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("RefX", kSaturate, kDouble, ctrl_telemetry.ref[0]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("RefY", kSaturate, kDouble, ctrl_telemetry.ref[1]));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("ExecTime", kSaturate, kDouble, ctrl_telemetry.exec_time_s));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("WakeLatency", kSaturate, kDouble, ctrl_telemetry.wake_latency_s));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("MaxExecTime", kSaturate, kDouble, ctrl_telemetry.max_exec_time_s));
+  add(MessageKind::kCtrlTelemetry, EXC_FUZZ_FIELD("RejectedTotal", kSaturate, kU16, ctrl_telemetry.rejected_total));
   return m;
 }
 #undef EXC_FUZZ_FIELD
@@ -431,6 +453,7 @@ inline bool encode_kind(protocol::FrameCodec& c, MessageKind k, const Decoded& d
     case MessageKind::kJobHeader: return c.encode(d.job_header, out);
     case MessageKind::kJobPoints: return c.encode(d.job_points, out);
     case MessageKind::kJobAck: return c.encode(d.job_ack, out);
+    case MessageKind::kCtrlTelemetry: return c.encode(d.ctrl_telemetry, out);
     case MessageKind::kCount: break;
   }
   return false;

@@ -181,12 +181,29 @@ int cmd_encode_log(const std::string& dbc_path, const std::string& log) {
     cs.contour = 2;
     cs.faults = k > 250 ? 0x00010010u : 0;  // bit 16: beyond the old 16-bit field
     cs.cycle = sync.cycle;
-    cs.exec_time_s = 120e-6 + 30e-6 * std::sin(0.37 * k);
-    cs.wake_latency_s = 15e-6 + 10e-6 * std::cos(0.91 * k);
-    cs.max_exec_time_s = 0.0072;  // saturates to the DBC max
     cs.overruns = static_cast<std::uint16_t>(k / 100);
-    cs.rejected_total = static_cast<std::uint16_t>(k / 50);
     put(codec.encode(cs, f), f, 350);
+    if (k % 10 == 0) {
+      CtrlTelemetryMsg tm;
+      tm.mode = cs.mode;
+      tm.controlled = k > 5;
+      tm.inputs_complete = k % 30 != 0;
+      tm.cycle = sync.cycle;
+      tm.flags = k > 250 ? 0x00020001u : 0;
+      for (std::size_t j = 0; j < 3; ++j) {
+        tm.eps[j] = 0.004 * std::sin(0.21 * k + static_cast<double>(j));
+        tm.bound[j] = j == 2 && k > 200 ? 1e9 : 0.02 * std::exp(-0.01 * k) + 0.003;  // 1e9: no bound, saturates
+        tm.d_hat[j] = 450.0 * std::cos(0.13 * k + static_cast<double>(j));
+        tm.spool[j] = vc.enable ? vc.spool[j] : 0.0;
+      }
+      tm.tip = {1.5 + 0.8 * std::sin(0.01 * k), -0.4 + 0.01 * std::cos(0.3 * k)};
+      tm.ref = {1.5 + 0.8 * std::sin(0.01 * k), -0.4};
+      tm.exec_time_s = 120e-6 + 30e-6 * std::sin(0.37 * k);
+      tm.wake_latency_s = 15e-6 + 10e-6 * std::cos(0.91 * k);
+      tm.max_exec_time_s = 0.0072;  // saturates to the DBC max
+      tm.rejected_total = static_cast<std::uint16_t>(k / 50);
+      put(codec.encode(tm, f), f, 360);
+    }
     if (k % 50 == 49) {
       CtrlRejectsMsg cr;
       for (std::size_t i = 0; i < cr.counts.size(); ++i) cr.counts[i] = static_cast<std::uint16_t>(k * (i + 1) % 65536);
@@ -203,7 +220,7 @@ int cmd_encode_log(const std::string& dbc_path, const std::string& log) {
 const char* message_name(MessageKind k) {
   static constexpr const char* names[] = {"OPERATOR_CMD", "SYNC",      "ENC_BOOM",    "ENC_ARM",     "ENC_BUCKET",
                                           "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS",
-                                          "JOB_HEADER",   "JOB_POINTS", "JOB_ACK"};
+                                          "JOB_HEADER",   "JOB_POINTS", "JOB_ACK",     "CTRL_TELEMETRY"};
   return k == MessageKind::kCount ? "" : names[static_cast<std::size_t>(k)];
 }
 
@@ -248,9 +265,20 @@ nlohmann::ordered_json values_json(const Decoded& d) {
       const CtrlStatusMsg& c = d.ctrl_status;
       v("Mode", c.mode), v("ControllerKind", c.controller_kind), v("Contour", c.contour), v("PassState", c.pass_state);
       v("Faults", c.faults);
-      v("Cycle", c.cycle), v("ExecTime", c.exec_time_s), v("WakeLatency", c.wake_latency_s);
-      v("Overruns", c.overruns), v("RejectedTotal", c.rejected_total), v("MaxExecTime", c.max_exec_time_s);
-      v("FirstFault", c.first_fault), v("FaultCycle", c.fault_cycle);
+      v("Cycle", c.cycle), v("Overruns", c.overruns), v("FirstFault", c.first_fault), v("FaultCycle", c.fault_cycle);
+      break;
+    }
+    case MessageKind::kCtrlTelemetry: {
+      const CtrlTelemetryMsg& t = d.ctrl_telemetry;
+      v("Mode", t.mode), v("Controlled", t.controlled ? 1 : 0), v("InputsComplete", t.inputs_complete ? 1 : 0);
+      v("Cycle", t.cycle), v("Flags", t.flags);
+      v("EpsN", t.eps[0]), v("EpsT", t.eps[1]), v("EpsPhi", t.eps[2]);
+      v("BoundN", t.bound[0]), v("BoundT", t.bound[1]), v("BoundPhi", t.bound[2]);
+      tri("DHat", t.d_hat);
+      tri("Spool", t.spool);
+      v("TipX", t.tip[0]), v("TipY", t.tip[1]), v("RefX", t.ref[0]), v("RefY", t.ref[1]);
+      v("ExecTime", t.exec_time_s), v("WakeLatency", t.wake_latency_s), v("MaxExecTime", t.max_exec_time_s);
+      v("RejectedTotal", t.rejected_total);
       break;
     }
     case MessageKind::kCtrlRejects: {

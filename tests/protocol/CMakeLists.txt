@@ -45,7 +45,8 @@ endif()
 # The bus-load tool: verdict on the project DBC, and a bad option value named in the error.
 add_test(NAME busload_project_dbc_meets_60_percent COMMAND busload --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
 set_tests_properties(busload_project_dbc_meets_60_percent PROPERTIES
-  PASS_REGULAR_EXPRESSION "verdict: PASS: worst-case load as mapped 56\\.46 % <= target 60\\.00 %; all classic CAN 214\\.73 % would not fit")
+  PASS_REGULAR_EXPRESSION "verdict: PASS: worst-case load as mapped \\(periodic \\+ events\\) 58\\.84 % <= target 60\\.00 %. periodic on all classic CAN 202\\.58 % would not fit")
+# (".", not ";": a ";" would split the expression into two, either of which would pass the test.)
 # The bus load docs/bus.md quotes is busload's for the DBC as it is (natively: a docs check).
 if(NOT CMAKE_CROSSCOMPILING)
   add_test(NAME docs_bus_load_is_busload

@@ -35,20 +35,22 @@ struct Sample {
   JobHeaderMsg job_header;
   JobPointsMsg job_points;
   JobAckMsg job_ack;
+  CtrlTelemetryMsg ctrl_telemetry;
   std::vector<SignalValue> values;  // own signals (not CRC, AliveCounter)
 };
 
 inline const char* message_name(MessageKind k) {
   static constexpr const char* names[] = {"OPERATOR_CMD", "SYNC",      "ENC_BOOM",    "ENC_ARM",     "ENC_BUCKET",
                                           "VALVE_STATUS", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS",
-                                          "JOB_HEADER",   "JOB_POINTS", "JOB_ACK"};
+                                          "JOB_HEADER",   "JOB_POINTS", "JOB_ACK",     "CTRL_TELEMETRY"};
   return names[static_cast<std::size_t>(k)];
 }
 
 inline constexpr MessageKind kAllKinds[] = {MessageKind::kOperatorCmd, MessageKind::kSync,       MessageKind::kEncBoom,
                                             MessageKind::kEncArm,      MessageKind::kEncBucket,  MessageKind::kValveStatus,
                                             MessageKind::kValveCmd,    MessageKind::kCtrlStatus, MessageKind::kCtrlRejects,
-                                            MessageKind::kJobHeader,   MessageKind::kJobPoints,  MessageKind::kJobAck};
+                                            MessageKind::kJobHeader,   MessageKind::kJobPoints,  MessageKind::kJobAck,
+                                            MessageKind::kCtrlTelemetry};
 
 // Raw values of a DBC signal whose physical value is inside [min, max] (computed here on its own,
 // not with the codec's code), within what the bit field holds.
@@ -115,11 +117,7 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       else if (n == "PassState") m.ctrl_status.pass_state = u8();
       else if (n == "Faults") m.ctrl_status.faults = static_cast<std::uint32_t>(raw);
       else if (n == "Cycle") m.ctrl_status.cycle = static_cast<std::uint32_t>(raw);
-      else if (n == "ExecTime") m.ctrl_status.exec_time_s = phys;
-      else if (n == "WakeLatency") m.ctrl_status.wake_latency_s = phys;
       else if (n == "Overruns") m.ctrl_status.overruns = u16();
-      else if (n == "RejectedTotal") m.ctrl_status.rejected_total = u16();
-      else if (n == "MaxExecTime") m.ctrl_status.max_exec_time_s = phys;
       else if (n == "FirstFault") m.ctrl_status.first_fault = u8();
       else if (n == "FaultCycle") m.ctrl_status.fault_cycle = static_cast<std::uint32_t>(raw);
       else break;
@@ -166,6 +164,29 @@ inline void set_field(Sample& m, std::string_view n, std::int64_t raw, double ph
       else if (n == "StoredJobs") m.job_ack.stored_jobs = u16();
       else break;
       return;
+    case MessageKind::kCtrlTelemetry: {
+      CtrlTelemetryMsg& t = m.ctrl_telemetry;
+      static constexpr std::string_view eps[] = {"EpsN", "EpsT", "EpsPhi"}, bound[] = {"BoundN", "BoundT", "BoundPhi"};
+      for (std::size_t i = 0; i < 3; ++i) {
+        if (n == eps[i]) return void(t.eps[i] = phys);
+        if (n == bound[i]) return void(t.bound[i] = phys);
+      }
+      if (n == "Mode") t.mode = u8();
+      else if (n == "Controlled") t.controlled = raw != 0;
+      else if (n == "InputsComplete") t.inputs_complete = raw != 0;
+      else if (n == "Cycle") t.cycle = static_cast<std::uint32_t>(raw);
+      else if (n == "Flags") t.flags = static_cast<std::uint32_t>(raw);
+      else if (n.starts_with("DHat")) t.d_hat.at(idx("DHat")) = phys;
+      else if (n.starts_with("Spool")) t.spool.at(idx("Spool")) = phys;
+      else if (n == "TipX" || n == "TipY") t.tip[n[3] == 'Y' ? 1 : 0] = phys;
+      else if (n == "RefX" || n == "RefY") t.ref[n[3] == 'Y' ? 1 : 0] = phys;
+      else if (n == "ExecTime") t.exec_time_s = phys;
+      else if (n == "WakeLatency") t.wake_latency_s = phys;
+      else if (n == "MaxExecTime") t.max_exec_time_s = phys;
+      else if (n == "RejectedTotal") t.rejected_total = u16();
+      else break;
+      return;
+    }
     case MessageKind::kCount:
       break;
   }
@@ -206,6 +227,7 @@ inline bool encode(FrameCodec& codec, const Sample& m, Frame& f) {
     case MessageKind::kJobHeader: return codec.encode(m.job_header, f);
     case MessageKind::kJobPoints: return codec.encode(m.job_points, f);
     case MessageKind::kJobAck: return codec.encode(m.job_ack, f);
+    case MessageKind::kCtrlTelemetry: return codec.encode(m.ctrl_telemetry, f);
     case MessageKind::kCount: break;
   }
   return false;
@@ -226,6 +248,7 @@ inline Sample from_decoded(const Decoded& d) {
   m.job_header = d.job_header;
   m.job_points = d.job_points;
   m.job_ack = d.job_ack;
+  m.ctrl_telemetry = d.ctrl_telemetry;
   return m;
 }
 

@@ -86,22 +86,24 @@ TEST(ProtocolBusLoad, ProjectDbcFitsSixtyPercentAsFdButNotAsClassic) {
   //   3 encoders (8 bytes: 69 + 18 + 4 + 17 + 6 = 114 bits, 34 + 22.8 = 56.8 us)  3 x 56.8 = 170.4
   //   VALVE_STATUS (32 bytes: 261 + 66 + 4 + 21 + 7 = 359 bits, 34 + 71.8)           105.8
   //   VALVE_CMD (12 bytes: 101 + 26 + 4 + 17 + 6 = 154 bits, 34 + 30.8)               64.8
-  //   CTRL_STATUS (32 bytes: 359 bits as VALVE_STATUS)                               105.8
+  //   CTRL_STATUS (20 bytes: 165 + 42 + 4 + 21 + 7 = 239 bits, 34 + 47.8)             81.8
+  //   CTRL_TELEMETRY (64 bytes: 517 + 130 + 4 + 21 + 7 = 679 bits, 169.8 us) per 10 ms 16.98
   //   CTRL_REJECTS (24 bytes: 197 + 50 + 4 + 21 + 7 = 279 bits, 89.8 us) per 100 ms    0.898
   //   OPERATOR_CMD (classic 4 bytes, 95 us) per 50 ms                                  1.9
-  //   sum 564.598 us per ms = 56.4598 %.
+  //   sum 557.578 us per ms = 55.7578 %.
   // Classic CAN, every message in 8-byte frames of 135 us (ceil((n - 2) / 6) frames above 8
   // bytes): SYNC 115 + 3 encoders x 135 + VALVE_STATUS (30 content bytes) 5 x 135 + VALVE_CMD
-  // 2 x 135 + CTRL_STATUS 5 x 135 + CTRL_REJECTS 4 x 135 / 100 + 95 / 50
-  //   = 115 + 405 + 675 + 270 + 675 + 5.4 + 1.9 = 2147.3 us per ms = 214.73 %.
-  EXPECT_NEAR(100 * l.load, 56.4598, 1e-9);
-  EXPECT_NEAR(100 * l.classic_load, 214.73, 1e-9);
+  // 2 x 135 + CTRL_STATUS 3 x 135 + CTRL_TELEMETRY 11 x 135 / 10 + CTRL_REJECTS 4 x 135 / 100
+  // + 95 / 50
+  //   = 115 + 405 + 675 + 270 + 405 + 148.5 + 5.4 + 1.9 = 2025.8 us per ms = 202.58 %.
+  EXPECT_NEAR(100 * l.load, 55.7578, 1e-9);
+  EXPECT_NEAR(100 * l.classic_load, 202.58, 1e-9);
   // The event-driven job messages at their minimum gap of 10 ms (GenMsgDelayTime):
   //   JOB_HEADER (48 bytes: 389 + 98 + 4 + 21 + 7 = 519 bits, 34 + 103.8 = 137.8 us)
   //   JOB_POINTS (32 bytes: 105.8 us as VALVE_STATUS), JOB_ACK (12 bytes: 64.8 us as VALVE_CMD)
-  //   = 308.4 us per 10 ms = 3.084 %; with the periodic 59.5438 %.
+  //   = 308.4 us per 10 ms = 3.084 %; with the periodic 58.8418 %.
   EXPECT_NEAR(100 * l.event_load, 3.084, 1e-9);
-  EXPECT_NEAR(100 * l.worst_case(), 59.5438, 1e-9);
+  EXPECT_NEAR(100 * l.worst_case(), 58.8418, 1e-9);
   EXPECT_LE(l.worst_case(), 0.60);
   EXPECT_LE(l.load, 0.60);
   EXPECT_GT(l.classic_load, 0.60);

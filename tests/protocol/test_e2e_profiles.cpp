@@ -225,12 +225,13 @@ struct P05Case {
   MessageKind kind;
   std::uint64_t a4;  // undetected 4-bit patterns: tools/safety/residual_error.py's A_4 for this length
 };
-// 8, 8, 8, 32, 12, 32, 24, 48, 32 and 12 bytes.
+// 8, 8, 8, 32, 12, 20, 24, 48, 32, 12 and 64 bytes.
 constexpr P05Case kP05Cases[] = {{MessageKind::kEncBoom, 64},        {MessageKind::kEncArm, 64},
                                  {MessageKind::kEncBucket, 64},      {MessageKind::kValveStatus, 5393},
-                                 {MessageKind::kValveCmd, 226},      {MessageKind::kCtrlStatus, 5393},
+                                 {MessageKind::kValveCmd, 226},      {MessageKind::kCtrlStatus, 1130},
                                  {MessageKind::kCtrlRejects, 2086},  {MessageKind::kJobHeader, 25304},
-                                 {MessageKind::kJobPoints, 5393},    {MessageKind::kJobAck, 226}};
+                                 {MessageKind::kJobPoints, 5393},    {MessageKind::kJobAck, 226},
+                                 {MessageKind::kCtrlTelemetry, 83713}};
 
 // Every single, double and triple bit error of each P05 frame of the map fails e2e_crc_valid,
 // checked frame by frame (2.76 million triples for each 32-byte frame's 256 bits).

@@ -248,8 +248,9 @@ TEST(ProtocolDbc, ProjectDbcParsesWithTheExpectedMessages) {
                        {"JOB_HEADER", 0x300, 48, true, 0, 4864, 5, true, 18, "OPERATOR"},
                        {"JOB_POINTS", 0x301, 32, true, 0, 4865, 5, true, 12, "OPERATOR"},
                        {"JOB_ACK", 0x302, 12, true, 0, 4866, 5, true, 7, "CONTROLLER"},
-                       {"CTRL_STATUS", 0x701, 32, true, 1, 5889, 5, false, 15, "CONTROLLER"},
-                       {"CTRL_REJECTS", 0x702, 24, true, 100, 5890, 5, false, 11, "CONTROLLER"}};
+                       {"CTRL_STATUS", 0x701, 20, true, 1, 5889, 5, false, 11, "CONTROLLER"},
+                       {"CTRL_REJECTS", 0x702, 24, true, 100, 5890, 5, false, 11, "CONTROLLER"},
+                       {"CTRL_TELEMETRY", 0x703, 64, true, 10, 5891, 5, false, 27, "CONTROLLER"}};
   ASSERT_EQ(dbc.messages.size(), std::size(want));
   for (std::size_t i = 0; i < std::size(want); ++i) {
     const MessageDef& m = dbc.messages[i];
@@ -581,7 +582,7 @@ TEST(ProtocolCodec, EveryMessageRoundTripsBitExactAtMinMaxAndRandomValues) {
           EXPECT_EQ(d.valve_cmd.sync_cycle, s.valve_cmd.sync_cycle);
           break;
         case MessageKind::kCtrlStatus:
-          EXPECT_EQ(d.ctrl_status.exec_time_s, s.ctrl_status.exec_time_s);
+          EXPECT_EQ(d.ctrl_status.overruns, s.ctrl_status.overruns);
           EXPECT_EQ(d.ctrl_status.cycle, s.ctrl_status.cycle);
           EXPECT_EQ(d.ctrl_status.faults, s.ctrl_status.faults);
           break;
@@ -589,6 +590,16 @@ TEST(ProtocolCodec, EveryMessageRoundTripsBitExactAtMinMaxAndRandomValues) {
           EXPECT_EQ(d.ctrl_rejects.counts, s.ctrl_rejects.counts);
           EXPECT_EQ(d.ctrl_rejects.late_answers, s.ctrl_rejects.late_answers);
           EXPECT_EQ(d.ctrl_rejects.inserted, s.ctrl_rejects.inserted);
+          break;
+        case MessageKind::kCtrlTelemetry:
+          EXPECT_EQ(d.ctrl_telemetry.eps, s.ctrl_telemetry.eps);
+          EXPECT_EQ(d.ctrl_telemetry.bound, s.ctrl_telemetry.bound);
+          EXPECT_EQ(d.ctrl_telemetry.d_hat, s.ctrl_telemetry.d_hat);
+          EXPECT_EQ(d.ctrl_telemetry.tip, s.ctrl_telemetry.tip);
+          EXPECT_EQ(d.ctrl_telemetry.ref, s.ctrl_telemetry.ref);
+          EXPECT_EQ(d.ctrl_telemetry.exec_time_s, s.ctrl_telemetry.exec_time_s);
+          EXPECT_EQ(d.ctrl_telemetry.flags, s.ctrl_telemetry.flags);
+          EXPECT_EQ(d.ctrl_telemetry.cycle, s.ctrl_telemetry.cycle);
           break;
         default:
           EXPECT_EQ(d.joint(), -1);
@@ -675,15 +686,33 @@ TEST(ProtocolCodec, EncodeRefusesNanAndOutOfRangeAndDoesNotAdvanceTheCounter) {
   st.mode = 4;  // [0|3]
   EXPECT_FALSE(tx.encode(st, f));
   st.mode = 3;
-  st.exec_time_s = 1.0;         // saturates at 6.5535 ms
-  st.wake_latency_s = -1e-3;    // saturates at 0
-  st.max_exec_time_s = 0.0065535;
+  st.overruns = 65535;
   ASSERT_TRUE(tx.encode(st, f));
-  EXPECT_EQ(get_raw_unsigned(f.data.data(), 104, 16), 65535u);  // ExecTime
-  EXPECT_EQ(get_raw_unsigned(f.data.data(), 120, 16), 0u);      // WakeLatency
-  EXPECT_EQ(get_raw_unsigned(f.data.data(), 168, 16), 65535u);  // MaxExecTime
-  st.exec_time_s = nan;
-  EXPECT_FALSE(tx.encode(st, f));
+  EXPECT_EQ(get_raw_unsigned(f.data.data(), 104, 16), 65535u);  // Overruns
+
+  // CTRL_TELEMETRY saturates every value (a view shows the end of the range), refuses NaN.
+  CtrlTelemetryMsg tm;
+  tm.exec_time_s = 1.0;        // saturates at 6.5535 ms
+  tm.wake_latency_s = -1e-3;   // saturates at 0
+  tm.max_exec_time_s = 0.0065535;
+  tm.eps = {1.0, -1.0, 0.001};  // +-0.32767 m at most
+  tm.bound = {1e9, 0.003, 0.0};
+  tm.d_hat = {-1e4, 0, 402.18};
+  ASSERT_TRUE(tx.encode(tm, f));
+  EXPECT_EQ(f.id, 0x703u);
+  EXPECT_EQ(f.len, 64u);
+  EXPECT_EQ(get_raw_unsigned(f.data.data(), 352, 16), 65535u);  // ExecTime
+  EXPECT_EQ(get_raw_unsigned(f.data.data(), 368, 16), 0u);      // WakeLatency
+  EXPECT_EQ(get_raw_unsigned(f.data.data(), 384, 16), 65535u);  // MaxExecTime
+  EXPECT_EQ(get_raw_signed(f.data.data(), 96, 16), 32767);      // EpsN
+  EXPECT_EQ(get_raw_signed(f.data.data(), 112, 16), -32767);    // EpsT (the range is symmetric)
+  EXPECT_EQ(get_raw_signed(f.data.data(), 128, 16), 100);       // EpsPhi, 1e-5 rad steps
+  EXPECT_EQ(get_raw_unsigned(f.data.data(), 144, 16), 65535u);  // BoundN: none
+  EXPECT_EQ(get_raw_unsigned(f.data.data(), 160, 16), 300u);    // BoundT
+  EXPECT_EQ(get_raw_signed(f.data.data(), 192, 16), -32767);    // DHat1
+  EXPECT_EQ(get_raw_signed(f.data.data(), 224, 16), 20109);     // DHat3, 0.02 rad/s^2 steps
+  tm.exec_time_s = nan;
+  EXPECT_FALSE(tx.encode(tm, f));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -964,6 +993,7 @@ TEST(ProtocolNoAllocation, TenThousandEncodesAndDecodesAllocateNothing) {
       case MessageKind::kJobHeader: ok = tx.encode(s.job_header, f); break;
       case MessageKind::kJobPoints: ok = tx.encode(s.job_points, f); break;
       case MessageKind::kJobAck: ok = tx.encode(s.job_ack, f); break;
+      case MessageKind::kCtrlTelemetry: ok = tx.encode(s.ctrl_telemetry, f); break;
       default: ok = tx.encode(s.joint, s.enc, f); break;
     }
     encoded += ok;

@@ -185,7 +185,8 @@ TEST(FaultClasses, TheBlackBoxOfAFaultedRunIsComplete) {
   const Outcome o = run({"ENC_BOOM:corrupt,p=0.05", "ENC_ARM:drop,p=0.02", "ENC_BUCKET:duplicate,from_s=1.5"}, 2.0, path);
   ASSERT_TRUE(o.s.safe);
   const std::uint64_t periods = o.s.cycles;
-  const std::uint64_t sent = periods * 3 + (periods + 99) / 100;  // SYNC, VALVE_CMD, CTRL_STATUS; CTRL_REJECTS
+  // SYNC, VALVE_CMD, CTRL_STATUS; CTRL_TELEMETRY every 10th, CTRL_REJECTS every 100th
+  const std::uint64_t sent = periods * 3 + (periods + 9) / 10 + (periods + 99) / 100;
   EXPECT_EQ(o.blackbox_lines, o.node.frames_in + sent);
   EXPECT_EQ(rejected(o, Reject::kBadCrc), o.rules[0].corrupted);
   std::remove(path.c_str());

@@ -29,7 +29,9 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
   const protocol::MessageDef* sync_def = dbc.find("SYNC");
   const protocol::MessageDef* status_def = dbc.find("CTRL_STATUS");
   const protocol::MessageDef* valve_def = dbc.find("VALVE_CMD");
-  if (!sync_def || !status_def || !valve_def) throw std::runtime_error(dbc.source + ": no SYNC, CTRL_STATUS or VALVE_CMD");
+  const protocol::MessageDef* telemetry_def = dbc.find("CTRL_TELEMETRY");
+  if (!sync_def || !status_def || !valve_def || !telemetry_def)
+    throw std::runtime_error(dbc.source + ": no SYNC, CTRL_STATUS, VALVE_CMD or CTRL_TELEMETRY");
   std::vector<std::uint32_t> controller_ids;
   for (const auto& m : dbc.messages)
     if (m.sender == "CONTROLLER") controller_ids.push_back(m.id);
@@ -161,12 +163,16 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
     if (!in_period && r.structure_error.empty())
       r.structure_error = "line " + std::to_string(cur.line) + ": controller outputs without a SYNC before them";
     LoopTiming timing;
+    // The loop's measurements as recorded: the missed periods every period (CTRL_STATUS), the
+    // times where the period sent them (CTRL_TELEMETRY); elsewhere no frame carries them.
     for (const Pending& q : run) {
-      if (q.rec.frame.id != status_def->id) continue;
-      timing.exec_time_s = physical(*status_def, "ExecTime", q.rec.frame);
-      timing.max_exec_time_s = physical(*status_def, "MaxExecTime", q.rec.frame);
-      timing.wake_latency_s = physical(*status_def, "WakeLatency", q.rec.frame);
-      timing.overruns = static_cast<std::uint64_t>(physical(*status_def, "Overruns", q.rec.frame));
+      if (q.rec.frame.id == status_def->id) {
+        timing.overruns = static_cast<std::uint64_t>(physical(*status_def, "Overruns", q.rec.frame));
+      } else if (q.rec.frame.id == telemetry_def->id) {
+        timing.exec_time_s = physical(*telemetry_def, "ExecTime", q.rec.frame);
+        timing.max_exec_time_s = physical(*telemetry_def, "MaxExecTime", q.rec.frame);
+        timing.wake_latency_s = physical(*telemetry_def, "WakeLatency", q.rec.frame);
+      }
     }
     const auto& out = node.end_cycle(timing);
     in_period = false;

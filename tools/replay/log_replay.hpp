@@ -3,10 +3,11 @@
 // fed to a ControllerNode in their recorded order, with the log's cycle structure as the clock
 // (no bus, no sleeping). The controller's own frames in the log mark the structure: its SYNC
 // (which carries the period index) opens a period, the run of its other frames (VALVE_CMD,
-// CTRL_STATUS, CTRL_REJECTS) closes it; every other frame is an input. The replayed node's
-// outputs are compared with the logged ones frame by frame, bit for bit; the loop timing a
-// real-time run put in CTRL_STATUS (execution time, wake-up latency, overruns) is taken from the
-// logged frame, the only thing the node is given that is not a frame.
+// CTRL_STATUS, CTRL_REJECTS, CTRL_TELEMETRY, JOB_ACK) closes it; every other frame is an input.
+// The replayed node's outputs are compared with the logged ones frame by frame, bit for bit; the
+// loop timing a real-time run put in CTRL_STATUS (overruns) and CTRL_TELEMETRY (execution time,
+// wake-up latency) is taken from the logged frames, the only thing the node is given that is
+// not a frame.
 // Before the first SYNC (a lockstep controller waiting for the arm) the node's job answers are
 // served as the lockstep shell serves them (ControllerNode::service_jobs after each input), and
 // compared with the controller frames the log has there. A lockstep sequence (excavator_controller

@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
       "Replays a controller black-box log (candump -L, as excavator_controller --blackbox, excavator_bench\n"
       "--blackbox or excavator_sim --blackbox write it) through the controller, offline: the logged inputs in\n"
       "their order, the logged periods as the clock. Compares every frame the controller sent (SYNC,\n"
-      "VALVE_CMD, CTRL_STATUS, CTRL_REJECTS) with the replayed one, bit for bit, and shows the first\n"
+      "VALVE_CMD, CTRL_STATUS, CTRL_REJECTS, CTRL_TELEMETRY, JOB_ACK) with the replayed one, bit for bit, and shows the first\n"
       "difference decoded through the DBC. Give what the controller was started with: the scenario\n"
       "(--case/--scenario, --controller) or its tuning (--tuning; a bench run keeps it beside its --blackbox).\n"
       "Exit status: 0 all equal, 1 a difference, 2 bad input."};

@@ -158,9 +158,9 @@ void run_counted(bool blackbox) {
   EXPECT_EQ(telemetry.size(), 10001u);
   EXPECT_EQ(counted, 0) << "operator new calls on the loop's thread";
   if (blackbox) {
-    // 10 001 periods: SYNC, 4 answers, VALVE_CMD, CTRL_STATUS each, CTRL_REJECTS and the
-    // operator's heartbeat (from the plant stand-in) every 100th and 50th.
-    const std::uint64_t expected = 10001u * 7u + 101u + 201u;
+    // 10 001 periods: SYNC, 4 answers, VALVE_CMD, CTRL_STATUS each, CTRL_TELEMETRY every
+    // 10th, CTRL_REJECTS and the operator's heartbeat (from the plant stand-in) every 100th and 50th.
+    const std::uint64_t expected = 10001u * 7u + 1001u + 101u + 201u;
     EXPECT_EQ(box.recorded, expected);
     EXPECT_EQ(box.written, expected);
     EXPECT_EQ(box.dropped, 0u);

@@ -36,6 +36,59 @@ TEST(ControllerNode, ReadyUntilArmedThenControlsUntilDisarmed) {
   for (double s : cmd.spool) EXPECT_EQ(s, 0.0);
 }
 
+// CTRL_TELEMETRY goes out in every period whose cycle is a multiple of 10, and only then. It
+// says what the node computed: the errors, bounds and estimates of the period's output, the
+// spools VALVE_CMD carried, the tip of the measured pose (forward kinematics, computed here
+// again from the measurement), to the signals' resolution.
+TEST(ControllerNode, TelemetryEveryTenthPeriodIsWhatThePeriodComputed) {
+  NodeHarness b;
+  for (int k = 0; k < 5; ++k) b.period();
+  b.node.on_frame(b.request(1));
+  const exc::ExcavatorModel model(b.machine);
+  int sent = 0;
+  for (int k = 0; k < 60; ++k) {
+    const std::uint32_t cycle = b.node.cycle();
+    b.node.begin_cycle();
+    for (int j = 0; j < 3; ++j) b.node.on_frame(b.encoder(j, b.sc.controller.q_initial[j] + 2e-5 * k * (j + 1)));
+    b.node.on_frame(b.valve_status_at_rest(b.sc.controller.q_initial));
+    const auto& out = b.node.end_cycle();
+    exc::protocol::Decoded d;
+    bool has = false;
+    exc::protocol::ValveCmdMsg cmd;
+    exc::protocol::CtrlTelemetryMsg tm;
+    for (std::size_t i = 0; i < out.count; ++i) {
+      ASSERT_EQ(b.reader.decode(out.frames[i], d), Reject::kNone);
+      if (d.kind == exc::protocol::MessageKind::kValveCmd) cmd = d.valve_cmd;
+      if (d.kind == exc::protocol::MessageKind::kCtrlTelemetry) has = true, tm = d.ctrl_telemetry;
+    }
+    ASSERT_EQ(has, cycle % 10 == 0) << "cycle " << cycle;
+    if (!has) continue;
+    ++sent;
+    const exc::CycleOutput& o = b.node.last_output();
+    const exc::Measurement& m = b.node.last_measurement();
+    EXPECT_EQ(tm.cycle, cycle);
+    EXPECT_EQ(tm.mode, static_cast<std::uint8_t>(exc::NodeMode::kArmed));
+    EXPECT_TRUE(tm.controlled);
+    EXPECT_TRUE(tm.inputs_complete);
+    EXPECT_EQ(tm.flags, o.flags);
+    const exc::Vec3 tip = model.forward_kinematics(m.q);
+    for (std::size_t i = 0; i < 3; ++i) {
+      const auto k3 = static_cast<Eigen::Index>(i);
+      EXPECT_NEAR(tm.eps[i], o.control.eps[k3], 0.5e-5 + 1e-12) << i;
+      EXPECT_NEAR(tm.bound[i], o.control.bound[k3], 0.5e-5 + 1e-12) << i;
+      EXPECT_NEAR(tm.d_hat[i], o.d_hat[k3], 0.01 + 1e-9) << i;
+      EXPECT_EQ(tm.spool[i], cmd.spool[i]) << i;  // the same value, the same rounding
+    }
+    for (std::size_t i = 0; i < 2; ++i) {
+      const auto k2 = static_cast<Eigen::Index>(i);
+      EXPECT_NEAR(tm.tip[i], tip[k2], 1e-4 + 1e-12) << i;
+      EXPECT_NEAR(tm.ref[i], o.control.r_ref[k2], 1e-4 + 1e-12) << i;
+    }
+    EXPECT_GT(tm.bound[0], 0.0);
+  }
+  EXPECT_EQ(sent, 6);
+}
+
 // A period without every sensor answer still runs: the missing joint moves on at its
 // estimated rate, the others take their new values, and the period is counted and flagged.
 TEST(ControllerNode, IncompletePeriodPredictsTheMissingJoint) {
