@@ -59,6 +59,7 @@ if(EXC_BUILD_PLANT)  # MuJoCo
   add_subdirectory(plant_sim)
   add_subdirectory(sim)  # excavator_sim: controller and plant in one process
   add_subdirectory(bench)  # controller and plant as two processes on a bus
+  add_subdirectory(view)  # the live view in a browser, beside the bench
   add_subdirectory(benchmarks)
   add_subdirectory(canlog)
 endif()

@@ -45,6 +45,10 @@ add_executable(excavator_replay replay/replay_main.cpp)
 target_link_libraries(excavator_replay PRIVATE exc_replay exc_canlog CLI11::CLI11 nlohmann_json::nlohmann_json)
 exc_target_defaults(excavator_replay)
 add_subdirectory(canlog)
+# The live view in a browser: a bench tool, not for the ECU.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(view)
+endif()
 
 # Bench helpers without the plant (they build for the ECU too): the operator node from a shell
 # (arm, disarm, status, jobs) and a standby SYNC producer (tests/bench/process_faults.sh).

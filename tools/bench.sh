@@ -11,7 +11,7 @@
 # With scenario files as arguments: just those, each to out/<scenario>/ with its figure.
 # --vcan: the same on a kernel vcan0, in the qemu VM where this kernel has no CAN (tools/vm/run.sh).
 # Environment: BENCH_BUS (default auto: socketcan:vcan0 or udp), BENCH_MODE (lockstep | realtime),
-# BENCH_SWEEPS (1 | 0).
+# BENCH_SWEEPS (1 | 0), BENCH_VIEW (0 | 1: every bench run with its live view, docs/view.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then
@@ -29,7 +29,8 @@ usage: tools/bench.sh [--vcan]                 the paper's six runs -> out/runs/
            leaves out the sweeps (in process, they do not touch the bus).
 
 Environment: BENCH_BUS (auto | socketcan:IF | udp), BENCH_MODE (lockstep | realtime),
-BENCH_SWEEPS=0 (leave out the robustness sweeps).
+BENCH_SWEEPS=0 (leave out the robustness sweeps), BENCH_VIEW=1 (each bench run with the live view
+on http://127.0.0.1:8765/, BENCH_VIEW_PORT to change it: keep the page open, it follows run after run).
 USAGE
   exit 0
 fi
@@ -41,8 +42,9 @@ fi
 if [[ -z ${EXC_BENCH_BUILT:-} ]]; then
   bash tools/setup.sh
   cmake --preset default >/dev/null
-  cmake --build --preset default -j "$(nproc)" --target excavator_bench excavator_controller excavator_plant \
-    udp_bus_hub busload excavator_sim
+  targets=(excavator_bench excavator_controller excavator_plant udp_bus_hub busload excavator_sim)
+  [[ ${BENCH_VIEW:-0} == 1 ]] && targets+=(excavator_view)
+  cmake --build --preset default -j "$(nproc)" --target "${targets[@]}"
 fi
 if ((vcan)); then
   # The same script again on the kernel bus, without the build (it is done, and slow under TCG)
@@ -51,7 +53,12 @@ if ((vcan)); then
     --env BENCH_MODE="${BENCH_MODE:-lockstep}" -- bash tools/bench.sh "$@"
 fi
 bin=./build/default/bin
-bench() { "$bin/excavator_bench" --bus "${BENCH_BUS:-auto}" --mode "${BENCH_MODE:-lockstep}" --quiet "$@"; }
+view_args=()
+if [[ ${BENCH_VIEW:-0} == 1 ]]; then
+  view_args=(--view --view-listen "${BENCH_VIEW_PORT:-8765}")
+  echo "bench.sh: the live view of each run: http://127.0.0.1:${BENCH_VIEW_PORT:-8765}/ (the page follows run after run)"
+fi
+bench() { "$bin/excavator_bench" --bus "${BENCH_BUS:-auto}" --mode "${BENCH_MODE:-lockstep}" --quiet "${view_args[@]}" "$@"; }
 
 if (($#)); then
   for s in "$@"; do

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the project's build and run dependencies from Debian's archive, only when missing.
+# Installs the project's build and run dependencies from Debian's archive, only when missing, and
+# the browser tests' driver (puppeteer-core) from the npm registry into tests/view/node_modules.
 # Idempotent: a second run does nothing but check. Both README commands call it.
 set -euo pipefail
 
@@ -23,6 +24,8 @@ packages=(
   g++-aarch64-linux-gnu qemu-user-static   # the aarch64 ECU build and its tests under emulation
   rt-tests linux-perf            # cyclictest beside our loop, and the profile, in tools/benchmarks/run.sh
   parallel                       # the sweep's manifest runs under GNU parallel (tests/sweep)
+  libcpp-httplib-dev libjs-dygraphs   # the live view's HTTP server and its charts (tools/view)
+  chromium                       # the live view's tests in a real browser (tests/view, headless)
 )
 
 missing=()
@@ -31,19 +34,28 @@ for p in "${packages[@]}"; do
     missing+=("$p")
   fi
 done
+# Node.js drives the browser tests (puppeteer-core from npm); a machine may have its own.
+command -v node >/dev/null && command -v npm >/dev/null || missing+=(nodejs npm)
 
 if ((${#missing[@]} == 0)); then
   echo "setup: all ${#packages[@]} packages present"
-  exit 0
+else
+  echo "setup: installing ${missing[*]}"
+  if [[ $(id -u) -ne 0 ]]; then
+    SUDO=sudo
+  else
+    SUDO=
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "setup: done"
 fi
 
-echo "setup: installing ${missing[*]}"
-if [[ $(id -u) -ne 0 ]]; then
-  SUDO=sudo
-else
-  SUDO=
+# The browser tests' driver, from the npm registry at the version the lock file names.
+view_tests=$(cd "$(dirname "$0")/../tests/view" && pwd)
+if ! cmp -s "$view_tests/package-lock.json" "$view_tests/node_modules/.installed-lock.json"; then
+  echo "setup: npm ci in tests/view (puppeteer-core for the browser tests)"
+  (cd "$view_tests" && npm ci --no-audit --no-fund --loglevel=error &&
+    cp package-lock.json node_modules/.installed-lock.json)
 fi
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
-echo "setup: done"

@@ -205,6 +205,15 @@ int main(int argc, char** argv) {
                  "contour scenario's tuning (what the controller started with) to FILE.tuning.toml beside it");
   app.add_flag("--json", json, "Print the summary as one JSON object on stdout");
   app.add_flag("-q,--quiet", quiet, "Do not echo the processes' output");
+  bool view = false, view_hold = false;
+  int view_port = 8765;
+  app.add_flag("--view", view,
+               "Start the live view (excavator_view) on the bus beside the run and print its URL (docs/view.md); it\n"
+               "stops with the run unless --view-hold");
+  app.add_option("--view-listen", view_port, "--view: the page's TCP port on 127.0.0.1")
+      ->check(CLI::Range(1, 65535))
+      ->capture_default_str();
+  app.add_flag("--view-hold", view_hold, "--view: after the run, keep the page up until SIGINT/SIGTERM");
   exc::faults::FaultChoice fault_choice;
   exc::faults::add_fault_options(
       app, fault_choice,
@@ -317,6 +326,21 @@ int main(int argc, char** argv) {
         throw std::runtime_error("--bus " + spec.text + ": the UDP bus hub did not start (see its output; is another "
                                  "bench running on " + spec.host + ":" + std::to_string(spec.port) + "?)");
       }
+    }
+    // The live view joins before the plant and the controller, so it sees the whole run.
+    std::unique_ptr<exc::bench::ChildProcess> viewer;
+    if (view || view_hold) {
+      viewer = std::make_unique<exc::bench::ChildProcess>(
+          dir + "/excavator_view", std::vector<std::string>{"--bus", spec.text, "--dbc", bus.dbc_path, "--listen",
+                                                            std::to_string(view_port), "--quiet"});
+      if (!viewer->wait_for_line("http://", 5.0)) {
+        viewer->wait_exit(1.0);
+        print_child(*viewer);
+        throw std::runtime_error("--view: excavator_view did not start (see its output)");
+      }
+      const std::string& line = viewer->output();
+      const auto at = line.find("http://");
+      std::cerr << "excavator_bench: live view at " << line.substr(at, line.find(' ', at) - at) << std::endl;
     }
     std::vector<std::string> common{"--bus", bus_text, "--mode", mode, "--dbc", bus.dbc_path, "--machine", choice.machine_path};
     // A contour scenario: the controller gets its tuning only, as on a machine, and the contour
@@ -535,6 +559,20 @@ int main(int argc, char** argv) {
     while (op_port->receive(f)) {
     }
     op_port.reset();
+    if (viewer) {
+      if (view_hold) {
+        std::cerr << "excavator_bench: the run is over; the live view stays up until SIGINT/SIGTERM" << std::endl;
+        sigset_t wait_set;
+        sigemptyset(&wait_set);
+        sigaddset(&wait_set, SIGINT);
+        sigaddset(&wait_set, SIGTERM);
+        sigprocmask(SIG_BLOCK, &wait_set, nullptr);
+        int sig = 0;
+        sigwait(&wait_set, &sig);
+      }
+      viewer->signal(SIGTERM);
+      viewer->wait_exit(5.0);
+    }
     if (hub) {
       hub->signal(SIGTERM);
       hub->wait_exit(5.0);

@@ -1,0 +1,87 @@
+// Drives Debian's headless Chromium (puppeteer-core) against a running excavator_view and writes
+// what the page showed to a JSON file for view_check.py, which judges it against the bus.
+//   node view_page.mjs live  URL OUT_DIR   the page while a bench runs: the samples it displayed
+//                                          (every redraw's last sample), element boxes, screenshot
+//   node view_page.mjs fault URL OUT_DIR   when the status panel first showed a fault (Date.now())
+//   node view_page.mjs log   URL OUT_DIR   a log served by --log: scrub to the start and the end
+//   node view_page.mjs hold  URL OUT_DIR SECONDS   keep the page open that long (a user watching)
+import fs from "node:fs";
+import puppeteer from "puppeteer-core";
+
+const [what, url, out] = process.argv.slice(2);
+if (!["live", "fault", "log", "hold"].includes(what) || !url || !out) {
+  console.error("usage: node view_page.mjs live|fault|log|hold URL OUT_DIR [SECONDS]");
+  process.exit(2);
+}
+const sleep = ms => new Promise(r => setTimeout(r, ms));
+const browser = await puppeteer.launch({
+  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+  headless: true,
+  args: ["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"],
+});
+const result = { what, url, errors: [] };
+try {
+  const page = await browser.newPage();
+  await page.setViewport({ width: 1400, height: 1000 });
+  page.on("pageerror", e => result.errors.push("pageerror: " + e.message));
+  page.on("console", m => { if (m.type() === "error") result.errors.push("console: " + m.text()); });
+  const t0 = Date.now();
+  const resp = await page.goto(url, { waitUntil: "domcontentloaded", timeout: 10000 });
+  result.http_status = resp.status();
+  const state = () => page.evaluate(() => window.viewTest);
+  if (what === "live") {
+    await page.waitForFunction(() => window.viewTest.samples > 0 && window.viewTest.last, { timeout: 15000 });
+    result.first_data_ms = Date.now() - t0;
+    // What the page displayed, every 100 ms for 3 s (its last sample and the panel's text).
+    result.shown = [];
+    for (let i = 0; i < 30; i++) {
+      // One evaluation: the sample and the panel's text of the same redraw.
+      result.shown.push(await page.evaluate(() => ({ at_ms: Date.now(), last: window.viewTest.last,
+        redraws: window.viewTest.redraws, text: document.getElementById("last-cycle").textContent })));
+      await sleep(100);
+    }
+    result.boxes = await page.evaluate(() => Object.fromEntries(
+      ["chart-eps-n", "chart-eps-t", "chart-eps-phi", "chart-spool", "chart-dhat", "xy"].map(id => {
+        const r = document.getElementById(id).getBoundingClientRect();
+        return [id, [r.left, r.top, r.width, r.height]];
+      })));
+    result.mode_text = await page.$eval("#st-mode", e => e.textContent);
+    await page.screenshot({ path: `${out}/screenshot.png` });
+  } else if (what === "hold") {
+    await sleep(1000 * Number(process.argv[5] || 30));
+    const s = await state();
+    result.samples = s.samples;
+    result.redraws = s.redraws;
+  } else if (what === "fault") {
+    await page.waitForFunction(() => window.viewTest.events > 0, { timeout: 15000 });
+    await page.waitForFunction(() => window.viewTest.faultShownAt !== null, { timeout: 30000, polling: 10 });
+    const s = await state();
+    result.fault_shown_at_ms = s.faultShownAt;
+    result.fault_cycle = s.faultShownCycle;
+    result.fault_name = s.faultShownName;
+    result.panel = await page.$eval("#st-first-fault", e => e.textContent);
+    await page.screenshot({ path: `${out}/fault.png` });
+  } else {
+    await page.waitForFunction(() => window.viewTest.last !== null, { timeout: 15000 });
+    result.source_text = await page.$eval("#source", e => e.textContent);
+    const scrub = async pos => {
+      await page.$eval("#scrub-pos", (e, p) => { e.value = p; e.dispatchEvent(new Event("input")); }, pos);
+      await sleep(300);
+      return (await state()).last;
+    };
+    const max = await page.$eval("#scrub-pos", e => Number(e.max));
+    result.scrub_max = max;
+    result.at_end = await scrub(max);
+    result.at_start = await scrub(0);
+    result.at_middle = await scrub(Math.floor(max / 2));
+    result.scrub_text = await page.$eval("#scrub-time", e => e.textContent);
+    await page.screenshot({ path: `${out}/log.png` });
+  }
+} catch (e) {
+  result.errors.push("driver: " + e.message);
+} finally {
+  await browser.close();
+  fs.writeFileSync(`${out}/${what}.json`, JSON.stringify(result, null, 1));
+}
+console.log(`view_page ${what}: ${result.errors.length ? result.errors.join("; ") : "done"}`);
+process.exit(result.errors.length ? 1 : 0);
