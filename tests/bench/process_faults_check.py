@@ -48,7 +48,8 @@ both        the recording is complete and consistent: canrecord wrote every fram
   the controller's missed periods; SYNCs, commands, statuses, CTRL_REJECTS (every 100th cycle)
   equal the controller's cycles; the plant answered every SYNC from its first on with one frame
   of each answer, in order, as many as its syncs_answered, truth records as many; what the
-  controller's black box says it sent is, frame for frame, what the recording holds.
+  controller's black box says it sent (CTRL_TELEMETRY, every 10th cycle, included) is, frame for
+  frame, what the recording holds.
 Exit status: 0 every check passed; 1 a check failed; 3 the attempt was disturbed by the
 machine's load (a fault before the process was killed, most of the plant's answers late before
 it, or no sample near the timeout's bound): the script repeats it.
@@ -83,7 +84,7 @@ def read_log(path, dbc):
     return buslog.read_log(path, dbc)
 
 ANSWERS = ("ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS")  # supervisor inputs 0..3
-CTRL_TX = ("SYNC", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS")
+CTRL_TX = ("SYNC", "VALVE_CMD", "CTRL_STATUS", "CTRL_REJECTS", "CTRL_TELEMETRY")  # every frame the controller sends but JOB_ACK
 FAULTS = ("enc_boom_timeout", "enc_arm_timeout", "enc_bucket_timeout", "valve_status_timeout", "e2e_errors",
           "valve_driver_fault", "bus_off", "error_passive", "loop_overruns", "joint_limit", "tip_workspace",
           "joint_speed", "non_finite", "singular_jacobian", "barrier_crossed", "valve_cmd_age", "inserted_frame",
@@ -156,11 +157,12 @@ class Run:
 
 def periods(run, syncs, end_line=None):
     """For each SYNC of one producer (a list of frames in order): its cycle and the VALVE_CMD,
-    CTRL_STATUS and CTRL_REJECTS frames between it and the next SYNC (the last: up to `end_line`,
-    the next producer's first frame, exclusive)."""
-    out = [dict(sync=s, cycle=s.raw["Cycle"], cmd=[], status=[], rejects=[]) for s in syncs]
+    CTRL_STATUS, CTRL_REJECTS and CTRL_TELEMETRY frames between it and the next SYNC (the last:
+    up to `end_line`, the next producer's first frame, exclusive)."""
+    out = [dict(sync=s, cycle=s.raw["Cycle"], cmd=[], status=[], rejects=[], telemetry=[]) for s in syncs]
     bounds = [s.line for s in syncs] + [end_line if end_line is not None else run.frames[-1].line + 1]
-    key = {run.id["VALVE_CMD"]: "cmd", run.id["CTRL_STATUS"]: "status", run.id["CTRL_REJECTS"]: "rejects"}
+    key = {run.id["VALVE_CMD"]: "cmd", run.id["CTRL_STATUS"]: "status", run.id["CTRL_REJECTS"]: "rejects",
+           run.id["CTRL_TELEMETRY"]: "telemetry"}
     k = 0
     for f in run.frames[syncs[0].line - 1:bounds[-1] - 1]:
         while k + 1 < len(syncs) and f.line >= bounds[k + 1]:
@@ -172,7 +174,8 @@ def periods(run, syncs, end_line=None):
 
 def producer_frames(run, per):
     """The controller's own frames of these periods, in order."""
-    lo, hi = per[0]["sync"].line, max(f.line for p in per for f in [p["sync"]] + p["cmd"] + p["status"] + p["rejects"])
+    lo, hi = per[0]["sync"].line, max(f.line for p in per
+                                      for f in [p["sync"]] + p["cmd"] + p["status"] + p["rejects"] + p["telemetry"])
     return [f for f in run.of(*CTRL_TX) if lo <= f.line <= hi]
 
 
