@@ -142,7 +142,9 @@ int main(int argc, char** argv) {
     const bool watch_operator = lockstep && operator_wait_s > 0;
     exc::OperatorPace pace(watch_operator ? static_cast<std::uint64_t>(std::lround(machine.operator_link.heartbeat_timeout / kPeriod / 2))
                                           : 0);
-    const std::uint32_t operator_id = dbc.find("OPERATOR_CMD")->id;
+    const exc::protocol::MessageDef* operator_def = dbc.find("OPERATOR_CMD");
+    if (operator_def == nullptr) throw std::runtime_error(dbc.source + ": no OPERATOR_CMD message");
+    const std::uint32_t operator_id = operator_def->id;
     const auto op_port = watch_operator ? exc::open_bus_port(exc::parse_bus_option(bus.bus), {operator_id}, "plant-operator-watch") : nullptr;
     exc::protocol::FrameCodec op_codec(dbc);
     std::uint64_t op_refused = 0, op_cycle = 0;

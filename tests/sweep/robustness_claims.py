@@ -2,7 +2,7 @@
 """The robustness numbers the docs give are the sweeps' own, and still what the code gives.
 
 The main job (tools/bench.sh) runs the sweeps of docs/robustness.md and keeps each runs.csv as
-docs/sweeps/<sweep>.csv. Here, in CI's time (about 20 runs of the 2000):
+docs/sweeps/<sweep>.csv. Here, in CI's time (about 20 runs of the 2020):
   1. each committed CSV has one row per run of its sweep file, in its order;
   2. a sample of 20 runs of the 200-run set (three plants, the softest among them, with every
      controller in both cases, and two more of Case 2's crossings) is run again through the

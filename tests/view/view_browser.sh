@@ -7,7 +7,8 @@
 #          the bus from 20 s: the controller's E2E error window trips (e2e_errors), and the
 #          status panel names the fault within 200 ms of the controller sending it (lockstep:
 #          a real-time run would share the two cores with Chromium's start-up)
-#   log    excavator_view --log on the live run's black box: scrubbing shows the log's samples
+#   log    excavator_view --log on a recorded black box: scrubbing shows the log's samples; then
+#          a golden log opened on the page (uploaded) takes its place
 # usage: view_browser.sh <bin dir> <udp port> <http port> live|fault|log
 set -uo pipefail
 bin=$(cd "$1" && pwd) port=$2 http=$3 what=$4
@@ -59,8 +60,9 @@ case $what in
     "$bin/excavator_view" --log "$out/bb.log" --listen "$http" >"$out/view.out" 2>&1 &
     pids+=($!)
     for _ in $(seq 100); do grep -q "http://" "$out/view.out" && break; sleep 0.05; done
-    node "$here/view_page.mjs" log "$url" "$out" || { cat "$out/log.json"; die "the browser run failed"; }
-    /usr/bin/python3 "$here/view_check.py" log "$out" "$out/bb.log" "$dbc"
+    upload=$src/tests/golden/case2_proposed.log  # then opened on the page: an upload
+    node "$here/view_page.mjs" log "$url" "$out" "$upload" || { cat "$out/log.json"; die "the browser run failed"; }
+    /usr/bin/python3 "$here/view_check.py" log "$out" "$out/bb.log" "$dbc" "$upload"
     ;;
   *) die "usage: view_browser.sh <bin dir> <udp port> <http port> live|fault|log" ;;
 esac

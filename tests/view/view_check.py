@@ -8,8 +8,9 @@
   fault OUT BLACKBOX DBC NAME MS  the status panel showed the first fault NAME within MS ms of the
                                   controller sending the first CTRL_STATUS that names it (the black
                                   box's wall-clock stamp against the page's Date.now())
-  log   OUT LOG DBC               scrubbing a served log: its first, middle and last samples shown,
-                                  each equal to canmatrix's decode of that cycle's frame
+  log   OUT LOG DBC [UPLOADED]    scrubbing a served log: its first, middle and last samples shown,
+                                  each equal to canmatrix's decode of that cycle's frame; a log the
+                                  page uploaded (UPLOADED) shown in its place, to its last sample
 Exit status 0 when every check passes, 1 otherwise.
 """
 import json
@@ -113,7 +114,7 @@ def fault(out, blackbox, dbc, name, limit_ms):
     print(f"NUMBERS: fault {name} on the bus at cycle {first}, in the status panel {latency:.1f} ms later")
 
 
-def log(out, logfile, dbc):
+def log(out, logfile, dbc, uploaded=None):
     r = json.load(open(f"{out}/log.json"))
     check(not r["errors"], f"the page ran without errors ({r['errors'][:2]})")
     bus = decoded(logfile, dbc, "CTRL_TELEMETRY")
@@ -124,6 +125,14 @@ def log(out, logfile, dbc):
     check(r["at_middle"]["cycle"] == cycles[(len(cycles) - 1) // 2], f"and the middle (cycle {r['at_middle']['cycle']})")
     for k in ("at_start", "at_middle", "at_end"):
         same_as_bus(r[k], bus, f"scrubbed {k[3:]}")
+    if uploaded:
+        u = r.get("uploaded")
+        if not check(u is not None, "the page opened the uploaded log"):
+            return
+        up = decoded(uploaded, dbc, "CTRL_TELEMETRY")
+        check(u["scrub_max"] == len(up) - 1 and str(len(up)) + " samples" in u["source_text"],
+              f"the uploaded log in the page: {u['source_text']!r}, the slider over its {len(up)} samples")
+        same_as_bus(u["at_end"], up, "the uploaded log's end")
 
 
 def main():
@@ -132,7 +141,7 @@ def main():
         live(*sys.argv[2:])
     elif what == "fault" and len(sys.argv) == 7:
         fault(*sys.argv[2:6], float(sys.argv[6]))
-    elif what == "log" and len(sys.argv) == 5:
+    elif what == "log" and len(sys.argv) in (5, 6):
         log(*sys.argv[2:])
     else:
         print(__doc__)

@@ -3,14 +3,16 @@
 //   node view_page.mjs live  URL OUT_DIR   the page while a bench runs: the samples it displayed
 //                                          (every redraw's last sample), element boxes, screenshot
 //   node view_page.mjs fault URL OUT_DIR   when the status panel first showed a fault (Date.now())
-//   node view_page.mjs log   URL OUT_DIR   a log served by --log: scrub to the start and the end
+//   node view_page.mjs log   URL OUT_DIR [FILE]   a log served by --log: scrub to the start, the
+//                                          middle and the end; then open FILE with the page's
+//                                          "open a candump log" (an upload) and look at its end
 //   node view_page.mjs hold  URL OUT_DIR SECONDS   keep the page open that long (a user watching)
 import fs from "node:fs";
 import puppeteer from "puppeteer-core";
 
 const [what, url, out] = process.argv.slice(2);
 if (!["live", "fault", "log", "hold"].includes(what) || !url || !out) {
-  console.error("usage: node view_page.mjs live|fault|log|hold URL OUT_DIR [SECONDS]");
+  console.error("usage: node view_page.mjs live|fault|log|hold URL OUT_DIR [SECONDS | FILE]");
   process.exit(2);
 }
 const sleep = ms => new Promise(r => setTimeout(r, ms));
@@ -76,6 +78,20 @@ try {
     result.at_middle = await scrub(Math.floor(max / 2));
     result.scrub_text = await page.$eval("#scrub-time", e => e.textContent);
     await page.screenshot({ path: `${out}/log.png` });
+    const upload = process.argv[5];
+    if (upload) {
+      const name = upload.split("/").pop();
+      const input = await page.$("#log-file");
+      await input.uploadFile(upload);
+      await page.waitForFunction(n => document.getElementById("source").textContent.includes(n), { timeout: 20000 }, name);
+      await sleep(300);
+      result.uploaded = {
+        file: upload,
+        source_text: await page.$eval("#source", e => e.textContent),
+        scrub_max: await page.$eval("#scrub-pos", e => Number(e.max)),
+        at_end: (await state()).last,
+      };
+    }
   }
 } catch (e) {
   result.errors.push("driver: " + e.message);
