@@ -75,6 +75,10 @@ try:
     check(s == 400 and "not a candump -L log" in body, f"an upload that is no log: 400 ({body.strip()[:70]!r})")
     s, body = request("POST", "/api/log", body=b"")
     check(s == 400, f"an empty upload: 400 ({body.strip()[:60]!r})")
+    s, body = request("POST", "/api/log?name=%ff%fe%00" + "n" * 300, body=b"(0000000001.000000) udp0 080#000000000000\n")
+    s2, info = request("GET", "/api/info")
+    check(s == 200 and s2 == 200 and '"name":"???' in info,
+          f"an upload named with bytes that are no text: shown as '?' ({s}, then /api/info {s2})")
     # Live pages: --max-clients 4 streams at once; the fifth is refused, and a freed place is reused.
     streams = []
     for _ in range(4):

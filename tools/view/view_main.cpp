@@ -89,6 +89,14 @@ std::optional<std::uint64_t> uint_param(const httplib::Request& req, httplib::Re
   return x;
 }
 
+// A name from a request as the page shows it: printable ASCII, at most 200 characters (JSON
+// refuses bytes that are not UTF-8).
+std::string printable(const std::string& s) {
+  std::string out;
+  for (char c : s.substr(0, 200)) out += c >= 0x20 && c < 0x7F ? c : '?';
+  return out;
+}
+
 // Loads a candump -L log into a dataset that keeps everything (no 30 s limit).
 std::unique_ptr<ViewState> load_log(const exc::protocol::Dbc& dbc, const std::string& path, std::uint64_t& frames,
                                     std::uint64_t& refused_lines) {
@@ -306,7 +314,7 @@ int main(int argc, char** argv) {
       sh.log = std::move(v);
       sh.log_frames = frames;
       sh.log_refused_lines = bad;
-      sh.log_name = req.has_param("name") ? req.get_param_value("name").substr(0, 200) : "upload";
+      sh.log_name = req.has_param("name") ? printable(req.get_param_value("name")) : "upload";
       res.set_content(nlohmann::json({{"frames", frames}, {"refused_lines", bad}, {"samples", sh.log->sample_count()}}).dump(),
                       "application/json");
     } catch (const std::exception& e) {
