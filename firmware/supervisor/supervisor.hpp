@@ -68,6 +68,9 @@ constexpr FaultSet fault_bit(Fault f) noexcept { return FaultSet{1} << static_ca
 const char* fault_name(Fault f) noexcept;
 
 enum class SupervisorMode : std::uint8_t { kInit = 0, kReady = 1, kArmed = 2, kSafe = 3 };
+// The modes' names, indexed by the wire value of CTRL_STATUS.Mode (the DBC's VAL_ table says the same).
+inline constexpr const char* kSupervisorModeNames[] = {"init", "ready", "armed", "safe"};
+static_assert(std::size(kSupervisorModeNames) == static_cast<std::size_t>(SupervisorMode::kSafe) + 1);
 
 struct SupervisorConfig {
   int input_timeout_periods = 5;    // consecutive periods without a valid answer -> fault

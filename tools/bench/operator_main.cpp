@@ -29,10 +29,12 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "tools/common/bus_cli.hpp"
 #include "tools/common/cli_checks.hpp"
@@ -52,12 +54,13 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 extern "C" void on_signal(int) { g_stop = 1; }
 
-constexpr const char* kModeNames[] = {"init", "ready", "armed", "safe"};
+constexpr auto& kModeNames = exc::kSupervisorModeNames;
+constexpr unsigned kModeCount = std::size(kModeNames);
 // Between a request's heartbeat and the request: two controller periods, so that the heartbeat
 // is accepted (and the arm is an edge) even by a controller that takes one OPERATOR_CMD a period.
 constexpr std::int64_t kEdgeGapNs = 2'000'000;
 
-std::string mode_name(unsigned m) { return m < 4 ? kModeNames[m] : "mode " + std::to_string(m); }
+std::string mode_name(unsigned m) { return m < kModeCount ? kModeNames[m] : "mode " + std::to_string(m); }
 
 std::string fault_list(std::uint32_t faults) {
   std::string s;
@@ -218,7 +221,7 @@ int main(int argc, char** argv) {
   auto* wait_opt = app.add_option("--wait-mode", wait_mode,
                                   "Watch CTRL_STATUS until the controller reports this mode, sending the heartbeat and\n"
                                   "asking again every --retry-ms (needs --arm, --disarm or --estop)")
-                       ->check(CLI::IsMember({"init", "ready", "armed", "safe"}))
+                       ->check(CLI::IsMember(std::vector<std::string>(std::begin(kModeNames), std::end(kModeNames))))
                        ->excludes(status_opt);
   double timeout_s = 3.0, retry_ms = 50.0, hold_s = -1.0, heartbeat_ms = 0.0;
   auto* timeout_opt = app.add_option("--timeout-s", timeout_s, "Longest wait for --wait-mode or --status")
@@ -417,7 +420,7 @@ int main(int argc, char** argv) {
 
     if (status || !wait_mode.empty()) {
       unsigned want = 0;
-      for (unsigned m = 0; m < 4; ++m)
+      for (unsigned m = 0; m < kModeCount; ++m)
         if (wait_mode == kModeNames[m]) want = m;
       const std::int64_t give_up = t0 + static_cast<std::int64_t>(timeout_s * 1e9);
       const auto retry_ns = static_cast<std::int64_t>(retry_ms * 1e6);

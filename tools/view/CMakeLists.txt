@@ -12,7 +12,7 @@ endif()
 
 add_library(exc_view STATIC view_state.cpp)
 target_include_directories(exc_view PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(exc_view PUBLIC exc_protocol exc_firmware nlohmann_json::nlohmann_json)
+target_link_libraries(exc_view PUBLIC exc_protocol exc_firmware exc_canlog nlohmann_json::nlohmann_json)
 exc_target_defaults(exc_view)
 
 add_executable(excavator_view view_main.cpp)

@@ -1,23 +1,15 @@
 #include "tools/view/view_state.hpp"
 
-#include <cstdio>
 
 #include "firmware/supervisor/supervisor.hpp"
 #include "protocol/bus_load.hpp"
+#include "tools/canlog/log_decode.hpp"
 
 namespace exc::view {
 
 namespace {
 
 using protocol::MessageKind;
-
-std::string frame_name(const protocol::Dbc& dbc, const protocol::Frame& f) {
-  if (f.error()) return "error frame";
-  if (const protocol::MessageDef* m = dbc.find_id(f.id, (f.flags & protocol::kFrameExtended) != 0)) return m->name;
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "0x%X", static_cast<unsigned>(f.id));
-  return buf;
-}
 
 // The frame's time on the wire, worst-case stuffing, at the DBC's bit rates.
 double bus_time_s(const protocol::Dbc& dbc, const protocol::Frame& f) {
@@ -33,10 +25,7 @@ nlohmann::json fault_names(std::uint32_t bits) {
   return names;
 }
 
-const char* mode_name(std::uint8_t m) {
-  static constexpr const char* names[] = {"init", "ready", "armed", "safe"};
-  return m < 4 ? names[m] : "?";
-}
+const char* mode_name(std::uint8_t m) { return m < std::size(kSupervisorModeNames) ? kSupervisorModeNames[m] : "?"; }
 
 }  // namespace
 
@@ -48,7 +37,7 @@ void ViewState::push(const protocol::Frame& f, double t_s) {
   ++frames_;
   last_t_ = t_s;
   roll_rates(t_s);
-  Count& c = window_[frame_name(dbc_, f)];
+  Count& c = window_[canlog::message_name(dbc_, f)];
   ++c.frames;
   c.bus_time_s += bus_time_s(dbc_, f);
   if (f.error()) return;
@@ -111,9 +100,6 @@ void ViewState::roll_rates(double t_s) {
   for (const auto& [name, c] : window_) {
     rate_hz_[name] = static_cast<double>(c.frames) / span;
     busy += c.bus_time_s;
-    Count& all = total_[name];
-    all.frames += c.frames;
-    all.bus_time_s += c.bus_time_s;
   }
   bus_load_ = busy / span;
   speed_ = have_status_ && status_.cycle >= window_cycle_ ? static_cast<double>(status_.cycle - window_cycle_) * period_s_ / span : 0;

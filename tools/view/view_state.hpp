@@ -83,7 +83,7 @@ class ViewState {
     std::uint64_t frames = 0;
     double bus_time_s = 0;
   };
-  std::map<std::string, Count> window_, total_;
+  std::map<std::string, Count> window_;
   std::map<std::string, double> rate_hz_;
   double window_start_ = -1, bus_load_ = 0;
   // Controller time per second of frame time over the last window (lockstep runs faster than 1).
