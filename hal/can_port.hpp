@@ -7,7 +7,9 @@
 // Back-ends: socketcan_port.hpp, udp_bus_port.hpp (+ udp_bus_hub.hpp), memory_bus.hpp; pick one
 // by name with bus_spec.hpp (open_port).
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
 
 #include "protocol/can_frame.hpp"
@@ -38,6 +40,15 @@ class CanPort {
   virtual ~CanPort() = default;
   // Queues one frame; never blocks.
   virtual SendResult send(const protocol::Frame& frame) noexcept = 0;
+  // Queues the frames of one moment (a node's answers to a SYNC, a period's commands) in their
+  // order; never blocks. The UDP bus carries them in one datagram (cannelloni's format holds
+  // several frames), so the receivers wake once; elsewhere it is one send per frame, as on a
+  // CAN controller. Returns the frames refused, each counted in stats() as send() counts it.
+  virtual std::size_t send_batch(std::span<const protocol::Frame> frames) noexcept {
+    std::size_t refused = 0;
+    for (const protocol::Frame& f : frames) refused += send(f) != SendResult::kOk ? 1 : 0;
+    return refused;
+  }
   // Takes one pending frame (data or error frame) if there is one; never blocks.
   virtual bool receive(protocol::Frame& out) noexcept = 0;
   // Blocks until a frame is pending or the timeout passes (lockstep pacing, tools). True if readable.

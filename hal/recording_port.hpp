@@ -28,6 +28,10 @@ class RecordingPort final : public hal::CanPort {
     record(frame, FrameDirection::kSent);
     return inner_.send(frame);
   }
+  std::size_t send_batch(std::span<const protocol::Frame> frames) noexcept override {
+    for (const protocol::Frame& f : frames) record(f, FrameDirection::kSent);
+    return inner_.send_batch(frames);
+  }
   bool receive(protocol::Frame& out) noexcept override {
     if (!inner_.receive(out)) return false;
     record(out, FrameDirection::kReceived);

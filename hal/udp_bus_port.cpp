@@ -108,32 +108,56 @@ void UdpBusPort::keep_alive() noexcept {
   if (monotonic_ns() - last_tx_ns_ >= kKeepAliveIntervalNs) send_join();
 }
 
-SendResult UdpBusPort::send(const protocol::Frame& frame) noexcept {
-  if (frame.fd() && !fd_frames_) {
-    ++stats_.tx_errors;
-    return SendResult::kError;
-  }
-  const std::size_t n = cannelloni::encode_frame(frame, std::span(tx_).subspan(cannelloni::kHeaderSize));
-  if (n == 0) {
-    ++stats_.tx_errors;
-    return SendResult::kError;
-  }
-  cannelloni::encode_header(tx_, tx_seq_, 1);
-  const std::size_t size = cannelloni::kHeaderSize + n;
+std::size_t UdpBusPort::encode_into_tx(const protocol::Frame& f, std::size_t offset) noexcept {
+  if (f.fd() && !fd_frames_) return 0;
+  return cannelloni::encode_frame(f, std::span(tx_).subspan(offset));
+}
+
+SendResult UdpBusPort::transmit(std::size_t size, std::size_t count) noexcept {
+  cannelloni::encode_header(tx_, tx_seq_, static_cast<std::uint16_t>(count));
   const ssize_t w = send_datagram(size);
   if (w == static_cast<ssize_t>(size)) {
     ++tx_seq_;
-    ++stats_.tx_frames;
+    stats_.tx_frames += count;
     last_tx_ns_ = monotonic_ns();  // a node that sends needs no keep-alive
     return SendResult::kOk;
   }
   if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
-    ++stats_.tx_overruns;
+    stats_.tx_overruns += count;
     return SendResult::kTxOverrun;
   }
   // ECONNREFUSED twice: the hub is not there.
-  ++stats_.tx_errors;
+  stats_.tx_errors += count;
   return SendResult::kError;
+}
+
+SendResult UdpBusPort::send(const protocol::Frame& frame) noexcept {
+  const std::size_t n = encode_into_tx(frame, cannelloni::kHeaderSize);
+  if (n == 0) {
+    ++stats_.tx_errors;
+    return SendResult::kError;
+  }
+  return transmit(cannelloni::kHeaderSize + n, 1);
+}
+
+std::size_t UdpBusPort::send_batch(std::span<const protocol::Frame> frames) noexcept {
+  std::size_t refused = 0;
+  while (!frames.empty()) {
+    std::size_t size = cannelloni::kHeaderSize, count = 0, taken = 0;
+    for (; taken < frames.size() && count < kMaxBatchFrames; ++taken) {
+      const std::size_t n = encode_into_tx(frames[taken], size);  // tx_ holds kMaxBatchFrames of any size
+      if (n == 0) {
+        ++stats_.tx_errors;
+        ++refused;
+        continue;
+      }
+      size += n;
+      ++count;
+    }
+    frames = frames.subspan(taken);
+    if (count > 0 && transmit(size, count) != SendResult::kOk) refused += count;
+  }
+  return refused;
 }
 
 bool UdpBusPort::read_datagram() noexcept {

@@ -12,8 +12,10 @@
 //   After a second without sending anything it sends another (from receive/wait_readable), a
 //   keep-alive: a node that started before the hub joins when the hub comes, and a listen-only
 //   node stays fresh in the hub's peer table;
-// - every send is one DATA datagram holding that one frame (no batching: latency), numbered
-//   with the node's own 8-bit sequence (the hub counts the gaps);
+// - every send is one DATA datagram holding that one frame, and every send_batch one datagram
+//   holding its frames (up to kMaxBatchFrames each; a longer batch takes several), numbered with
+//   the node's own 8-bit sequence (the hub counts the gaps). The hub forwards a datagram whole,
+//   so a node's frames of one moment wake each receiver once;
 // - received datagrams are validated whole (bad version/op code, truncation, length, count
 //   mismatch -> rx_malformed, nothing delivered); the hub numbers each destination's datagrams,
 //   so a gap in seq_no is datagrams lost on the way (rx_drops += missing; the kernel's
@@ -44,6 +46,7 @@ class UdpBusPort final : public CanPort {
   static constexpr std::size_t kDefaultRingCapacity = 256;
   static constexpr int kReceiveBufferBytes = 1 << 20;
   static constexpr std::int64_t kKeepAliveIntervalNs = 1'000'000'000;
+  static constexpr std::size_t kMaxBatchFrames = 16;  // frames in one datagram of send_batch
 
   // hub_host: IPv4 address. Throws BusError naming the bus and the errno text.
   UdpBusPort(const std::string& hub_host, std::uint16_t hub_port, const PortOptions& options,
@@ -53,6 +56,9 @@ class UdpBusPort final : public CanPort {
   UdpBusPort& operator=(const UdpBusPort&) = delete;
 
   SendResult send(const protocol::Frame& frame) noexcept override;
+  // One datagram per kMaxBatchFrames frames; a frame that cannot be carried (FD on a classic-only
+  // port, a bad length) is refused and counted, the others go.
+  std::size_t send_batch(std::span<const protocol::Frame> frames) noexcept override;
   bool receive(protocol::Frame& out) noexcept override;
   bool wait_readable(std::chrono::nanoseconds timeout) noexcept override;
   const PortStats& stats() const noexcept override { return stats_; }
@@ -65,6 +71,9 @@ class UdpBusPort final : public CanPort {
  private:
   bool read_datagram() noexcept;  // false when nothing was pending
   ssize_t send_datagram(std::size_t size) noexcept;  // tx_[0, size) to the hub
+  // Header for `count` frames already in tx_, then tx_[0, size) to the hub; counts the result.
+  SendResult transmit(std::size_t size, std::size_t count) noexcept;
+  std::size_t encode_into_tx(const protocol::Frame& f, std::size_t offset) noexcept;  // 0: cannot carry it
   void send_join() noexcept;
   void keep_alive() noexcept;
 
@@ -82,7 +91,7 @@ class UdpBusPort final : public CanPort {
   bool kernel_stamps_ = true;  // SO_TIMESTAMPNS accepted
   std::uint32_t kernel_drops_ = 0;
   std::int64_t last_tx_ns_ = 0;  // last datagram sent (join, keep-alive or frame)
-  std::array<std::uint8_t, cannelloni::kHeaderSize + cannelloni::kMaxFrameSize> tx_{};
+  std::array<std::uint8_t, cannelloni::kHeaderSize + kMaxBatchFrames * cannelloni::kMaxFrameSize> tx_{};
   std::unique_ptr<std::uint8_t[]> rx_;  // one datagram, kMaxDatagramSize
   alignas(cmsghdr) unsigned char control_[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t)) + 64]{};
 };

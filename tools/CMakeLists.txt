@@ -16,9 +16,15 @@ if(EXC_BUILD_PLANT)
   target_link_libraries(cycle_quantiles PRIVATE exc_controller_node exc_scenario CLI11::CLI11 nlohmann_json::nlohmann_json)
   target_include_directories(cycle_quantiles PRIVATE ${PROJECT_SOURCE_DIR})
   exc_target_defaults(cycle_quantiles)
+  add_executable(udp_pingpong benchmarks/udp_pingpong.cpp)
+  target_link_libraries(udp_pingpong PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_include_directories(udp_pingpong PRIVATE ${PROJECT_SOURCE_DIR})
+  exc_target_defaults(udp_pingpong)
   if(EXC_BUILD_TESTS)
     add_test(NAME benchmark_firmware_runs_once COMMAND benchmark_firmware --benchmark_min_time=0.001)
     add_test(NAME cycle_quantiles_runs_once COMMAND cycle_quantiles --cycles 1000)
+    add_test(NAME udp_pingpong_runs_once COMMAND udp_pingpong --round-trips 200)
+    set_tests_properties(udp_pingpong_runs_once PROPERTIES PASS_REGULAR_EXPRESSION "\"rtt_p50_ns\":[0-9]+")
     # The whole suite in seconds, so that no part of it rots; timing is not asserted. Serial: it
     # runs cyclictest and a SCHED_FIFO loop that would disturb the real-time tests.
     add_test(NAME benchmarks_suite_quick

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <span>
 
 #include "hal/rt_clock.hpp"
 
@@ -57,8 +58,7 @@ namespace {
 double s_of(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }
 
 void send_all(hal::CanPort& port, const ControllerNode::Outgoing& out, LoopResult& r) noexcept {
-  for (std::size_t i = 0; i < out.count; ++i)
-    if (port.send(out.frames[i]) != hal::SendResult::kOk) ++r.tx_failures;
+  r.tx_failures += port.send_batch(std::span(out.frames.data(), out.count));
 }
 
 void record(const ControllerNode& node, const LoopConfig& cfg, LoopResult& r) noexcept {
@@ -142,6 +142,8 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
     return false;
   };
   if (cfg.wait_for_arm && !wait_for_arm(0)) return;
+  std::array<protocol::Frame, ControllerNode::kMaxOut + 1> batch{};  // a period's frames + the next SYNC
+  bool sync_sent = false;  // this period's SYNC went out with the last period's frames
   const std::uint32_t runs = std::max<std::uint32_t>(1, cfg.runs);
   for (std::uint32_t run = 0; !stop.load(std::memory_order_relaxed) && (cfg.cycles == 0 || r.cycles < cfg.cycles * runs);) {
     if (cfg.cycles != 0 && r.cycles == cfg.cycles * (run + 1)) {  // the next run: a fresh plant, the next arm
@@ -150,16 +152,24 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
       if (!wait_for_arm(run)) return;
     }
     const std::int64_t t0 = hal::monotonic_ns();
-    if (port.send(node.begin_cycle()) != hal::SendResult::kOk) ++r.tx_failures;
+    if (!sync_sent && port.send(node.begin_cycle()) != hal::SendResult::kOk) ++r.tx_failures;
     if (!wait_until([&] { return node.inputs_complete(); })) {
       if (!stop) r.error = "no complete sensor answer within the lockstep timeout at cycle " + std::to_string(r.cycles);
       return;
     }
     while (port.receive(f)) node.on_frame(f);
-    send_all(port, node.end_cycle(), r);  // no timing fields: the frames depend on the input only
+    // No timing fields: the frames depend on the input only. Within a run the next SYNC goes in
+    // the same batch (one datagram on the UDP bus): nothing is received between the two anyway.
+    const ControllerNode::Outgoing& out = node.end_cycle();
+    std::copy_n(out.frames.begin(), out.count, batch.begin());
+    std::size_t n = out.count;
     record(node, cfg, r);
-    r.exec_time.add(s_of(hal::monotonic_ns() - t0));
     ++r.cycles;
+    const bool run_goes_on = cfg.cycles == 0 || r.cycles % cfg.cycles != 0;
+    sync_sent = run_goes_on && !stop.load(std::memory_order_relaxed);
+    if (sync_sent) batch[n++] = node.begin_cycle();
+    r.tx_failures += port.send_batch(std::span(batch.data(), n));
+    r.exec_time.add(s_of(hal::monotonic_ns() - t0));
   }
 }
 

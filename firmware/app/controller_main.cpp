@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <sched.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -337,9 +338,13 @@ int main(int argc, char** argv) {
     }
     exc::hal::CanPort& loop_port = recorder ? static_cast<exc::hal::CanPort&>(*recorder) : *port;
     const exc::LoopResult r = exc::run_controller_loop(node, loop_port, lc, g_stop);
+    rusage loop_usage{};  // the loop ran on this thread: its blocking waits are its wake-ups
+    ::getrusage(RUSAGE_THREAD, &loop_usage);
     exc::BlackBoxCounts box;
     if (drain) box = drain->stop();
     print_summary(node, r, *port, lc.mode);
+    std::printf("  wake-ups of the loop thread: %ld voluntary context switches (%.2f per period)\n", loop_usage.ru_nvcsw,
+                r.cycles ? static_cast<double>(loop_usage.ru_nvcsw) / static_cast<double>(r.cycles) : 0.0);
     if (drain) {
       std::printf("  black box %s: %llu frames recorded, %llu written, %llu dropped (drain too slow), %llu refused\n",
                   blackbox_path.c_str(), static_cast<unsigned long long>(box.recorded),
@@ -348,6 +353,7 @@ int main(int argc, char** argv) {
     }
     if (!summary_path.empty()) {
       nlohmann::ordered_json json = summary_json(node, r, *port);
+      json["loop_thread_voluntary_switches"] = loop_usage.ru_nvcsw;
       if (drain) {
         json["blackbox_recorded"] = box.recorded;
         json["blackbox_written"] = box.written;

@@ -48,6 +48,7 @@ class FaultInjectingPort final : public hal::CanPort {
   // The frame goes through the rules; the result is the worst of the wrapped port's answers for
   // what went out now (kOk when it was held or dropped: the sender cannot tell).
   hal::SendResult send(const protocol::Frame& frame) noexcept override;
+  // send_batch is CanPort's: one send per frame, so each rule sees every frame.
   bool receive(protocol::Frame& out) noexcept override;
   bool wait_readable(std::chrono::nanoseconds timeout) noexcept override;
   const hal::PortStats& stats() const noexcept override { return inner_.stats(); }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <span>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -189,7 +190,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     LoopTiming timing;
     timing.overruns = skipped;  // lockstep: no clock fields, so the frames depend on the input only
     const auto& out = controller.end_cycle(timing);
-    for (std::size_t i = 0; i < out.count; ++i) cport.send(out.frames[i]);
+    cport.send_batch(std::span(out.frames.data(), out.count));
     // The operator watches CTRL_STATUS for the end of a pass (as the bench's operator does: an
     // end counts once another state was seen since the last confirmation).
     for (protocol::Decoded d; oport.receive(f);) {

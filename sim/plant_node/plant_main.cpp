@@ -10,6 +10,8 @@
 // heartbeat timeout (sim/lockstep/operator_pace.hpp says why), up to --operator-wait-s.
 #include <CLI/CLI.hpp>
 
+#include <sys/resource.h>
+
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -206,8 +208,7 @@ int main(int argc, char** argv) {
     std::string error;
     exc::protocol::Frame f;
     auto answer = [&](const exc::plant::PlantNode::Outgoing& a) {
-      for (std::size_t i = 0; i < a.count; ++i)
-        if (port->send(a.frames[i]) != exc::hal::SendResult::kOk) ++tx_failures;
+      tx_failures += port->send_batch(std::span(a.frames.data(), a.count));  // one datagram on the UDP bus
       if (truth.size() < truth.capacity()) truth.push_back(synced.truth());
       ++answered;
     };
@@ -302,6 +303,8 @@ int main(int argc, char** argv) {
         }
       }
     }
+    rusage usage{};  // the plant ran on this thread: its blocking waits are its wake-ups
+    ::getrusage(RUSAGE_THREAD, &usage);
     const auto& c = node.counters();
     std::printf("excavator_plant: %llu SYNCs answered, %llu steps (%.3f s plant time), valve commands %llu, "
                 "valve driver trips %llu, resets %llu\n",
@@ -339,6 +342,8 @@ int main(int argc, char** argv) {
     std::printf("\n  port %s: tx %llu, rx %llu, tx failures %llu, rx drops %llu\n", port->name().c_str(),
                 static_cast<unsigned long long>(ps.tx_frames), static_cast<unsigned long long>(ps.rx_frames),
                 static_cast<unsigned long long>(tx_failures), static_cast<unsigned long long>(ps.rx_drops));
+    std::printf("  wake-ups: %ld voluntary context switches (%.2f per SYNC answered)\n", usage.ru_nvcsw,
+                answered ? static_cast<double>(usage.ru_nvcsw) / static_cast<double>(answered) : 0.0);
     if (faulty) {
       const auto& fc = faulty->counters();
       std::printf("  faults (seed %llu; released or inserted frames the bus refused %llu, frames for the plant lost\n"
@@ -349,7 +354,7 @@ int main(int argc, char** argv) {
     if (!truth_path.empty()) exc::write_records(truth_path, exc::kTruthMagic, truth);
     if (!summary_path.empty()) {
       nlohmann::ordered_json j = {
-          {"syncs_answered", answered}, {"steps", steps},
+          {"syncs_answered", answered}, {"steps", steps}, {"voluntary_switches", usage.ru_nvcsw},
           {"longest_stall_s", static_cast<double>(longest_catch_up) * kStep}, {"late_syncs", late_syncs},
           {"valve_commands", c.commands}, {"watchdog_trips", c.watchdog_trips}, {"driver_resets", c.driver_resets},
           {"driver_latched_at_end", node.watchdog_tripped()}, {"driver_neutral_since_s", node.driver().neutral_since()},

@@ -22,6 +22,9 @@ exc_add_udp_test(bench_lockstep_digging
 exc_add_udp_test(bench_lockstep_operator_stall
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/operator_stall.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
 set_tests_properties(bench_lockstep_operator_stall PROPERTIES TIMEOUT 120)
+# One datagram per node and period on the UDP bus, one wake-up per process and period.
+exc_add_udp_test(bench_lockstep_one_datagram_per_node_and_period
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/batching.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
 add_test(NAME report_trench_pass
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_trench.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 exc_add_udp_test(bench_realtime_case1 bash ${CMAKE_CURRENT_SOURCE_DIR}/realtime_case1.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)

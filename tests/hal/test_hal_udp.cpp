@@ -291,6 +291,51 @@ TEST(UdpBusPort, JoinsWithAnEmptyDatagramAndSendsOneFramePerDatagram) {
   EXPECT_EQ(port.stats().tx_errors, 1u);
 }
 
+TEST(UdpBusPort, SendsABatchAsOneDatagramAndSplitsItOnlyPastItsCapacity) {
+  FakeHub hub;
+  exc::hal::UdpBusPort port("127.0.0.1", hub.port(), {});
+  bool ok = false;
+  hub.receive(ok);  // the join, seq 0
+  ASSERT_TRUE(ok);
+  const std::vector<Frame> four = four_frames();
+  EXPECT_EQ(port.send_batch(four), 0u);
+  Bytes expected = kFourFramesDatagram;
+  expected[2] = 1;  // seq 1: the byte-exact datagram of the format test
+  EXPECT_EQ(hub.receive(ok), expected);
+
+  constexpr std::size_t kCap = exc::hal::UdpBusPort::kMaxBatchFrames;
+  std::vector<Frame> many;
+  for (std::size_t i = 0; i < kCap + 4; ++i) many.push_back(classic(0x200, static_cast<std::uint8_t>(i)));
+  EXPECT_EQ(port.send_batch(many), 0u);
+  std::vector<Frame> got;
+  for (std::uint8_t seq = 2; seq < 4; ++seq) {
+    const Bytes b = hub.receive(ok);
+    cn::Header h;
+    ASSERT_EQ(cn::validate_datagram(b, h), cn::ParseError::kNone);
+    EXPECT_EQ(h.seq_no, seq);
+    EXPECT_EQ(h.count, seq == 2 ? kCap : 4u);
+    cn::FrameReader r(b);
+    for (Frame f; r.next(f);) got.push_back(f);
+  }
+  ASSERT_EQ(got.size(), many.size());
+  for (std::size_t i = 0; i < got.size(); ++i) expect_same(got[i], many[i]);  // in order
+
+  // A frame the bus cannot carry is refused and counted; the others of the batch still go.
+  const std::vector<Frame> with_bad = {classic(0x300, 1), make_frame(0x800, 0, {}), classic(0x300, 2)};
+  EXPECT_EQ(port.send_batch(with_bad), 1u);
+  const Bytes b = hub.receive(ok);
+  cn::Header h;
+  ASSERT_EQ(cn::validate_datagram(b, h), cn::ParseError::kNone);
+  EXPECT_EQ(h.seq_no, 4);
+  EXPECT_EQ(h.count, 2);
+  EXPECT_EQ(port.send_batch({}), 0u);  // nothing: no datagram (the next one below is seq 5)
+  ASSERT_EQ(port.send(classic(0x301)), exc::hal::SendResult::kOk);
+  ASSERT_EQ(cn::validate_datagram(hub.receive(ok), h), cn::ParseError::kNone);
+  EXPECT_EQ(h.seq_no, 5);
+  EXPECT_EQ(port.stats().tx_frames, 4u + kCap + 4u + 2u + 1u);
+  EXPECT_EQ(port.stats().tx_errors, 1u);
+}
+
 TEST(UdpBusPort, CountsMalformedDatagramsAndDeliversNothingFromThem) {
   FakeHub hub;
   exc::hal::UdpBusPort port("127.0.0.1", hub.port(), {});
@@ -416,6 +461,7 @@ TEST(UdpBusPort, SendAndReceiveAllocateNothing) {
   int got = 0;
   while (port.receive(f)) ++got;
   for (const Frame& x : frames) port.send(x);
+  port.send_batch(frames);
   port.wait_readable(0ns);
   g_counting = false;
   EXPECT_EQ(got, 4);
@@ -468,6 +514,28 @@ TEST(UdpBusHub, EveryNodeReceivesEveryOtherNodesFramesAndNotItsOwn) {
   }
   EXPECT_EQ(hub.totals().forwarded, 3u * 2u * kFrames);
   EXPECT_NE(hub.stats_report().find("peer " + peer_address(*nodes[0])), std::string::npos);
+}
+
+TEST(UdpBusHub, ForwardsABatchWholeSoEachReceiverGetsItInOneDatagram) {
+  exc::hal::UdpBusHub hub("127.0.0.1:0");
+  exc::hal::UdpBusPort a("127.0.0.1", hub.port(), {}), b("127.0.0.1", hub.port(), {});
+  pump(hub);
+  const exc::hal::HubPeerStats* to_b = hub.find_peer(peer_address(b));
+  ASSERT_NE(to_b, nullptr);
+  const std::uint64_t before = to_b->tx_datagrams;
+  std::vector<Frame> batch;
+  for (std::uint8_t i = 0; i < 5; ++i) batch.push_back(classic(0x180 + i, i));
+  ASSERT_EQ(a.send_batch(batch), 0u);
+  pump(hub);
+  EXPECT_EQ(hub.find_peer(peer_address(a))->rx_frames, 5u);
+  EXPECT_EQ(to_b->tx_datagrams - before, 1u);
+  const std::vector<Frame> got = drain(b);
+  ASSERT_EQ(got.size(), batch.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    expect_same(got[i], batch[i]);
+    EXPECT_EQ(got[i].timestamp_ns, got[0].timestamp_ns);  // one datagram: one receive time
+  }
+  EXPECT_EQ(b.stats().rx_drops, 0u);
 }
 
 TEST(UdpBusHub, LossIsDetectedFromTheHubsSequenceNumbers) {

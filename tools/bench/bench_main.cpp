@@ -32,6 +32,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -504,8 +505,10 @@ int main(int argc, char** argv) {
         now = exc::hal::monotonic_ns();
       }
       if (now > give_up) break;
-      if (op_port->wait_readable(std::chrono::milliseconds(1)))
-        while (op_port->receive(f))
+      // Every millisecond, not on every datagram: in lockstep the bus carries two datagrams a
+      // period, many times faster than real time, and the operator needs only the statuses.
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      while (op_port->receive(f))
           if (codec.decode(f, d) == exc::protocol::Reject::kNone && d.kind == exc::protocol::MessageKind::kCtrlStatus) {
             last_status = exc::hal::monotonic_ns();
             if (d.ctrl_status.mode == static_cast<std::uint8_t>(exc::NodeMode::kArmed)) armed = true;

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
+#include <memory>
+#include <span>
 #include <cstdint>
 #include <fstream>
 #include <string>
@@ -177,6 +180,49 @@ TEST(RecordingPort, RecordsBothDirectionsWithMonotonicStampsAndPassesFramesThrou
   EXPECT_EQ(exc::hal::log_interface_name("socketcan:vcan0"), "vcan0");
   EXPECT_EQ(exc::hal::log_interface_name("udp:127.0.0.1:29536"), "udp0");
   EXPECT_EQ(exc::hal::log_interface_name(a.name()), "mem0");
+}
+
+// Counts how its user sends: a batch must reach the wrapped port as one batch.
+class BatchCountingPort final : public exc::hal::CanPort {
+ public:
+  exc::hal::SendResult send(const Frame&) noexcept override {
+    ++singles;
+    return exc::hal::SendResult::kOk;
+  }
+  std::size_t send_batch(std::span<const Frame> frames) noexcept override {
+    batches.emplace_back(frames.begin(), frames.end());
+    return 1;  // one refused: the recorder passes the answer on
+  }
+  bool receive(Frame&) noexcept override { return false; }
+  bool wait_readable(std::chrono::nanoseconds) noexcept override { return false; }
+  const exc::hal::PortStats& stats() const noexcept override { return stats_; }
+  const std::string& name() const noexcept override { return name_; }
+  int singles = 0;
+  std::vector<std::vector<Frame>> batches;
+
+ private:
+  exc::hal::PortStats stats_;
+  std::string name_ = "counting";
+};
+
+TEST(RecordingPort, RecordsEveryFrameOfABatchAndPassesItOnAsOneBatch) {
+  BatchCountingPort inner;
+  auto ring = std::make_unique<exc::BlackBoxRing<16>>();
+  std::int64_t now = 7000;
+  exc::RecordingPort<exc::BlackBoxRing<16>> rec(inner, *ring, &now);
+  const std::vector<Frame> batch = {numbered(1), numbered(2), numbered(3)};
+  EXPECT_EQ(rec.send_batch(batch), 1u);
+  EXPECT_EQ(inner.singles, 0);
+  ASSERT_EQ(inner.batches.size(), 1u);
+  ASSERT_EQ(inner.batches[0].size(), 3u);
+  exc::BlackBoxEntry e;
+  for (std::uint32_t n = 1; n <= 3; ++n) {
+    EXPECT_EQ(number_of(inner.batches[0][n - 1]), n);
+    ASSERT_TRUE(ring->pop(e));
+    EXPECT_EQ(e.direction, FrameDirection::kSent);
+    EXPECT_EQ(number_of(e.frame), n);
+  }
+  EXPECT_FALSE(ring->pop(e));
 }
 
 }  // namespace
