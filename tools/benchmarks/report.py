@@ -6,6 +6,7 @@ targets are the performance issue's. tools/benchmarks/notes.md (what was profile
 and what remains and why) is appended as written. Exit code 2 when a raw file is missing or bad.
 """
 import argparse
+import csv
 import json
 import os
 import re
@@ -14,6 +15,26 @@ import sys
 
 CAN_IO = {"sendto", "sendmsg", "sendmmsg", "recvfrom", "recvmsg", "recvmmsg", "poll", "ppoll", "read", "write"}
 CLOCK = {"clock_nanosleep", "clock_gettime"}
+# The history's columns, in order: name -> what it is. One row per full run of run.sh.
+HISTORY_COLUMNS = {
+    "commit": "the commit measured (with local changes marked)",
+    "date": "UTC",
+    "machine": "CPU model and count",
+    "quick": "1: a --quick run (not to quote)",
+    "period_median_us": "whole period, Google Benchmark median",
+    "period_p999_us": "whole period p99.9, the better of plain and SCHED_FIFO",
+    "e2e_udp_p50_us": "encoder frame -> valve frame on the UDP bus, real time",
+    "e2e_udp_p99_us": "the same, p99",
+    "udp_rtt_p50_us": "bare UDP ping-pong round trip between two processes",
+    "udp_rtt_p99_us": "the same, p99",
+    "lockstep_rtf": "lockstep bench on the UDP bus, real-time factor",
+    "inprocess_rtf": "excavator_sim, real-time factor",
+    "plant_rtf": "MuJoCo + hydraulics alone, real-time factor",
+    "bus_load_pct": "DBC bus load, periodic + events",
+    "replay_s": "seconds to replay a 60 s log",
+    "missed_periods": "missed deadlines of the loop over the timing chunks",
+    "wake_p99_ratio": "loop wake-up p99 / cyclictest's, median over chunks",
+}
 IDS = {"SYNC": 128, "ENC_BOOM": 385, "ENC_ARM": 386, "ENC_BUCKET": 387, "VALVE_STATUS": 401, "VALVE_CMD": 513}
 
 
@@ -130,15 +151,80 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--raw", default="out/benchmarks/raw", help="run.sh's raw folder (default: out/benchmarks/raw)")
     ap.add_argument("--output", default="BENCHMARKS.md", help="the report (default: BENCHMARKS.md)")
+    ap.add_argument("--history", help="CSV to append this run's key figures to; its plot goes beside it (.png)")
     a = ap.parse_args()
     try:
-        md = build(a.raw)
-    except RawError as e:
+        md, figures = build(a.raw)
+        if a.history:
+            md += history_section(append_history(a.history, figures), a.history, a.output)
+    except (RawError, HistoryError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     with open(a.output, "w") as f:
         f.write(md)
     return 0
+
+
+class HistoryError(Exception):
+    pass
+
+
+def append_history(path, figures):
+    """Appends one row; returns every row. A file whose header is not HISTORY_COLUMNS is refused."""
+    rows = []
+    if os.path.exists(path) and os.path.getsize(path) > 0:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames != list(HISTORY_COLUMNS):
+                raise HistoryError(f"{path}: header is {reader.fieldnames}, expected {list(HISTORY_COLUMNS)}")
+            rows = list(reader)
+    row = {k: ("" if figures.get(k) is None else figures[k]) for k in HISTORY_COLUMNS}
+    rows.append({k: str(v) for k, v in row.items()})
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(HISTORY_COLUMNS), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    plot_history(rows, os.path.splitext(path)[0] + ".png")
+    return rows
+
+
+PLOTTED = [("period_median_us", "whole period median, µs", 1.0), ("e2e_udp_p99_us", "end to end p99, UDP bus, µs", 100.0),
+           ("lockstep_rtf", "lockstep bench, x real time", 20.0), ("inprocess_rtf", "in-process runner, x real time", 50.0)]
+
+
+def plot_history(rows, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(len(PLOTTED), 1, figsize=(8, 2.2 * len(PLOTTED)), sharex=True)
+    x = list(range(len(rows)))
+    for ax, (key, label, target) in zip(axes, PLOTTED):
+        pts = [(i, float(r[key])) for i, r in zip(x, rows) if r.get(key)]
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-")
+        ax.axhline(target, color="tab:red", linestyle="--", linewidth=1, label=f"target {target:g}")
+        ax.set_ylabel(label, fontsize=8)
+        ax.legend(fontsize=7, loc="best")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xticks(x)
+    axes[-1].set_xticklabels([f"{r['commit'].split()[0]}\n{r['date'][:10]}" + (" (quick)" if r["quick"] == "1" else "")
+                              for r in rows], fontsize=7)
+    fig.suptitle("tools/benchmarks/run.sh, one point per run (this machine is noisy: compare with care)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+def history_section(rows, history, output):
+    rel = os.path.relpath(os.path.abspath(history), os.path.dirname(os.path.abspath(output)))
+    cols = ["commit", "date"] + [k for k, _, _ in PLOTTED] + ["udp_rtt_p50_us"]
+    out = ["## History", "",
+           f"Every full run appends its key figures to [`{rel}`]({rel}) (columns: tools/benchmarks/report.py, "
+           f"`HISTORY_COLUMNS`); the figure plots them run by run. The last {min(10, len(rows))} of {len(rows)}:", "",
+           f"![history]({os.path.splitext(rel)[0]}.png)", "",
+           "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    out += ["| " + " | ".join(r.get(c, "") for c in cols) + " |" for r in rows[-10:]]
+    return "\n".join(out) + "\n"
 
 
 def build(raw):
@@ -168,6 +254,8 @@ def build(raw):
     vcan_log = read(raw, "e2e_vcan.log", required=False)
     lat_vcan = e2e_latencies(vcan_log) if vcan_log else None
     perf_top = read(raw, "perf_top.txt", required=False)
+    ping = read_json(raw, "pingpong.json")
+    lock_text = read(raw, "lockstep.txt")
 
     rows = []  # (item, target, measured, verdict)
     whole = g["BM_WholeCycle"][0]
@@ -212,9 +300,15 @@ def build(raw):
     rows.append(("Heap allocations in the running loop", "0", "0 (test_loop_no_allocation passed)" if alloc_ok else "the test failed",
                  verdict(alloc_ok)))
     q = quantiles(lat_udp)
+    rtt50, rtt99 = ping["rtt_p50_ns"] * 1e-9, ping["rtt_p99_ns"] * 1e-9
     rows.append(("End to end, encoder frame -> valve frame, UDP bus, p99", "≤ 100 µs",
-                 f"p50 {us(q['p50'])}, p99 {us(q['p99'])}, max {us(q['max'])} ({q['n']} periods)" if q else "no periods",
+                 (f"p50 {us(q['p50'])}, p99 {us(q['p99'])}, max {us(q['max'])} ({q['n']} periods); "
+                  f"ratio to a bare UDP round trip (below): p50 {q['p50'] / rtt50:.1f}x, p99 {q['p99'] / rtt99:.1f}x")
+                 if q else "no periods",
                  verdict(bool(q) and q["p99"] <= 100e-6)))
+    rows.append(("Bare UDP ping-pong between two processes (ppoll + recv, no hub, no work), round trip: the floor", "report",
+                 f"p50 {us(rtt50)}, p99 {us(rtt99)}, max {us(ping['rtt_max_ns'] * 1e-9)} ({ping['round_trips']} round trips, "
+                 f"{ping['bytes']} bytes)", "reported"))
     if lat_vcan is not None:
         qv = quantiles(lat_vcan[0])
         rows.append(("End to end on kernel vcan0 (qemu VM, emulated: not a target)", "report",
@@ -224,11 +318,16 @@ def build(raw):
     rows.append(("Plant alone (MuJoCo + hydraulics), real-time factor", "≥ 20x", f"{1e5 / step:.1f}x ({step / 1e3:.2f} µs per 0.1 ms step)",
                  verdict(1e5 / step >= 20)))
     lock_rtf = lock["simulated_s"] / lock["wall_s"]
+    lk = lockstep_counts(lock_text)
+    floor_rtf = 1e-3 / (2 * rtt50)  # a period is two round trips through the hub: controller -> plant -> controller
     rows.append(("Lockstep bench (two processes on the UDP bus), real-time factor", "≥ 20x",
-                 f"{lock_rtf:.1f}x ({lock['wall_s']:.2f} s wall for {lock['simulated_s']:.0f} s)", verdict(lock_rtf >= 20)))
+                 f"{lock_rtf:.1f}x ({lock['wall_s']:.2f} s wall for {lock['simulated_s']:.0f} s); per period "
+                 f"{lk['datagrams'] / lk['periods']:.2f} datagrams into the hub, wake-ups: controller {lk['controller']:.2f}, "
+                 f"plant {lk['plant']:.2f}; two bare round trips a period alone allow {floor_rtf:.1f}x",
+                 verdict(lock_rtf >= 20)))
     inproc_rtf = inproc["simulated_s"] / inproc["wall_s"]
-    rows.append(("In-process runner (excavator_sim: the same frames on an in-memory bus), real-time factor", "report",
-                 f"{inproc_rtf:.1f}x ({inproc['wall_s']:.2f} s wall for {inproc['simulated_s']:.0f} s)", "reported"))
+    rows.append(("In-process runner (excavator_sim: the same frames on an in-memory bus), real-time factor", "≥ 50x",
+                 f"{inproc_rtf:.1f}x ({inproc['wall_s']:.2f} s wall for {inproc['simulated_s']:.0f} s)", verdict(inproc_rtf >= 50)))
     plant = rt_bench["bench"]["plant"]
     rows.append(("Real-time plant: its 0.1 ms step without overrun", "longest catch-up ≤ 1 period",
                  f"longest catch-up {plant['longest_stall_s'] * 1e3:.1f} ms, SYNCs late > 0.5 ms: {plant['late_syncs']}",
@@ -320,7 +419,31 @@ def build(raw):
     if os.path.exists(notes):
         with open(notes) as f:
             out += [f.read().rstrip(), ""]
-    return "\n".join(out) + "\n"
+    r2 = lambda v: None if v is None or v != v else round(v, 2)  # noqa: E731
+    figures = {
+        "commit": machine.get("commit"), "date": machine.get("date"),
+        "machine": f"{machine.get('cpu')} x{machine.get('cpus')}", "quick": 1 if quick else 0,
+        "period_median_us": r2(whole / 1e3), "period_p999_us": r2(p999 / 1e3),
+        "e2e_udp_p50_us": r2(q["p50"] * 1e6) if q else None, "e2e_udp_p99_us": r2(q["p99"] * 1e6) if q else None,
+        "udp_rtt_p50_us": r2(rtt50 * 1e6), "udp_rtt_p99_us": r2(rtt99 * 1e6),
+        "lockstep_rtf": r2(lock_rtf), "inprocess_rtf": r2(inproc_rtf), "plant_rtf": r2(1e5 / step),
+        "bus_load_pct": r2(load), "replay_s": None if rep != rep else round(rep, 3),
+        "missed_periods": loop["missed_periods"], "wake_p99_ratio": r2(ratio),
+    }
+    return "\n".join(out) + "\n", figures
+
+
+def lockstep_counts(text):
+    """The lockstep bench's own counts (run not --quiet): periods, the hub's datagrams, wake-ups."""
+    def find(pattern):
+        m = re.search(pattern, text)
+        if not m:
+            raise RawError(f"lockstep.txt: no line matching {pattern!r} (was the bench run without --quiet?)")
+        return m.group(1)
+    return {"periods": int(find(r"excavator_bench: (\d+) periods joined")),
+            "datagrams": int(find(r"\[udp_bus_hub\] total: .*?rx_datagrams (\d+)")),
+            "controller": float(find(r"wake-ups of the loop thread: \d+ voluntary context switches \(([\d.]+) per period\)")),
+            "plant": float(find(r"\[excavator_plant\]\s+wake-ups: \d+ voluntary context switches \(([\d.]+) per SYNC"))}
 
 
 if __name__ == "__main__":

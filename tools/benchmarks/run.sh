@@ -6,10 +6,13 @@
 #   loop timing     our 1 kHz loop's wake-up latency beside cyclictest (same interval, clock,
 #                   absolute timers, CPU and priority), missed deadlines
 #   syscalls, heap  strace of the running controller (per thread), the allocation test
-#   end to end      encoder frame on the bus -> valve frame on the bus (UDP bus; kernel vcan in the VM)
+#   end to end      encoder frame on the bus -> valve frame on the bus (UDP bus; kernel vcan in the VM),
+#                   beside a bare UDP ping-pong between two processes (the transport's floor)
 #   plant           real-time factor alone and in the lockstep bench; the real-time plant's catch-up
 #   bus, replay     DBC bus load; seconds to replay a 60 s log
 #   memory          peak RSS of controller and plant; the controller's RSS over a long run
+#   history         a full run appends its key figures (commit, date, machine) to
+#                   docs/benchmarks/history.csv and plots the history (docs/benchmarks/history.png)
 # usage: tools/benchmarks/run.sh [--quick] [--no-vm] [--output FILE]
 #   --quick   seconds instead of minutes per item (CI runs this so that nothing rots; its numbers
 #             are not the ones to quote); default output out/benchmarks/BENCHMARKS.quick.md
@@ -20,7 +23,7 @@ cd "$(dirname "$0")/../.."
 quick=0 vm=1 output=
 while (($#)); do
   case $1 in
-    -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --quick) quick=1 ;;
     --no-vm) vm=0 ;;
     --output) output=${2:?--output needs a file}; shift ;;
@@ -34,16 +37,16 @@ if [[ -z ${EXC_BENCHMARKS_BUILT:-} ]]; then
   cmake --preset default >/dev/null
   cmake --build --preset default -j "$(nproc)" --target benchmark_firmware cycle_quantiles excavator_bench \
     excavator_controller excavator_plant udp_bus_hub busload canrecord excavator_replay excavator_sim \
-    test_loop_no_allocation
+    test_loop_no_allocation udp_pingpong
 fi
 bin=${EXC_BENCHMARKS_BIN:-build/default/bin}   # ctest points these at its own build and a folder of its own
 raw=${EXC_BENCHMARKS_RAW:-out/benchmarks/raw}
 rm -rf "$raw" && mkdir -p "$raw"
 say() { echo "[$(date +%H:%M:%S)] $*" >&2; }
 if ((quick)); then
-  reps=1 min_time=0.01 cycles=20000 chunks=1 chunk_s=3 strace_s=2 e2e_s=2 rss_s=10 replay_runs=1
+  reps=1 min_time=0.01 cycles=20000 chunks=1 chunk_s=3 strace_s=2 e2e_s=2 rss_s=10 replay_runs=1 round_trips=2000
 else
-  reps=10 min_time=0.2 cycles=1000000 chunks=6 chunk_s=10 strace_s=10 e2e_s=10 rss_s=600 replay_runs=5
+  reps=10 min_time=0.2 cycles=1000000 chunks=6 chunk_s=10 strace_s=10 e2e_s=10 rss_s=600 replay_runs=5 round_trips=100000
 fi
 cpus=$(nproc)
 rt_cpu=$((cpus - 1))
@@ -116,8 +119,9 @@ e2e() {  # <bus> <out prefix>: a real-time bench run with canrecord on the bus
   kill -INT "$r" 2>/dev/null || true
   wait "$r" 2>/dev/null || true
 }
-say "end to end on the UDP bus, real time, $e2e_s s"
+say "end to end on the UDP bus, real time, $e2e_s s; then a bare UDP ping-pong, $round_trips round trips"
 e2e "udp:127.0.0.1:$((port + 2))" "$raw/e2e_udp"
+"$bin/udp_pingpong" --round-trips "$round_trips" >"$raw/pingpong.json"
 if ((vm)) && ! ((quick)); then
   say "end to end on kernel vcan0 in the qemu VM (emulated), $e2e_s s"
   bash tools/vm/run.sh --timeout 600 --writable "$raw" -- bash -c "$(declare -f e2e); bin=$bin e2e_s=$e2e_s e2e socketcan:vcan0 $raw/e2e_vcan" \
@@ -127,7 +131,7 @@ fi
 # ---- plant and bench throughput ----
 say "lockstep bench, Case 1 (10 s simulated)"
 "$bin/excavator_bench" --case 1 --controller proposed --mode lockstep --bus "udp:127.0.0.1:$((port + 3))" \
-  --output "$raw/lockstep" --quiet >"$raw/lockstep.txt" 2>&1
+  --output "$raw/lockstep" >"$raw/lockstep.txt" 2>&1  # not --quiet: the hub's and the nodes' counts
 "$bin/excavator_sim" --case 1 --controller proposed --output "$raw/inprocess" --quiet >"$raw/inprocess.txt" 2>&1
 
 # ---- bus load, replay ----
@@ -145,5 +149,9 @@ wait "$b" || true
 
 say "writing $output"
 mkdir -p "$(dirname "$output")"
-/usr/bin/python3 tools/benchmarks/report.py --raw "$raw" --output "$output"
-echo "wrote $output (raw measurements: $raw/)"
+# The history: a full run's figures go to the committed CSV; a quick run's to a file beside its
+# raw folder (its numbers are not to be quoted, but the code path runs).
+history=docs/benchmarks/history.csv
+((quick)) && history=$raw/../history.quick.csv
+/usr/bin/python3 tools/benchmarks/report.py --raw "$raw" --output "$output" --history "$history"
+echo "wrote $output (raw measurements: $raw/; history: $history)"
