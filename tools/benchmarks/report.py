@@ -152,11 +152,14 @@ def main():
     ap.add_argument("--raw", default="out/benchmarks/raw", help="run.sh's raw folder (default: out/benchmarks/raw)")
     ap.add_argument("--output", default="BENCHMARKS.md", help="the report (default: BENCHMARKS.md)")
     ap.add_argument("--history", help="CSV to append this run's key figures to; its plot goes beside it (.png)")
+    ap.add_argument("--no-append", action="store_true",
+                    help="with --history: show the history as it is, without this run (to rewrite a report from its raw files)")
     a = ap.parse_args()
     try:
         md, figures = build(a.raw)
         if a.history:
-            md += history_section(append_history(a.history, figures), a.history, a.output)
+            rows = read_history(a.history) if a.no_append else append_history(a.history, figures)
+            md += history_section(rows, a.history, a.output)
     except (RawError, HistoryError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -169,15 +172,20 @@ class HistoryError(Exception):
     pass
 
 
+def read_history(path):
+    """Every row of the history; none for a missing or empty file. Another header is refused."""
+    if not (os.path.exists(path) and os.path.getsize(path) > 0):
+        return []
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames != list(HISTORY_COLUMNS):
+            raise HistoryError(f"{path}: header is {reader.fieldnames}, expected {list(HISTORY_COLUMNS)}")
+        return list(reader)
+
+
 def append_history(path, figures):
     """Appends one row; returns every row. A file whose header is not HISTORY_COLUMNS is refused."""
-    rows = []
-    if os.path.exists(path) and os.path.getsize(path) > 0:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            if reader.fieldnames != list(HISTORY_COLUMNS):
-                raise HistoryError(f"{path}: header is {reader.fieldnames}, expected {list(HISTORY_COLUMNS)}")
-            rows = list(reader)
+    rows = read_history(path)
     row = {k: ("" if figures.get(k) is None else figures[k]) for k in HISTORY_COLUMNS}
     rows.append({k: str(v) for k, v in row.items()})
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
