@@ -178,6 +178,7 @@ void UdpBusHub::handle(std::size_t size, const sockaddr_in& from) {
     } while (w < 0 && errno == EINTR);
     if (w == static_cast<ssize_t>(size)) {
       ++dst.stats.tx_datagrams;
+      dst.stats.tx_frames += h.count;
       ++totals_.forwarded;
     } else {
       ++dst.stats.tx_errors;
@@ -225,7 +226,7 @@ std::string UdpBusHub::stats_report() const {
     const HubPeerStats& st = p.stats;
     s << "peer " << st.address << (st.is_static ? " (static)" : "") << ": rx_datagrams " << st.rx_datagrams
       << " rx_frames " << st.rx_frames << " rx_malformed " << st.rx_malformed << " rx_gaps " << st.rx_gaps
-      << " tx_datagrams " << st.tx_datagrams << " tx_dropped " << st.tx_dropped << " tx_errors " << st.tx_errors
+      << " tx_datagrams " << st.tx_datagrams << " tx_frames " << st.tx_frames << " tx_dropped " << st.tx_dropped << " tx_errors " << st.tx_errors
       << "\n";
   }
   s << "total: peers " << peers_.size() << " rx_datagrams " << totals_.rx_datagrams << " rx_malformed "

@@ -51,6 +51,7 @@ struct HubPeerStats {
   std::uint64_t rx_malformed = 0;  // its datagrams we could not parse
   std::uint64_t rx_gaps = 0;       // datagrams missing in its sequence (lost before the hub)
   std::uint64_t tx_datagrams = 0;  // datagrams forwarded to it
+  std::uint64_t tx_frames = 0;     // the frames in them
   std::uint64_t tx_dropped = 0;    // datagrams to it dropped on purpose (drop probability)
   std::uint64_t tx_errors = 0;     // datagrams to it the socket refused (full buffer, ...)
 };

@@ -248,7 +248,7 @@ def check_recording(v, run, restarts):
     hub = run.text("hub.out")
     peers = [dict(addr=p[0], rx_frames=int(p[1]), tx=int(p[2]), dropped=int(p[3]), errors=int(p[4]))
              for p in re.findall(r"^peer (\S+): rx_datagrams \d+ rx_frames (\d+) rx_malformed \d+ rx_gaps \d+ "
-                                 r"tx_datagrams (\d+) tx_dropped (\d+) tx_errors (\d+)", hub, re.M)]
+                                 r"tx_datagrams \d+ tx_frames (\d+) tx_dropped (\d+) tx_errors (\d+)", hub, re.M)]
     tot = re.search(r"^total: peers (\d+) rx_datagrams \d+ rx_malformed (\d+) rx_gaps (\d+) forwarded \d+ dropped (\d+) "
                     r"tx_errors (\d+)", hub, re.M)
     if v.check(bool(peers) and tot is not None, f"the hub's counts at exit ({len(peers)} peers)"):

@@ -510,6 +510,7 @@ TEST(UdpBusHub, EveryNodeReceivesEveryOtherNodesFramesAndNotItsOwn) {
     ASSERT_NE(ps, nullptr);
     EXPECT_EQ(ps->rx_frames, static_cast<std::uint64_t>(kFrames));
     EXPECT_EQ(ps->tx_datagrams, static_cast<std::uint64_t>(2 * kFrames));
+    EXPECT_EQ(ps->tx_frames, static_cast<std::uint64_t>(2 * kFrames));
     EXPECT_EQ(ps->rx_gaps, 0u);
   }
   EXPECT_EQ(hub.totals().forwarded, 3u * 2u * kFrames);
@@ -529,6 +530,7 @@ TEST(UdpBusHub, ForwardsABatchWholeSoEachReceiverGetsItInOneDatagram) {
   pump(hub);
   EXPECT_EQ(hub.find_peer(peer_address(a))->rx_frames, 5u);
   EXPECT_EQ(to_b->tx_datagrams - before, 1u);
+  EXPECT_EQ(to_b->tx_frames, 5u);
   const std::vector<Frame> got = drain(b);
   ASSERT_EQ(got.size(), batch.size());
   for (std::size_t i = 0; i < got.size(); ++i) {

@@ -41,7 +41,9 @@ bench() {
 url=http://127.0.0.1:$http/
 case $what in
   live)
-    bench --mode lockstep --duration 60
+    # The page keeps the whole run (60 s of controller time): at any moment of the looks the x-y
+    # chart holds the contour's motion (0-8 s), however fast the lockstep bench has got.
+    bench --mode lockstep --duration 60 --view-history-s 60
     node "$here/view_page.mjs" live "$url" "$out" || { cat "$out/live.json"; die "the browser run failed"; }
     wait "${pids[@]}" || die "the bench failed: $(tail -5 "$out/bench.err")"
     pids=()

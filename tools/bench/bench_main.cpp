@@ -215,6 +215,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 65535))
       ->capture_default_str();
   app.add_flag("--view-hold", view_hold, "--view: after the run, keep the page up until SIGINT/SIGTERM");
+  double view_history_s = 30.0;
+  app.add_option("--view-history-s", view_history_s, "--view: seconds of controller time the page keeps (excavator_view --history-s)")
+      ->check(CLI::Range(1.0, 3600.0))
+      ->capture_default_str();
   exc::faults::FaultChoice fault_choice;
   exc::faults::add_fault_options(
       app, fault_choice,
@@ -333,7 +337,8 @@ int main(int argc, char** argv) {
     if (view || view_hold) {
       viewer = std::make_unique<exc::bench::ChildProcess>(
           dir + "/excavator_view", std::vector<std::string>{"--bus", spec.text, "--dbc", bus.dbc_path, "--listen",
-                                                            std::to_string(view_port), "--quiet"});
+                                                            std::to_string(view_port), "--history-s",
+                                                            std::to_string(view_history_s), "--quiet"});
       if (!viewer->wait_for_line("http://", 5.0)) {
         viewer->wait_exit(1.0);
         print_child(*viewer);
