@@ -8,6 +8,8 @@
 namespace exc {
 
 inline constexpr int kJoints = 3;  // boom, arm, bucket
+// rad per degree: the files and the wire speak degrees where people read them, the code radians.
+inline constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 inline constexpr std::array<const char*, kJoints> kJointNames{"boom", "arm", "bucket"};
 
 struct LinkParams {

@@ -9,7 +9,6 @@
 namespace exc {
 
 namespace {
-constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kMm = 1e-3;
 constexpr double kLmin = 1e-3 / 60.0;
 constexpr double kBar = 1e5;
@@ -33,9 +32,9 @@ void read_cylinder(TomlReader r, CylinderParams& c, std::vector<std::string>& pr
   c.bore = r.number("bore_mm", 5.0, 500.0, kMm);
   c.rod = r.number("rod_mm", 1.0, 400.0, kMm);
   c.a = r.number("a_m", 0.01, 5.0);
-  c.angle_a = r.number("angle_a_deg", -360.0, 360.0, kDeg);
+  c.angle_a = r.number("angle_a_deg", -360.0, 360.0, kRadPerDeg);
   c.b = r.number("b_m", 0.01, 5.0);
-  c.angle_b = r.number("angle_b_deg", -360.0, 360.0, kDeg);
+  c.angle_b = r.number("angle_b_deg", -360.0, 360.0, kRadPerDeg);
   c.retracted_length = r.number("retracted_length_m", 0.01, 10.0);
   c.stroke = r.number("stroke_m", 0.005, 10.0);
   c.dead_volume_cap = r.number("dead_volume_cap_m3", 1e-7, 1e-1);
@@ -176,8 +175,8 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
   }
   {
     auto l = top.table("limits");
-    p.limits.joint_margin = l.number("joint_margin_deg", 0.0, 30.0, kDeg);
-    p.limits.joint_speed_limit = l.numbers<3>("joint_speed_limit_deg_s", 1.0, 1000.0, kDeg);
+    p.limits.joint_margin = l.number("joint_margin_deg", 0.0, 30.0, kRadPerDeg);
+    p.limits.joint_speed_limit = l.numbers<3>("joint_speed_limit_deg_s", 1.0, 1000.0, kRadPerDeg);
     p.limits.tip_box_x = l.numbers<2>("tip_box_x_m", -10.0, 10.0);
     p.limits.tip_box_y = l.numbers<2>("tip_box_y_m", -10.0, 10.0);
     p.limits.max_path_curvature = l.number("max_path_curvature_1_m", 0.01, 1000.0);
@@ -192,7 +191,7 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
     p.supervisor.e2e_max_errors = static_cast<int>(s.integer("e2e_max_errors", 0, 100000));
     p.supervisor.overrun_window_periods = static_cast<int>(s.integer("overrun_window_periods", 1, 4096));
     p.supervisor.overrun_max_periods = static_cast<int>(s.integer("overrun_max_periods", 0, 100000));
-    p.supervisor.joint_limit_margin = s.number("joint_limit_margin_deg", 0.0, 30.0, kDeg);
+    p.supervisor.joint_limit_margin = s.number("joint_limit_margin_deg", 0.0, 30.0, kRadPerDeg);
     p.supervisor.e2e_max_delta_counter = static_cast<int>(s.integer("e2e_max_delta_counter", 1, 14));
     p.supervisor.stall_max_periods = static_cast<int>(s.integer("stall_max_periods", 1, 1000));
     s.finish();

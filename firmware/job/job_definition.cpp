@@ -5,13 +5,13 @@
 #include <numbers>
 
 #include "firmware/model/types.hpp"
+#include "machine_params/machine_params.hpp"
 
 namespace exc {
 
 namespace {
 
 // The scenario file's degrees to radians, the same constant (sim/scenario/scenario.cpp).
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 constexpr std::array<const char*, static_cast<std::size_t>(JobResult::kCount)> kJobResultNames = {
     "accepted",       "bad_crc",      "wrong_sequence", "incomplete",  "bad_value",   "bad_geometry", "corner_too_tight",
@@ -154,12 +154,12 @@ JobBuild build_job_contour(const JobDefinition& def, double max_path_curvature, 
   const auto& ranges = path ? kPathRanges : kLineRanges;
   for (std::size_t i = 0; i < ranges.size(); ++i)
     if (!inside(value(def, static_cast<JobField>(i)), ranges[i])) return refuse(JobResult::kBadValue, i + 1);
-  const double t0 = value(def, JobField::kStartTime), phi = value(def, JobField::kBucketAngle) * kDeg;
+  const double t0 = value(def, JobField::kStartTime), phi = value(def, JobField::kBucketAngle) * kRadPerDeg;
   if (!path) {
     if (def.point_count != 0) return refuse(JobResult::kBadValue);
     LineContour c;
     c.start = Vec2(value(def, JobField::kLineStartX), value(def, JobField::kLineStartY));
-    c.theta = value(def, JobField::kLineSlope) * kDeg;
+    c.theta = value(def, JobField::kLineSlope) * kRadPerDeg;
     c.travel = value(def, JobField::kLineTravel);
     c.t0 = t0;
     c.duration = value(def, JobField::kLineMoveTime);

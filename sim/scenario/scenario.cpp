@@ -33,7 +33,6 @@ DisturbanceStep Scenario::wrench_at(double t) const {
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::string fmt(double v) {
   std::ostringstream s;
@@ -256,9 +255,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   const JointRange range = allowed_joint_range(model, machine.limits);
   auto range_problem = [&](int joint, double angle) -> std::string {
     const auto i = static_cast<std::size_t>(joint);
-    return std::string(kJointNames[i]) + " angle " + fmt(angle / kDeg) +
-           " deg is outside the stroke-limited range less the margin (" + fmt(range.lower[joint] / kDeg) + ".." +
-           fmt(range.upper[joint] / kDeg) + " deg)";
+    return std::string(kJointNames[i]) + " angle " + fmt(angle / kRadPerDeg) +
+           " deg is outside the stroke-limited range less the margin (" + fmt(range.lower[joint] / kRadPerDeg) + ".." +
+           fmt(range.upper[joint] / kRadPerDeg) + " deg)";
   };
   auto check_pose = [&](const Vec3& q, const std::string& key) {
     if (const int i = joint_outside_range(q, range); i >= 0) problems.push_back(key + ": " + range_problem(i, q[i]));
@@ -267,7 +266,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
   bool have_initial = false;
   if (top.has("initial")) {
     auto r = top.table("initial");
-    const auto q = r.numbers<3>("q_deg", -360.0, 360.0, kDeg);
+    const auto q = r.numbers<3>("q_deg", -360.0, 360.0, kRadPerDeg);
     sc.controller.q_initial = Vec3(q[0], q[1], q[2]);
     r.finish();
     have_initial = true;
@@ -280,7 +279,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     if (kind == "hold") sc.controller.reference = ReferenceKind::kHold;
     if (kind == "joint_move") {
       sc.controller.reference = ReferenceKind::kJointMove;
-      const auto q = r.numbers<3>("target_q_deg", -360.0, 360.0, kDeg);
+      const auto q = r.numbers<3>("target_q_deg", -360.0, 360.0, kRadPerDeg);
       sc.controller.q_target = Vec3(q[0], q[1], q[2]);
       sc.controller.move_start = r.number("start_s", 0.0, 3600.0);
       sc.controller.move_time = r.number("move_time_s", 0.01, 3600.0);
@@ -307,12 +306,12 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
         break;
       case ContourProblem::kOutsideTipBox: problems.push_back(where + " is outside the tip box of [limits]"); break;
       case ContourProblem::kOutOfReach:
-        problems.push_back(where + " with bucket angle " + fmt(c.r.z() / kDeg) + " deg is out of reach");
+        problems.push_back(where + " with bucket angle " + fmt(c.r.z() / kRadPerDeg) + " deg is out of reach");
         break;
       case ContourProblem::kJointRange: problems.push_back(where + ": " + range_problem(c.joint, c.value)); break;
       case ContourProblem::kJointSpeed:
         problems.push_back(where + ": the " + std::string(kJointNames[static_cast<std::size_t>(c.joint)]) +
-                           " would turn at " + fmt(std::abs(c.value) / kDeg) +
+                           " would turn at " + fmt(std::abs(c.value) / kRadPerDeg) +
                            " deg/s, over limits.joint_speed_limit_deg_s: lower speed_m_s");
         break;
     }
@@ -358,8 +357,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source, cons
     if (s.channel >= 0) {
       static constexpr std::array<const char*, 3> kKeys{"normal_mm", "tangential_mm", "orientation_rad"};
       static constexpr std::array<const char*, 3> kSymbols{"n", "t", "phi"};
-      const std::string pose = have_initial ? "initial.q_deg = [" + fmt(sc.controller.q_initial[0] / kDeg) + ", " +
-                                                  fmt(sc.controller.q_initial[1] / kDeg) + ", " + fmt(sc.controller.q_initial[2] / kDeg) + "]"
+      const std::string pose = have_initial ? "initial.q_deg = [" + fmt(sc.controller.q_initial[0] / kRadPerDeg) + ", " +
+                                                  fmt(sc.controller.q_initial[1] / kRadPerDeg) + ", " + fmt(sc.controller.q_initial[2] / kRadPerDeg) + "]"
                                             : std::string("the reference's start (inverse kinematics)");
       for (int i = s.channel; i < 3; ++i) {
         const auto ui = static_cast<std::size_t>(i);

@@ -36,7 +36,8 @@
 
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using exc::kRadPerDeg;
+
 
 std::string slurp(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
@@ -275,7 +276,7 @@ OffContour case1_starting_at(const exc::Vec3& eps) {
   EXPECT_LT((back - eps).norm(), 1e-9) << "the pose does not give the errors asked for";
   std::ostringstream s;
   s.precision(17);
-  s << case1_text() << "\n[initial]\nq_deg = [" << (*q)[0] / kDeg << ", " << (*q)[1] / kDeg << ", " << (*q)[2] / kDeg
+  s << case1_text() << "\n[initial]\nq_deg = [" << (*q)[0] / kRadPerDeg << ", " << (*q)[1] / kRadPerDeg << ", " << (*q)[2] / kRadPerDeg
     << "]\n";
   return {s.str(), *q};
 }

@@ -18,7 +18,8 @@
 
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+using exc::kRadPerDeg;
+
 
 const exc::MachineParams& params() {
   static const exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
@@ -51,7 +52,7 @@ ApproachRun run_from(const exc::Vec3& offset, double duration) {
 }
 
 TEST(Approach, AMachineAwayFromTheStartIsBroughtThereAndTheContourStartsFromIt) {
-  const exc::Vec3 offset(10.0 * kDeg, -25.0 * kDeg, 30.0 * kDeg);
+  const exc::Vec3 offset(10.0 * kRadPerDeg, -25.0 * kRadPerDeg, 30.0 * kRadPerDeg);
   const ApproachRun r = run_from(offset, 6.0);
   ASSERT_GT(r.planned_s, 0.5);
   EXPECT_EQ(r.counters.approaches, 1u);
@@ -77,8 +78,8 @@ TEST(Approach, AMachineAwayFromTheStartIsBroughtThereAndTheContourStartsFromIt) 
     EXPECT_TRUE(exc::tip_inside_box(model.forward_kinematics(s.m.q), lim)) << "period " << k;
   }
   std::printf("approach: planned %.3f s, ran %.3f s; peak joint speeds %.1f %.1f %.1f deg/s (limits %.0f %.0f %.0f)\n",
-              r.planned_s, approach_s, peak[0] / kDeg, peak[1] / kDeg, peak[2] / kDeg, lim.joint_speed_limit[0] / kDeg,
-              lim.joint_speed_limit[1] / kDeg, lim.joint_speed_limit[2] / kDeg);
+              r.planned_s, approach_s, peak[0] / kRadPerDeg, peak[1] / kRadPerDeg, peak[2] / kRadPerDeg, lim.joint_speed_limit[0] / kRadPerDeg,
+              lim.joint_speed_limit[1] / kRadPerDeg, lim.joint_speed_limit[2] / kRadPerDeg);
   // Planned at kApproachSpeedFraction (0.5) of each limit; the joint PD's overshoot on it stays
   // within a fifth of that share.
   for (int i = 0; i < 3; ++i)
@@ -116,7 +117,7 @@ TEST(Approach, AMoveThatWouldLeaveTheTipBoxIsRefusedAtTheArm) {
   const exc::Vec3 start = sc.controller.q_initial;
   // Arm far in (a search over poses around the start found the deepest dip here): the tip's
   // path in joint space swings below both of its ends.
-  const exc::Vec3 away = start + exc::Vec3(-4.0 * kDeg, -60.0 * kDeg, -20.0 * kDeg);
+  const exc::Vec3 away = start + exc::Vec3(-4.0 * kRadPerDeg, -60.0 * kRadPerDeg, -20.0 * kRadPerDeg);
   double path_low = 1e9;
   for (int k = 0; k <= 100; ++k) path_low = std::min(path_low, model.forward_kinematics(start + (away - start) * (k / 100.0)).y());
   const double ends_low = std::min(model.forward_kinematics(start).y(), model.forward_kinematics(away).y());

@@ -17,13 +17,14 @@
 
 namespace {
 
+using exc::kRadPerDeg;
+
 using exc::ContourChecker;
 using exc::ContourProblem;
 using exc::Vec2;
 using exc::Vec3;
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr double kPhi = -100.0 * kDeg;
+constexpr double kPhi = -100.0 * kRadPerDeg;
 
 const exc::MachineParams& params() {
   static const exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
@@ -35,7 +36,7 @@ double quintic(double s) { return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s); }
 
 // A line along which the wrist (the bucket pivot) moves radially from the boom pivot, at angle
 // alpha, from distance rho_a to rho_b in 1 s: the arm angle depends on that distance alone.
-exc::LineContour radial_line(double rho_a, double rho_b, double alpha = 5.0 * kDeg) {
+exc::LineContour radial_line(double rho_a, double rho_b, double alpha = 5.0 * kRadPerDeg) {
   const double l3 = params().links[2].length;
   exc::LineContour c;
   c.start = rho_a * Vec2(std::cos(alpha), std::sin(alpha)) + l3 * Vec2(std::cos(kPhi), std::sin(kPhi));
@@ -106,7 +107,7 @@ TEST(ContourCheck, ALineOutwardStopsAtTheArmsLimitFromTheForwardKinematics) {
   EXPECT_GE(res.value, arm_max);
   EXPECT_LT(res.value, arm_max + 0.01);  // one grid step past it at most
   std::printf("arm limit %.4f deg at wrist distance %.5f m: refused at sample %zu of %zu, arm %.4f deg\n",
-              arm_max / kDeg, rho_limit, res.sample, ContourChecker::kLineSamples, res.value / kDeg);
+              arm_max / kRadPerDeg, rho_limit, res.sample, ContourChecker::kLineSamples, res.value / kRadPerDeg);
 }
 
 TEST(ContourCheck, ALinePastTheLinkLengthsIsOutOfReachAtTheExpectedSample) {
@@ -173,8 +174,8 @@ TEST(ContourCheck, AFasterPathIsRefusedForJointSpeedAsFiniteDifferencesSay) {
     EXPECT_GT(std::abs(fd[res.joint]), lim.joint_speed_limit[j]);
     for (int i = res.joint + 1; i < 3; ++i) EXPECT_LE(std::abs(fd[i]), lim.joint_speed_limit[static_cast<std::size_t>(i)]);
     std::printf("%.1f m/s refused at t = %.4f s: %s %.3f deg/s (finite differences %.3f) over %.0f; %.1f m/s passed\n",
-                speed, res.t, exc::kJointNames[j], res.value / kDeg, fd[res.joint] / kDeg,
-                lim.joint_speed_limit[j] / kDeg, passed);
+                speed, res.t, exc::kJointNames[j], res.value / kRadPerDeg, fd[res.joint] / kRadPerDeg,
+                lim.joint_speed_limit[j] / kRadPerDeg, passed);
 
     // The speed that passed is within the limits at every sample by finite differences too.
     const exc::Contour ok(trench(passed, 0.5));

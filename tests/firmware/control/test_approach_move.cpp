@@ -16,13 +16,14 @@
 
 namespace {
 
+using exc::kRadPerDeg;
+
 using exc::ApproachPlan;
 using exc::ApproachProblem;
 using exc::kApproachSamples;
 using exc::Vec3;
 
 constexpr double kPeriod = 0.001;  // s, the controller's 1 kHz loop
-constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 const exc::MachineParams& params() {
@@ -136,7 +137,7 @@ TEST(ApproachMove, TheReferenceStartsAtTheMachineAndEndsAtTheContourStartAtRest)
 
 TEST(ApproachMove, AContourStartFromRestOnTheRealMachinePasses) {
   const exc::ExcavatorModel model(params());
-  const auto to = model.inverse_kinematics(Vec3(2.35, -0.30, -100.0 * kDeg));  // the trench pass's first point
+  const auto to = model.inverse_kinematics(Vec3(2.35, -0.30, -100.0 * kRadPerDeg));  // the trench pass's first point
   ASSERT_TRUE(to.has_value());
   const ApproachPlan plan = exc::plan_approach(model, params().limits, mid(), *to, 0.0, kPeriod);
   EXPECT_TRUE(plan.ok()) << "problem " << static_cast<int>(plan.problem) << " at sample " << plan.sample;
