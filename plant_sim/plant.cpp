@@ -172,8 +172,13 @@ SensorReadout Plant::read_sensors() {
 }
 
 double Plant::energy() {
+  // The MJCF leaves MuJoCo's energy flag off (it would compute the energy at every step), and
+  // the two functions compute nothing without it: set for this call only.
+  const int flags = m_->opt.enableflags;
+  m_->opt.enableflags |= mjENBL_ENERGY;
   mj_energyPos(m_, d_);
   mj_energyVel(m_, d_);
+  m_->opt.enableflags = flags;
   return d_->energy[0] + d_->energy[1];
 }
 

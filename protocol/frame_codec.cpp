@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <span>
 #include <string>
@@ -37,12 +38,12 @@ enum class Rule : std::uint8_t {
 
 // A member of Msg (its element `index` where the member is an std::array) bound to one signal.
 // Decode writes it back: a double gets the physical value, a bool raw != 0, an integer the
-// rounded physical value.
-template <typename Msg, typename M>
+// rounded physical value. The rule is part of the type, so that packing has no run-time choice.
+template <Rule R, typename Msg, typename M>
 struct Field {
+  static constexpr Rule rule = R;
   const char* signal;
   M Msg::*member;
-  Rule rule;
   std::uint32_t mask;
   std::size_t index;
 };
@@ -57,17 +58,17 @@ struct CountsField {
 };
 
 template <typename Msg, typename M>
-constexpr Field<Msg, M> phys(const char* signal, M Msg::*member, std::size_t index = 0) {
-  return {signal, member, Rule::kPhys, ~std::uint32_t{0}, index};
+constexpr Field<Rule::kPhys, Msg, M> phys(const char* signal, M Msg::*member, std::size_t index = 0) {
+  return {signal, member, ~std::uint32_t{0}, index};
 }
 template <typename Msg, typename M>
-constexpr Field<Msg, M> saturate(const char* signal, M Msg::*member, std::size_t index = 0) {
-  return {signal, member, Rule::kSaturate, ~std::uint32_t{0}, index};
+constexpr Field<Rule::kSaturate, Msg, M> saturate(const char* signal, M Msg::*member, std::size_t index = 0) {
+  return {signal, member, ~std::uint32_t{0}, index};
 }
 template <typename Msg, typename M>
-constexpr Field<Msg, M> raw(const char* signal, M Msg::*member, std::uint32_t mask) {
+constexpr Field<Rule::kRaw, Msg, M> raw(const char* signal, M Msg::*member, std::uint32_t mask) {
   static_assert(std::is_integral_v<M>, "a raw value is an integer");
-  return {signal, member, Rule::kRaw, mask, 0};
+  return {signal, member, mask, 0};
 }
 template <typename Msg, typename C, typename P>
 constexpr CountsField<Msg, C, P> counts(const char* signal, C Msg::*c, P Msg::*p, std::size_t index) {
@@ -197,6 +198,21 @@ constexpr std::uint16_t kP05CounterModulus = 256;
 // behind it (P01: 7, P05: 127).
 constexpr int ahead_window(std::uint16_t modulus) noexcept { return (modulus - 1) / 2; }
 
+}  // namespace
+
+// A signal's extraction plan (detail::SignalLayout): the word starts at the field's first byte,
+// or at the payload's last 8 bytes for a field that starts in them.
+void detail::plan_signal(SignalLayout& s) noexcept {
+  constexpr unsigned kLastWordByte = 64 - 8;
+  s.word_byte = static_cast<std::uint8_t>(std::min<unsigned>(s.start >> 3, kLastWordByte));
+  s.shift = static_cast<std::uint8_t>(s.start - 8u * s.word_byte);
+  s.in_word = s.shift + s.length <= 64;
+  s.mask = s.length == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << s.length) - 1;
+  s.sign_shift = static_cast<std::uint8_t>(s.is_signed ? 64 - s.length : 0);
+}
+
+namespace {
+
 // Doubles hold integers exactly up to 2^53; raw ranges of wider fields are capped there.
 constexpr std::int64_t kExactInt = std::int64_t{1} << 53;
 
@@ -236,7 +252,7 @@ struct Packer {
       ok = false;
       return;
     }
-    put_raw(data, s.start, s.length, static_cast<std::uint64_t>(r));
+    detail::deposit(s, data, static_cast<std::uint64_t>(r));
   }
   // Physical value, refused if non-finite or outside [min, max] (half a step of tolerance).
   void phys(std::size_t slot, double v) noexcept {
@@ -260,7 +276,7 @@ struct Packer {
   }
   void store(const detail::SignalLayout& s, double x) noexcept {
     x = std::clamp(x, static_cast<double>(s.raw_lo), static_cast<double>(s.raw_hi));
-    put_raw(data, s.start, s.length, static_cast<std::uint64_t>(std::llround(x)));
+    detail::deposit(s, data, static_cast<std::uint64_t>(detail::round_half_away(x)));
   }
 };
 
@@ -268,15 +284,10 @@ struct Packer {
 // range check and the conversions read them from here).
 struct Unpacker {
   const detail::MessageLayout& m;
-  std::array<std::int64_t, detail::kMaxSignals> raws{};
+  std::array<std::int64_t, detail::kMaxSignals> raws;  // the first m.n_signals are set and read
 
   Unpacker(const detail::MessageLayout& layout, const std::array<std::uint8_t, 64>& data) noexcept : m(layout) {
-    for (std::size_t i = 0; i < m.n_signals; ++i) {
-      const detail::SignalLayout& s = m.sig[i];
-      std::uint64_t v = get_raw_unsigned(data, s.start, s.length);
-      if (s.is_signed && s.length < 64 && ((v >> (s.length - 1)) & 1u)) v |= ~std::uint64_t{0} << s.length;
-      raws[i] = static_cast<std::int64_t>(v);  // two's complement (C++20)
-    }
+    for (std::size_t i = 0; i < m.n_signals; ++i) raws[i] = detail::extract(m.sig[i], data);
   }
   std::int64_t raw(std::size_t slot) const noexcept { return raws[slot]; }
   bool in_range(std::size_t slot) const noexcept {
@@ -290,7 +301,7 @@ struct Unpacker {
   // Integer-valued fields: the physical value (factor 1, offset 0 in this map), range-checked before.
   template <typename T>
   T integer(std::size_t slot) const noexcept {
-    return static_cast<T>(std::llround(phys(slot)));
+    return static_cast<T>(detail::round_half_away(phys(slot)));
   }
 };
 
@@ -305,16 +316,12 @@ constexpr auto& element(M& member, [[maybe_unused]] std::size_t index) noexcept 
   else return member;
 }
 
-template <typename Msg, typename M>
-void pack_one(Packer& p, std::size_t slot, const Field<Msg, M>& f, const Msg& msg) noexcept {
+template <Rule R, typename Msg, typename M>
+void pack_one(Packer& p, std::size_t slot, const Field<R, Msg, M>& f, const Msg& msg) noexcept {
   const auto v = element(msg.*f.member, f.index);
-  switch (f.rule) {
-    case Rule::kPhys: p.phys(slot, static_cast<double>(v)); break;
-    case Rule::kSaturate: p.saturate(slot, static_cast<double>(v)); break;
-    case Rule::kRaw:
-      if constexpr (std::is_integral_v<decltype(v)>) p.raw(slot, static_cast<std::int64_t>(v & f.mask));
-      break;
-  }
+  if constexpr (R == Rule::kPhys) p.phys(slot, static_cast<double>(v));
+  else if constexpr (R == Rule::kSaturate) p.saturate(slot, static_cast<double>(v));
+  else if constexpr (std::is_integral_v<decltype(v)>) p.raw(slot, static_cast<std::int64_t>(v & f.mask));
 }
 template <typename Msg, typename C, typename P>
 void pack_one(Packer& p, std::size_t slot, const CountsField<Msg, C, P>& f, const Msg& msg) noexcept {
@@ -329,8 +336,8 @@ void pack(Packer& p, const Fields& fields, const Msg& msg) noexcept {
   }, fields);
 }
 
-template <typename Msg, typename M>
-void unpack_one(const Unpacker& u, std::size_t slot, const Field<Msg, M>& f, Msg& msg) noexcept {
+template <Rule R, typename Msg, typename M>
+void unpack_one(const Unpacker& u, std::size_t slot, const Field<R, Msg, M>& f, Msg& msg) noexcept {
   auto& v = element(msg.*f.member, f.index);
   using T = std::remove_reference_t<decltype(v)>;
   if constexpr (std::is_same_v<T, bool>) v = u.raw(slot) != 0;
@@ -391,33 +398,6 @@ void put_raw(std::uint8_t* data, unsigned start, unsigned length, std::uint64_t 
 }
 
 namespace {
-// 8 payload bytes from `byte` as a little-endian word (the DBC's Intel order), and back.
-std::uint64_t load_le64(const std::uint8_t* p) noexcept {
-  std::uint64_t w = 0;
-  for (int i = 7; i >= 0; --i) w = (w << 8) | p[i];  // compiles to one load on little-endian hosts
-  return w;
-}
-void store_le64(std::uint8_t* p, std::uint64_t w) noexcept {
-  for (int i = 0; i < 8; ++i, w >>= 8) p[i] = static_cast<std::uint8_t>(w);
-}
-bool fits_word(unsigned start, unsigned length) noexcept { return (start & 7u) + length <= 64 && (start >> 3) + 8 <= 64; }
-}  // namespace
-
-std::uint64_t get_raw_unsigned(const std::array<std::uint8_t, 64>& data, unsigned start, unsigned length) noexcept {
-  if (!fits_word(start, length)) return get_raw_unsigned(data.data(), start, length);
-  const std::uint64_t w = load_le64(data.data() + (start >> 3)) >> (start & 7u);
-  return length == 64 ? w : w & ((std::uint64_t{1} << length) - 1);
-}
-
-void put_raw(std::array<std::uint8_t, 64>& data, unsigned start, unsigned length, std::uint64_t raw) noexcept {
-  if (!fits_word(start, length)) return put_raw(data.data(), start, length, raw);
-  const unsigned off = start & 7u;
-  const std::uint64_t field = (length == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << length) - 1) << off;
-  std::uint8_t* p = data.data() + (start >> 3);
-  store_le64(p, (load_le64(p) & ~field) | ((raw << off) & field));
-}
-
-namespace {
 // One byte into a CRC-8 SAE J1850 register (MSB first, polynomial 0x1D).
 constexpr std::uint8_t crc8_step(std::uint8_t crc, std::uint8_t byte) noexcept {
   crc = static_cast<std::uint8_t>(crc ^ byte);
@@ -448,8 +428,31 @@ static_assert(kCrc8Table[1] == 0x1D && kCrc8Table[0x80] == crc8_step(0x80, 0));
 static_assert(kCrc16Table[1] == 0x1021 && kCrc16Table[0x80] == crc16_step(0x8000, 0));
 
 inline std::uint8_t crc8_fast(std::uint8_t crc, std::uint8_t byte) noexcept { return kCrc8Table[crc ^ byte]; }
-inline std::uint16_t crc16_fast(std::uint16_t crc, std::uint8_t byte) noexcept {
+constexpr std::uint16_t crc16_fast(std::uint16_t crc, std::uint8_t byte) noexcept {
   return static_cast<std::uint16_t>((crc << 8) ^ kCrc16Table[((crc >> 8) ^ byte) & 0xFFu]);
+}
+
+// Slicing by 8: kCrc16Slices[k][x] is byte x followed by k zero bytes through a register that
+// starts at 0 (CRC is linear over GF(2)), so 8 bytes take 8 independent lookups instead of a
+// chain of 8. The byte-wise chain was a sixth of the whole controller period (perf).
+constexpr std::size_t kSlices = 8;
+constexpr std::array<std::array<std::uint16_t, 256>, kSlices> kCrc16Slices = [] {
+  std::array<std::array<std::uint16_t, 256>, kSlices> t{};
+  t[0] = kCrc16Table;
+  for (std::size_t k = 1; k < kSlices; ++k)
+    for (std::size_t x = 0; x < 256; ++x) t[k][x] = crc16_fast(t[k - 1][x], 0);
+  return t;
+}();
+static_assert(kCrc16Slices[1][1] == crc16_step(crc16_step(0, 1), 0));
+
+std::uint16_t crc16_run(std::uint16_t crc, const std::uint8_t* p, std::size_t n) noexcept {
+  for (; n >= kSlices; n -= kSlices, p += kSlices) {
+    const auto& t = kCrc16Slices;
+    crc = static_cast<std::uint16_t>(t[7][((crc >> 8) ^ p[0]) & 0xFFu] ^ t[6][(crc ^ p[1]) & 0xFFu] ^ t[5][p[2]] ^
+                                     t[4][p[3]] ^ t[3][p[4]] ^ t[2][p[5]] ^ t[1][p[6]] ^ t[0][p[7]]);
+  }
+  for (; n > 0; --n, ++p) crc = crc16_fast(crc, *p);
+  return crc;
 }
 }  // namespace
 
@@ -483,12 +486,15 @@ std::uint8_t e2e_p01_crc(std::uint16_t data_id, const std::uint8_t* payload, std
 
 // E2E_P05Protect with Offset 0: Crc_CalculateCRC16 over the bytes after the CRC (counter and
 // data), then over the data ID low byte and high byte, the register running on.
+// The covered bytes are copied into one run, so that an 8-byte frame (6 bytes and the ID) is a
+// single slice.
 std::uint16_t e2e_p05_crc(std::uint16_t data_id, const std::uint8_t* payload, std::size_t len) noexcept {
-  std::uint16_t crc = 0xFFFF;
-  for (std::size_t i = 2; i < len; ++i) crc = crc16_fast(crc, payload[i]);
-  crc = crc16_fast(crc, static_cast<std::uint8_t>(data_id & 0xFFu));
-  crc = crc16_fast(crc, static_cast<std::uint8_t>(data_id >> 8));
-  return crc;
+  std::array<std::uint8_t, 66> run;  // only its first n + 2 bytes are read
+  const std::size_t n = len > 2 ? std::min<std::size_t>(len - 2, 64) : 0;
+  if (n > 0) std::memcpy(run.data(), payload + 2, n);
+  run[n] = static_cast<std::uint8_t>(data_id & 0xFFu);
+  run[n + 1] = static_cast<std::uint8_t>(data_id >> 8);
+  return crc16_run(0xFFFF, run.data(), n + 2);
 }
 
 namespace {
@@ -604,6 +610,7 @@ FrameCodec::FrameCodec(const Dbc& dbc, const E2eConfig& e2e) : dbc_(&dbc), e2e_(
       s.min = sd->min;
       s.max = sd->max;
       set_raw_range(s);
+      detail::plan_signal(s);
       // (min - offset) / factor beyond a double (a factor near 0): no raw value means anything.
       if (!std::isfinite(s.x_lo) || !std::isfinite(s.x_hi))
         fail(sd->line, std::string("signal ") + names.message + "." + sig_name +
@@ -667,7 +674,7 @@ void FrameCodec::reset_e2e() noexcept {
 
 void FrameCodec::finish(Layout& m, std::array<std::uint8_t, 64>& data, Frame& out) noexcept {
   write_header(m.profile, m.data_id, m.tx_counter, data.data(), m.size);
-  m.tx_counter = static_cast<std::uint16_t>((m.tx_counter + 1) % m.counter_modulus);
+  m.tx_counter = static_cast<std::uint16_t>(m.tx_counter + 1 == m.counter_modulus ? 0 : m.tx_counter + 1);
   out.id = m.id;
   out.flags = m.flags;
   out.len = m.size;
@@ -745,7 +752,7 @@ Reject FrameCodec::decode(const Frame& f, Decoded& out) noexcept {
   if (rx >= mod) return Reject::kOutOfRange;  // P01's 15: no step defined, state unchanged
   Reject verdict = Reject::kNone;
   if (m.rx_seen) {
-    const int delta = (rx - m.rx_last + mod) % mod;
+    const int delta = rx >= m.rx_last ? rx - m.rx_last : rx - m.rx_last + mod;  // both in 0..mod-1
     if (delta == 0 || delta > std::max<int>(e2e_.max_delta_counter, ahead_window(m.counter_modulus))) {
       verdict = Reject::kRepeatedCounter;  // repeated, or behind: an old frame; state unchanged
     } else {

@@ -1,12 +1,15 @@
 #pragma once
 // Typed messages of config/excavator.dbc and their codec with E2E protection.
-// FrameCodec binds every message and signal by name from the parsed DBC at start-up (throwing
-// DbcError naming anything missing or inconsistent); after that, encode/decode allocate nothing.
+// FrameCodec binds every message and signal by name from the parsed DBC at start-up into fixed
+// extraction plans (detail::SignalLayout), throwing DbcError naming anything missing or
+// inconsistent; after that, encode/decode allocate nothing.
 // One codec per node: it holds the node's E2E state (alive counter per sent message, last
 // counter per received message).
 #include <array>
+#include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 #include "protocol/can_frame.hpp"
 #include "protocol/dbc.hpp"
@@ -41,9 +44,11 @@ struct OperatorCmdMsg {
   std::uint8_t request = 0;            // an OperatorRequest
   std::uint8_t controller_select = 0;  // 0 configured, 1 proposed, 2 smoc, 3 esoc, 4 joint_pd
   std::uint8_t contour_select = 0;     // 0 configured, n = n-th configured contour
+  bool operator==(const OperatorCmdMsg&) const = default;
 };
 struct SyncMsg {
   std::uint32_t cycle = 0;
+  bool operator==(const SyncMsg&) const = default;
 };
 // Answers carry the low 7 bits of the SYNC's cycle they answer (CANopen's SYNC counter idea):
 // the receiver tells an answer to this SYNC from a delayed or replayed one. Valve commands carry
@@ -58,6 +63,7 @@ struct EncoderMsg {
   std::uint32_t position_counts = 0;   // raw 17-bit absolute position (encode uses this)
   std::uint32_t sync_cycle = 0;        // the SYNC's cycle (encode sends its low 7 bits; decode gives them)
   double position_rad = 0;             // decode fills it: counts * factor + offset of the DBC
+  bool operator==(const EncoderMsg&) const = default;
 };
 
 // VALVE_STATUS.Faults bits.
@@ -84,12 +90,14 @@ struct ValveStatusMsg {
   std::uint32_t sync_cycle = 0;                  // as EncoderMsg::sync_cycle
   std::uint32_t last_cmd_cycle = 0;              // SyncCycle of the last command acted on (low 16 bits)
   std::array<std::uint16_t, kCommandCounts> counts{};  // indexed by CommandCount
+  bool operator==(const ValveStatusMsg&) const = default;
 };
 struct ValveCmdMsg {
   bool enable = false;
   bool driver_reset = false;      // clear the driver's latched fault
   std::uint32_t sync_cycle = 0;   // the SYNC's cycle this command answers (low 16 bits on the wire)
   std::array<double, 3> spool{};  // normalised -1..1 (encode rounds to the DBC's step)
+  bool operator==(const ValveCmdMsg&) const = default;
 };
 struct CtrlStatusMsg {
   std::uint8_t mode = 0;             // 0 init, 1 ready, 2 armed, 3 safe
@@ -101,6 +109,7 @@ struct CtrlStatusMsg {
   std::uint16_t overruns = 0;        // periods missed so far (encode saturates to the DBC max)
   std::uint8_t first_fault = 0;      // 0 none, else the supervisor's fault number + 1
   std::uint32_t fault_cycle = 0;     // cycle in which it was detected
+  bool operator==(const CtrlStatusMsg&) const = default;
 };
 // What the controller computed in one period (CTRL_TELEMETRY, every 10th): for live views and
 // logs, never acted on. Every value saturates to its signal's range on encode.
@@ -117,12 +126,14 @@ struct CtrlTelemetryMsg {
   std::array<double, 2> tip{}, ref{};  // measured tip and reference point x, y, m
   double exec_time_s = 0, wake_latency_s = 0, max_exec_time_s = 0;
   std::uint16_t rejected_total = 0;
+  bool operator==(const CtrlTelemetryMsg&) const = default;
 };
 struct CtrlRejectsMsg {
   // Indexed by Reject - 1 (kUnknownId .. kOutOfRange... in enum order, 7 reasons).
   std::array<std::uint16_t, 7> counts{};
   std::uint16_t late_answers = 0;  // valid answers to another SYNC
   std::uint16_t inserted = 0;      // second valid-CRC answers of one id to one SYNC
+  bool operator==(const CtrlRejectsMsg&) const = default;
 };
 
 // A job (a contour sent at run time, docs/bus.md): JOB_HEADER, then its points in JOB_POINTS.
@@ -147,12 +158,14 @@ struct JobHeaderMsg {
   std::uint32_t definition_crc = 0;
   std::array<std::int32_t, kJobHeaderFields> steps{};  // indexed by JobHeaderField (encode sends these)
   std::array<double, kJobHeaderFields> value{};        // decode: steps * factor (the DBC's units)
+  bool operator==(const JobHeaderMsg&) const = default;
 };
 struct JobPointsMsg {
   std::uint8_t job_id = 0;
   std::uint8_t index = 0;  // 1.. : points 4 (index - 1) + 1 .. 4 index
   std::array<std::int32_t, 2 * kJobPointsPerFrame> steps{};  // x1, y1, x2, y2, ... (encode sends these)
   std::array<double, 2 * kJobPointsPerFrame> value{};        // decode: m
+  bool operator==(const JobPointsMsg&) const = default;
 };
 struct JobAckMsg {
   std::uint8_t job_id = 0;
@@ -160,6 +173,7 @@ struct JobAckMsg {
   std::uint8_t result = 0;        // 0 accepted, else a JobResult (firmware/job/job_transfer.hpp)
   std::uint16_t detail = 0;       // the point, frame or joint the result is about
   std::uint16_t stored_jobs = 0;  // bit n: slot n + 1 holds a job
+  bool operator==(const JobAckMsg&) const = default;
 };
 
 // A decoded frame: which message, and its content in the matching member.
@@ -193,11 +207,19 @@ struct E2eConfig {
 };
 
 namespace detail {
-// One signal as the codec uses it: plain data copied from the DBC at construction.
+// One signal as the codec uses it: plain data copied from the DBC at construction, with its
+// extraction plan: the field is bits [shift, shift + length) of the little-endian 8-byte word
+// at payload byte word_byte (a 64-byte payload always has those 8 bytes), so that reading it is
+// one load, a shift, a mask and a sign extension. Only a field that the word cannot hold
+// (in_word false: longer than 57 bits and unaligned; none in our map) takes the byte-wise form.
 struct SignalLayout {
   std::uint16_t start = 0;
   std::uint8_t length = 0;
   bool is_signed = false;
+  std::uint8_t word_byte = 0, shift = 0;
+  std::uint8_t sign_shift = 0;  // 64 - length for a signed field, else 0
+  bool in_word = true;
+  std::uint64_t mask = 0;       // the low `length` bits
   double factor = 1, offset = 0, min = 0, max = 0;
   // Raw values whose physical value is inside [min, max] give or take less than half a raw step
   // (and that the bit field can hold), and the same interval unrounded, for encode.
@@ -280,6 +302,16 @@ class FrameCodec {
   std::array<Layout, static_cast<std::size_t>(MessageKind::kCount)> msg_{};
 };
 
+namespace detail {
+// std::llround's result (halves away from zero) for |x| < 2^63, without the library call (a
+// twentieth of the controller period). x - trunc(x) is exact in binary floating point.
+inline std::int64_t round_half_away(double x) noexcept {
+  const auto t = static_cast<std::int64_t>(x);
+  const double frac = x - static_cast<double>(t);
+  return t + static_cast<std::int64_t>(frac >= 0.5) - static_cast<std::int64_t>(frac <= -0.5);
+}
+}  // namespace detail
+
 // CRC-8 SAE J1850 (AUTOSAR Crc_CalculateCRC8): poly 0x1D, init 0xFF, xor-out 0xFF ("123456789" -> 0x4B).
 std::uint8_t crc8_sae_j1850(const std::uint8_t* data, std::size_t len) noexcept;
 // CRC-16 CCITT-FALSE (AUTOSAR Crc_CalculateCRC16): poly 0x1021, init 0xFFFF, no reflection,
@@ -308,9 +340,43 @@ std::int64_t get_raw_signed(const std::uint8_t* data, unsigned start, unsigned l
 // Writes the low `length` bits of raw (a signed raw value as its two's complement) and leaves
 // every other bit of the payload as it was.
 void put_raw(std::uint8_t* data, unsigned start, unsigned length, std::uint64_t raw) noexcept;
-// The same on a whole 64-byte payload: one 8-byte load (and store) where the field fits in the
-// 8 bytes from its first byte, else the byte-wise forms above (the codec's hot path).
-std::uint64_t get_raw_unsigned(const std::array<std::uint8_t, 64>& data, unsigned start, unsigned length) noexcept;
-void put_raw(std::array<std::uint8_t, 64>& data, unsigned start, unsigned length, std::uint64_t raw) noexcept;
+
+namespace detail {
+// The codec's hot path on a whole 64-byte payload, through a signal's extraction plan
+// (SignalLayout): plan_signal fills the plan from start, length and is_signed; extract gives the
+// raw value (sign-extended where signed), deposit writes one and keeps every other bit.
+// extract and deposit are inline: out of line they were a sixth of the period (perf).
+void plan_signal(SignalLayout& s) noexcept;
+
+// 8 payload bytes from p as a little-endian word (the DBC's Intel order), and back: one load or
+// store on a little-endian host (a byte loop is not always recognised as one: perf).
+inline std::uint64_t load_le64(const std::uint8_t* p) noexcept {
+  std::uint64_t w = 0;
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(&w, p, sizeof w);
+  } else {
+    for (int i = 7; i >= 0; --i) w = (w << 8) | p[i];
+  }
+  return w;
+}
+inline void store_le64(std::uint8_t* p, std::uint64_t w) noexcept {
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(p, &w, sizeof w);
+  } else {
+    for (int i = 0; i < 8; ++i, w >>= 8) p[i] = static_cast<std::uint8_t>(w);
+  }
+}
+inline std::int64_t extract(const SignalLayout& s, const std::array<std::uint8_t, 64>& data) noexcept {
+  const std::uint64_t v = s.in_word ? (load_le64(data.data() + s.word_byte) >> s.shift) & s.mask
+                                    : get_raw_unsigned(data.data(), s.start, s.length);
+  return static_cast<std::int64_t>(v << s.sign_shift) >> s.sign_shift;  // two's complement
+}
+inline void deposit(const SignalLayout& s, std::array<std::uint8_t, 64>& data, std::uint64_t raw) noexcept {
+  if (!s.in_word) return put_raw(data.data(), s.start, s.length, raw);
+  std::uint8_t* p = data.data() + s.word_byte;
+  const std::uint64_t field = s.mask << s.shift;
+  store_le64(p, (load_le64(p) & ~field) | ((raw << s.shift) & field));
+}
+}  // namespace detail
 
 }  // namespace exc::protocol

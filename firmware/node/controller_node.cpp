@@ -179,7 +179,7 @@ void ControllerNode::on_frame(const protocol::Frame& f) noexcept {
     heard_.error_passive = heard_.error_passive || e.error_passive;
     return;
   }
-  protocol::Decoded d;
+  protocol::Decoded& d = decoded_;
   const protocol::Reject r = codec_.decode(f, d);
   if (r != protocol::Reject::kNone) {
     count_reject(r);

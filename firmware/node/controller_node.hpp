@@ -207,6 +207,9 @@ class ControllerNode {
   ControllerConfig config_;
   double period_;
   protocol::FrameCodec codec_;
+  // on_frame's decode target, kept rather than made per frame: zeroing its 664 bytes for every
+  // frame was a twentieth of the period. decode writes the member of the kind it names whole.
+  protocol::Decoded decoded_;
   ExcavatorModel model_;
   CycleConfig cycle_cfg_;
   DifferenceVelocityEstimator difference_;

@@ -21,8 +21,11 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kActivityCutoffHz = 20.0;  // above it a spool's or force's motion is chatter, not tracking
 
 // Shortest text that reads back to the same double: exact and byte-for-byte reproducible.
+// Rows gather here and go to the stream in chunks: a row handed over alone is longer than the
+// file buffer's direct-write threshold, so each one was a write syscall (a fifth of a run: perf).
 class CsvRow {
  public:
+  static constexpr std::size_t kChunkBytes = 64 * 1024;
   void num(double v) {
     sep();
     char buf[32];
@@ -31,15 +34,19 @@ class CsvRow {
   }
   void integer(std::uint64_t v) {
     sep();
-    line_ += std::to_string(v);
+    char buf[24];
+    auto res = std::to_chars(buf, buf + sizeof buf, v);
+    line_.append(buf, res.ptr);
   }
-  std::string& finish() {
+  void end() {
     line_ += '\n';
-    return line_;
-  }
-  void clear() {
-    line_.clear();
     first_ = true;
+  }
+  bool full() const { return line_.size() >= kChunkBytes; }
+  // Writes the rows gathered so far.
+  void flush_to(std::ostream& out) {
+    out << line_;
+    line_.clear();
   }
 
  private:
@@ -184,7 +191,9 @@ RunMetrics::RunMetrics(const Scenario& sc, std::ostream* csv)
   if (csv) *csv << csv_header();
 }
 
-RunMetrics::~RunMetrics() = default;
+RunMetrics::~RunMetrics() {
+  if (impl_->csv) impl_->row.flush_to(*impl_->csv);  // the rows after the last full chunk
+}
 
 void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
   Impl& m = *impl_;
@@ -274,7 +283,6 @@ void RunMetrics::write_row(Impl& m, const ControllerTelemetry& c, const plant::P
                            const Vec3& qd_hat, const Vec3& d_hat, const Vec3& d_true, const Vec3& spool) {
   if (m.csv) {
     CsvRow& row = m.row;
-    row.clear();
     const RowInputs in{c, p, t, eps, r_ref, bound, qd_true, qd_hat, d_hat, d_true, spool};
     for (const CsvColumns& col : kCsvColumns) {
       const std::array<double, 3> v = col.values(in);
@@ -283,13 +291,15 @@ void RunMetrics::write_row(Impl& m, const ControllerTelemetry& c, const plant::P
         else row.num(v[i]);
       }
     }
-    *m.csv << row.finish();
+    row.end();
+    if (row.full()) row.flush_to(*m.csv);
   }
 }
 
 RunSummary RunMetrics::finish(double period) {
   Impl& m = *impl_;
   RunSummary& s = m.s;
+  if (m.csv) m.row.flush_to(*m.csv);
   if (m.tracker.active()) s.steps.push_back(m.tracker.finish());
   s.cycles = m.n;
   s.simulated_s = static_cast<double>(m.n) * period;

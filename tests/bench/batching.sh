@@ -10,19 +10,20 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$bin/excavator_bench" --case 1 --controller proposed --mode lockstep --duration 2 --bus "udp:127.0.0.1:$port" \
   -o "$out/bus" >"$out/bench.txt" 2>&1 || { cat "$out/bench.txt"; exit 1; }
-/usr/bin/python3 - "$out/bench.txt" <<'PY'
+here=$(cd "$(dirname "$0")" && pwd)
+# The counts are read by the benchmark report's own parser, so that the two cannot drift apart.
+/usr/bin/python3 - "$out/bench.txt" "$here/../../tools/benchmarks" <<'PY'
 import re, sys
+sys.path.insert(0, sys.argv[2])
+import report
 text = open(sys.argv[1]).read()
-def find(pattern):
-    m = re.search(pattern, text)
-    if not m:
-        sys.exit("FAIL: no line matching %r in the bench's output:\n%s" % (pattern, text))
-    return m
-periods = int(find(r"excavator_bench: (\d+) periods joined").group(1))
-datagrams = int(find(r"\[udp_bus_hub\] total: .*?rx_datagrams (\d+)").group(1))
-controller = float(find(r"wake-ups of the loop thread: \d+ voluntary context switches \(([\d.]+) per period\)").group(1))
-plant = float(find(r"\[excavator_plant\]\s+wake-ups: \d+ voluntary context switches \(([\d.]+) per SYNC answered\)").group(1))
-speed = find(r"\(([\d.]+)x real time\)").group(1)
+try:
+    c = report.lockstep_counts(text)
+except report.RawError as e:
+    sys.exit("FAIL: %s\n%s" % (e, text))
+periods, datagrams, controller, plant = c["periods"], c["datagrams"], c["controller"], c["plant"]
+m = re.search(r"\(([\d.]+)x real time\)", text)
+speed = m.group(1) if m else "?"
 print(f"{periods} periods: the hub received {datagrams} datagrams ({datagrams / periods:.2f} per period); "
       f"wake-ups per period: controller {controller}, plant {plant}; {speed}x real time")
 ok = periods == 2000 and datagrams <= 2 * periods + 150 and controller <= 1.5 and plant <= 1.5

@@ -218,4 +218,34 @@ TEST(Sensors, APressureOffsetShiftsEveryChamberReading) {
   }
 }
 
+// The plant sizes MuJoCo's data itself (the automatic sizes are 13 MB, zeroed at start-up): at
+// most 8 constraint rows and a stack of 100000 numbers. A stack too small would stop MuJoCo
+// with an error; too few rows would drop constraints with a warning. Released unactuated, the
+// links fall into their end stops (joint limit rows, the largest work a step does): no warning
+// comes, and the most a step used stays a hundredth of the stack.
+TEST(PlantMujoco, ItsSizesHoldStepsAtTheEndStopsWithRoomToSpare) {
+  PlantConfig cfg;
+  cfg.actuator = ActuatorMode::kNone;
+  cfg.friction = false;
+  Plant plant(params(), cfg);
+  plant.set_joint_state({0.4, -1.2, -0.8}, {0.0, 0.0, 0.0});
+  int constrained = 0, most_rows = 0;
+  for (int k = 0; k < 20000; ++k) {
+    plant.step();
+    constrained += plant.mj_data()->nefc > 0 ? 1 : 0;
+    most_rows = std::max(most_rows, plant.mj_data()->nefc);
+  }
+  const mjModel* m = plant.mj_model();
+  const mjData* d = plant.mj_data();
+  std::printf("steps with end-stop rows: %d of 20000, at most %d rows of %d; stack peak %d of %d numbers\n",
+              constrained, most_rows, static_cast<int>(m->njmax), static_cast<int>(d->maxuse_stack),
+              static_cast<int>(m->nstack));
+  EXPECT_GT(constrained, 1000);  // the end stops were really in use
+  EXPECT_EQ(m->nstack, 100000);  // the MJCF's <size>, not the automatic sizes
+  EXPECT_EQ(m->njmax, 8);
+  EXPECT_LE(most_rows, 3);       // one row per joint
+  for (int w = 0; w < mjNWARNING; ++w) EXPECT_EQ(d->warning[w].number, 0) << "MuJoCo warning " << w;  // CNSTRFULL among them
+  EXPECT_LT(d->maxuse_stack, m->nstack / 100);
+}
+
 }  // namespace

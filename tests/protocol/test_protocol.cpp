@@ -2,6 +2,10 @@
 // project DBC and on broken ones (each error with its line), bit-exact round trips of every
 // message, every E2E receive check, and no allocation in encode/decode.
 #include <gtest/gtest.h>
+#include <algorithm>
+#include <array>
+#include <iomanip>
+#include <vector>
 
 #include <atomic>
 #include <cctype>
@@ -156,6 +160,24 @@ TEST(ProtocolCrc, P01CrcFoldsTheDataIdLowByteFirstAndSkipsByteZero) {
   EXPECT_EQ(e2e_p01_crc(0x1181, payload, 6), e2e_p01_crc(0x1181, other_crc_byte, 6));
 }
 
+// The sliced CRC-16 of P05 equals the bit-by-bit CRC-16 over the same bytes, at every payload
+// length (the slices of 8, the byte-wise tail, and their joins).
+TEST(ProtocolCrc, P05SlicedCrcEqualsTheBitwiseCrcAtEveryLength) {
+  std::mt19937_64 rng(29);
+  for (std::size_t len = 0; len <= 64; ++len) {
+    for (int trial = 0; trial < 50; ++trial) {
+      std::array<std::uint8_t, 64> payload{};
+      for (auto& x : payload) x = static_cast<std::uint8_t>(rng());
+      const auto id = static_cast<std::uint16_t>(rng());
+      std::vector<std::uint8_t> covered(payload.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(len, 2)),
+                                        payload.begin() + static_cast<std::ptrdiff_t>(len));
+      covered.push_back(static_cast<std::uint8_t>(id & 0xFF));
+      covered.push_back(static_cast<std::uint8_t>(id >> 8));
+      ASSERT_EQ(e2e_p05_crc(id, payload.data(), len), crc16_ccitt_false(covered.data(), covered.size())) << len;
+    }
+  }
+}
+
 TEST(ProtocolCrc, P05CrcCoversBytesTwoOnThenTheDataIdLowByteFirst) {
   const std::uint8_t payload[8] = {0xAA, 0xBB, 0x07, 0x13, 0x37, 0x00, 0xFF, 0x5A};
   const std::uint8_t manual[8] = {0x07, 0x13, 0x37, 0x00, 0xFF, 0x5A, 0x81, 0x11};  // bytes 2..7, 0x1181 low, high
@@ -173,23 +195,51 @@ TEST(ProtocolCrc, P05CrcCoversBytesTwoOnThenTheDataIdLowByteFirst) {
 // ---------------------------------------------------------------------------------------------
 // Bit access
 
-// The payload-word fast path reads and writes exactly what the byte-wise forms do, at every
-// start and length in a 64-byte payload (the word path where the field fits in 8 bytes, the
-// fallback near the end).
-TEST(ProtocolBits, WordFastPathEqualsTheByteWiseFormsEverywhere) {
+// The extraction plan (the codec's hot path) reads and writes exactly what the byte-wise forms
+// do, signed and unsigned, at every start and length in a 64-byte payload: the one-word path
+// wherever the field fits in 8 bytes, the last word for fields in the last 8 bytes, the
+// byte-wise fallback for long unaligned fields.
+TEST(ProtocolBits, ExtractionPlanEqualsTheByteWiseFormsEverywhere) {
   std::mt19937_64 rng(17);
-  for (unsigned length = 1; length <= 64; ++length) {
-    for (unsigned start = 0; start + length <= 512; start += (length > 8 ? 5 : 1)) {
-      std::array<std::uint8_t, 64> a{};
-      for (auto& x : a) x = static_cast<std::uint8_t>(rng());
-      std::array<std::uint8_t, 64> b = a;
-      ASSERT_EQ(get_raw_unsigned(a, start, length), get_raw_unsigned(a.data(), start, length)) << start << " " << length;
-      const std::uint64_t v = rng();
-      put_raw(a, start, length, v);
-      put_raw(b.data(), start, length, v);
-      ASSERT_EQ(a, b) << start << " " << length;
+  int byte_wise = 0;
+  for (const bool is_signed : {false, true}) {
+    for (unsigned length = 1; length <= 64; ++length) {
+      for (unsigned start = 0; start + length <= 512; start += (length > 8 ? 5 : 1)) {
+        detail::SignalLayout s;
+        s.start = static_cast<std::uint16_t>(start);
+        s.length = static_cast<std::uint8_t>(length);
+        s.is_signed = is_signed;
+        detail::plan_signal(s);
+        byte_wise += s.in_word ? 0 : 1;
+        std::array<std::uint8_t, 64> a{};
+        for (auto& x : a) x = static_cast<std::uint8_t>(rng());
+        std::array<std::uint8_t, 64> b = a;
+        const std::int64_t want = is_signed ? get_raw_signed(a.data(), start, length)
+                                            : static_cast<std::int64_t>(get_raw_unsigned(a.data(), start, length));
+        ASSERT_EQ(detail::extract(s, a), want) << start << " " << length << " " << is_signed;
+        const std::uint64_t v = rng();
+        detail::deposit(s, a, v);
+        put_raw(b.data(), start, length, v);
+        ASSERT_EQ(a, b) << start << " " << length;
+      }
     }
   }
+  EXPECT_GT(byte_wise, 0);  // the fallback was exercised too
+}
+
+// The codec's rounding is std::llround's (halves away from zero) on the values it meets.
+TEST(ProtocolBits, RoundHalfAwayIsLlround) {
+  std::vector<double> xs = {0.0, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, -2.5, 0.49999999999999994, -0.49999999999999994,
+                            4503599627370495.5, -4503599627370495.5, 9007199254740992.0, -9007199254740993.0,
+                            32767.5, -32768.5, 1e15 + 0.5};
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> wide(-1e9, 1e9), narrow(-4, 4);
+  for (int i = 0; i < 100000; ++i) xs.push_back(i % 2 ? wide(rng) : narrow(rng));
+  for (int i = -2000; i <= 2000; ++i) {  // every half and its neighbours
+    const double h = i + 0.5;
+    xs.insert(xs.end(), {h, std::nextafter(h, -1e300), std::nextafter(h, 1e300)});
+  }
+  for (const double x : xs) ASSERT_EQ(detail::round_half_away(x), std::llround(x)) << std::setprecision(17) << x;
 }
 
 TEST(ProtocolBits, IntelAccessMatchesABitByBitReferenceForEveryStartAndLength) {
@@ -783,6 +833,49 @@ TEST(ProtocolE2e, P05RepeatedSkippedAndOldCountersOverItsWindowOf127) {
   EXPECT_EQ(rx.decode(f[145 + 128], d), Reject::kRepeatedCounter);  // 128 ahead is behind: an old frame
   EXPECT_EQ(rx.decode(f[146], d), Reject::kNone);                     // ... which left the state on 145
   EXPECT_EQ(rx.decode(f[100], d), Reject::kRepeatedCounter);          // behind
+}
+
+// The member of `kind` in a and b compares equal.
+bool same_member(const Decoded& a, const Decoded& b, MessageKind kind) {
+  switch (kind) {
+    case MessageKind::kOperatorCmd: return a.op == b.op;
+    case MessageKind::kSync: return a.sync == b.sync;
+    case MessageKind::kEncBoom:
+    case MessageKind::kEncArm:
+    case MessageKind::kEncBucket: return a.enc == b.enc;
+    case MessageKind::kValveStatus: return a.valve_status == b.valve_status;
+    case MessageKind::kValveCmd: return a.valve_cmd == b.valve_cmd;
+    case MessageKind::kCtrlStatus: return a.ctrl_status == b.ctrl_status;
+    case MessageKind::kCtrlRejects: return a.ctrl_rejects == b.ctrl_rejects;
+    case MessageKind::kJobHeader: return a.job_header == b.job_header;
+    case MessageKind::kJobPoints: return a.job_points == b.job_points;
+    case MessageKind::kJobAck: return a.job_ack == b.job_ack;
+    case MessageKind::kCtrlTelemetry: return a.ctrl_telemetry == b.ctrl_telemetry;
+    case MessageKind::kCount: break;
+  }
+  return false;
+}
+
+// A receiver may decode every frame into the same Decoded (the controller node does): a decode
+// then writes every field of its kind's member, so nothing of an earlier frame stays behind.
+TEST(ProtocolCodec, DecodeWritesTheWholeMemberOfItsKindIntoAReusedTarget) {
+  const Dbc& dbc = project_dbc();
+  std::mt19937_64 rng(41);
+  for (MessageKind kind : smp::kAllKinds) {
+    for (int trial = 0; trial < 20; ++trial) {
+      FrameCodec tx(dbc), rx_fresh(dbc), rx_reused(dbc);
+      Frame f;
+      ASSERT_TRUE(smp::encode(tx, smp::make_sample(dbc, kind, smp::Pick::kRandom, rng), f));
+      Decoded fresh, reused;
+      // Every byte 0x01 (bools true, integers 0x0101..., doubles 7.7e-304): a field the decode
+      // left alone would keep it.
+      std::memset(static_cast<void*>(&reused), 0x01, sizeof reused);
+      ASSERT_FALSE(same_member(fresh, reused, kind));
+      ASSERT_EQ(rx_fresh.decode(f, fresh), Reject::kNone);
+      ASSERT_EQ(rx_reused.decode(f, reused), Reject::kNone);
+      EXPECT_TRUE(same_member(fresh, reused, kind)) << smp::message_name(kind);
+    }
+  }
 }
 
 TEST(ProtocolE2e, EveryCorruptedBitIsABadCrc) {
