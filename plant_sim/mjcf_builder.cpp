@@ -15,7 +15,7 @@ std::string num(double v) {
 }
 std::string vec3(double x, double y, double z) { return num(x) + " " + num(y) + " " + num(z); }
 
-// MuJoCo stack, in numbers (0.8 MB): a thousand times what a step of this model uses.
+// MuJoCo stack, in numbers (0.8 MB): 1500 times what a step of this model uses.
 constexpr int kMjStackNumbers = 100000;
 // Constraint rows: one per joint at its limit, so at most 3; more would be dropped with
 // MuJoCo's warning mjWARN_CNSTRFULL (a test checks it never comes).
@@ -34,8 +34,8 @@ std::string build_mjcf(const MachineParams& p, const MjcfOptions& opt) {
   std::ostringstream x;
   x << "<mujoco model=\"excavator\">\n"
     << "  <compiler angle=\"radian\" inertiafromgeom=\"false\"/>\n"
-    // MuJoCo's automatic sizes make 13 MB of data for this model, zeroed at start-up (a tenth
-    // of a 10 s in-process run: perf). Its constraints are the three joint limits only (no
+    // MuJoCo's automatic sizes make 13 MB of data for this model, zeroed at start-up (6 % of a
+    // 10 s in-process run: perf). Its constraints are the three joint limits only (no
     // contacts), and a step uses under a hundred numbers of stack (maxuse_stack).
     << "  <size njmax=\"" << kMjMaxConstraints << "\" nconmax=\"1\" nstack=\"" << kMjStackNumbers << "\"/>\n"
     << "  <option timestep=\"" << num(opt.timestep) << "\" gravity=\"0 " << num(-p.gravity)

@@ -345,7 +345,7 @@ namespace detail {
 // The codec's hot path on a whole 64-byte payload, through a signal's extraction plan
 // (SignalLayout): plan_signal fills the plan from start, length and is_signed; extract gives the
 // raw value (sign-extended where signed), deposit writes one and keeps every other bit.
-// extract and deposit are inline: out of line they were a sixth of the period (perf).
+// extract and deposit are inline: out of line they were a seventh of the period (perf).
 void plan_signal(SignalLayout& s) noexcept;
 
 // 8 payload bytes from p as a little-endian word (the DBC's Intel order), and back: one load or

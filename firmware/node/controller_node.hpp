@@ -207,8 +207,8 @@ class ControllerNode {
   ControllerConfig config_;
   double period_;
   protocol::FrameCodec codec_;
-  // on_frame's decode target, kept rather than made per frame: zeroing its 664 bytes for every
-  // frame was a twentieth of the period. decode writes the member of the kind it names whole.
+  // on_frame's decode target, kept rather than made (and its 664 bytes zeroed) for every frame.
+  // decode writes the member of the kind it names whole (a test checks it).
   protocol::Decoded decoded_;
   ExcavatorModel model_;
   CycleConfig cycle_cfg_;

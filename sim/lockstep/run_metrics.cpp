@@ -22,7 +22,7 @@ constexpr double kActivityCutoffHz = 20.0;  // above it a spool's or force's mot
 
 // Shortest text that reads back to the same double: exact and byte-for-byte reproducible.
 // Rows gather here and go to the stream in chunks: a row handed over alone is longer than the
-// file buffer's direct-write threshold, so each one was a write syscall (a fifth of a run: perf).
+// file buffer's direct-write threshold, so each one was a write syscall (a tenth of a run: perf).
 class CsvRow {
  public:
   static constexpr std::size_t kChunkBytes = 64 * 1024;
