@@ -41,7 +41,6 @@ enum class Rule : std::uint8_t {
 // rounded physical value. The rule is part of the type, so that packing has no run-time choice.
 template <Rule R, typename Msg, typename M>
 struct Field {
-  static constexpr Rule rule = R;
   const char* signal;
   M Msg::*member;
   std::uint32_t mask;

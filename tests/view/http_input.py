@@ -2,7 +2,8 @@
 """Bad input to excavator_view's HTTP side is refused with a message, counted by the status code,
 and never crashes it: paths outside the page, bad query parameters, an overlong URL, a malformed
 request line, a log upload that is no log, more live pages than --max-clients, a read-only view's
-upload, and a non-loopback --bind without --allow-remote. After each the server still answers.
+upload, and a non-loopback --bind without --allow-remote. After each the server still answers;
+a SIGTERM then ends an open live stream cleanly.
 usage: http_input.py <bin dir> <port>"""
 import http.client
 import os
@@ -104,9 +105,26 @@ try:
         sck.close()
     time.sleep(0.2)
     alive(view, "after 64 idle connections")
-finally:
+    # A stop ends an open live stream cleanly: its last event is "end", then the chunked body's
+    # last chunk (a body cut short is what a browser reports as an error).
+    c = http.client.HTTPConnection("127.0.0.1", PORT, timeout=5)
+    c.request("GET", "/events")
+    r = c.getresponse()
+    first = r.read(16)
+    t0 = time.monotonic()
     view.terminate()
-    check(view.wait(10) == 0, "SIGTERM stops it, exit status 0")
+    try:
+        rest = r.read()
+        ended = b"\nevent: end\ndata: {" in first + rest
+        check(ended, f"SIGTERM with a live page open: the stream's last event is 'end' ({(first + rest)[-120:]!r})")
+    except http.client.IncompleteRead as e:
+        check(False, f"SIGTERM with a live page open: the stream was cut short ({e!r})")
+    c.close()
+    check(view.wait(10) == 0, f"and then it stops, exit status 0, {time.monotonic() - t0:.2f} s after SIGTERM")
+finally:
+    if view.poll() is None:
+        view.terminate()
+        check(view.wait(10) == 0, "SIGTERM stops it, exit status 0")
 
 # Anything but loopback needs --allow-remote; then the page says read-only and refuses uploads.
 p = subprocess.run([f"{BIN}/excavator_view", "--listen", str(PORT), "--bind", "0.0.0.0", "--log", os.devnull],

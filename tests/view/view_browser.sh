@@ -2,7 +2,8 @@
 # The live view in a real browser (Debian's headless Chromium, driven by view_page.mjs), judged
 # against the bus by view_check.py (canmatrix's decode of the controller's black box).
 #   live   a lockstep bench with --view: the page loads while it runs, its charts receive data
-#          that equal the bus frames, the screenshot's charts are not blank
+#          that equal the bus frames, the screenshot's charts are not blank; when the run ends,
+#          the page says so and logs no error (the stream ends cleanly, and is not retried)
 #   fault  a lockstep bench with --view, and bad-CRC copies of the arm encoder's frames flooding
 #          the bus from 20 s: the controller's E2E error window trips (e2e_errors), and the
 #          status panel names the fault within 200 ms of the controller sending it (lockstep:

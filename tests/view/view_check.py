@@ -4,7 +4,8 @@
   live  OUT BLACKBOX DBC          every sample the page displayed equals, signal for signal, the
                                   controller's CTRL_TELEMETRY frame of that cycle in its black box
                                   (canmatrix's decode); the displayed values changed; the
-                                  screenshot's charts are not blank (traces in every chart box)
+                                  screenshot's charts are not blank (traces in every chart box);
+                                  at the run's end the page says the view stopped, and no error
   fault OUT BLACKBOX DBC NAME MS  the status panel showed the first fault NAME within MS ms of the
                                   controller sending the first CTRL_STATUS that names it (the black
                                   box's wall-clock stamp against the page's Date.now())
@@ -97,6 +98,8 @@ def live(out, blackbox, dbc):
         colors = TRACES if box_id in ("chart-spool", "chart-dhat") else TRACES[:1]
         n = traces_in(img, box, colors)
         check(n >= 150, f"screenshot: {box_id} shows its traces ({n} trace pixels)")
+    check("the view has stopped" in r.get("end_text", ""),
+          f"at the run's end the page says the view stopped, without errors: {r.get('end_text')!r}")
 
 
 def fault(out, blackbox, dbc, name, limit_ms):

@@ -1,7 +1,8 @@
 // Drives Debian's headless Chromium (puppeteer-core) against a running excavator_view and writes
 // what the page showed to a JSON file for view_check.py, which judges it against the bus.
 //   node view_page.mjs live  URL OUT_DIR   the page while a bench runs: the samples it displayed
-//                                          (every redraw's last sample), element boxes, screenshot
+//                                          (every redraw's last sample), element boxes, screenshot;
+//                                          then the run's end, as the page says it
 //   node view_page.mjs fault URL OUT_DIR   when the status panel first showed a fault (Date.now())
 //   node view_page.mjs log   URL OUT_DIR [FILE]   a log served by --log: scrub to the start, the
 //                                          middle and the end; then open FILE with the page's
@@ -49,6 +50,11 @@ try {
       })));
     result.mode_text = await page.$eval("#st-mode", e => e.textContent);
     await page.screenshot({ path: `${out}/screenshot.png` });
+    // The run's end: the view's last event, then no retry (an EventSource would retry after 3 s,
+    // to a port that is closed by then, and the console would say so).
+    await page.waitForFunction(() => window.viewTest.ended, { timeout: 120000 });
+    await sleep(4000);
+    result.end_text = await page.$eval("#source", e => e.textContent);
   } else if (what === "hold") {
     await sleep(1000 * Number(process.argv[5] || 30));
     const s = await state();

@@ -38,13 +38,12 @@ using exc::view::ViewState;
 constexpr auto kPushEvery = std::chrono::milliseconds(50);  // SSE: the page's lag is at most this
 constexpr std::size_t kMaxUploadBytes = 256u << 20;           // a log upload
 constexpr std::size_t kMaxRowsPerRequest = 200000;
+// On a stop, the open live pages get this long to take their last event before the server
+// closes: a page that reads nothing cannot hold the stop up.
+constexpr auto kStreamsEndWithin = std::chrono::seconds(1);
 
 std::atomic<bool> g_stop{false};
-httplib::Server* g_server = nullptr;
-void on_signal(int) {
-  g_stop = true;
-  if (g_server) g_server->stop();
-}
+void on_signal(int) { g_stop = true; }
 
 // The datasets the page can show: the bus (live) and a loaded log.
 struct Shared {
@@ -195,7 +194,6 @@ int main(int argc, char** argv) {
   }
 
   httplib::Server svr;
-  g_server = &svr;
   svr.new_task_queue = [max_clients] { return new httplib::ThreadPool(max_clients + 4); };
   svr.set_payload_max_length(kMaxUploadBytes);
   std::atomic<unsigned> clients{0};
@@ -278,14 +276,20 @@ int main(int argc, char** argv) {
         [&, st](std::size_t, httplib::DataSink& sink) {
           if (!st->first) std::this_thread::sleep_for(kPushEvery);  // the first event at once
           st->first = false;
-          std::string msg;
+          // A stopping view sends the samples still due as an "end" event and ends the chunked
+          // body properly: the page then knows the view stopped, not that its connection broke.
+          const bool ending = g_stop;
+          std::string msg = ending ? "event: end\n" : "";
           {
             std::lock_guard<std::mutex> lock(sh.mu);
-            nlohmann::json j = {{"samples", sh.live->samples_after(st->sent, 5000)}, {"status", sh.live->status()}};
+            nlohmann::json j = {{"samples", sh.live->samples_after(st->sent, ending ? kMaxRowsPerRequest : 5000)},
+                                {"status", sh.live->status()}};
             if (!j["samples"].empty()) st->sent = j["samples"].back()[0].get<std::uint64_t>();
-            msg = "data: " + j.dump() + "\n\n";
+            msg += "data: " + j.dump() + "\n\n";
           }
-          return !g_stop && sink.is_writable() && sink.write(msg.data(), msg.size());
+          if (!sink.is_writable() || !sink.write(msg.data(), msg.size())) return false;
+          if (ending) sink.done();
+          return true;
         },
         [&](bool) { clients.fetch_sub(1); });
   });
@@ -352,18 +356,28 @@ int main(int argc, char** argv) {
       }
     });
   }
-  std::thread timer;
-  if (duration > 0) {
-    timer = std::thread([&] {
-      const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(duration);
-      while (!g_stop && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      on_signal(0);
-    });
-  }
+  // The stop (a signal or --duration): the live streams end first, then the server. httplib's
+  // stop() would cut an open chunked body short, which a browser reports as an error.
+  std::atomic<bool> listen_returned{false};
+  std::thread stopper([&] {
+    using Clock = std::chrono::steady_clock;
+    const auto start = Clock::now();
+    const auto due = [&] { return duration > 0 && std::chrono::duration<double>(Clock::now() - start).count() >= duration; };
+    while (!g_stop && !due()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    g_stop = true;
+    const auto give_up = Clock::now() + kStreamsEndWithin;
+    while (clients > 0 && Clock::now() < give_up) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    // stop() does nothing before listen has begun: a stop during start-up repeats until it lands.
+    while (!listen_returned) {
+      svr.stop();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
   svr.listen_after_bind();
+  listen_returned = true;
   g_stop = true;
+  stopper.join();
   if (reader.joinable()) reader.join();
-  if (timer.joinable()) timer.join();
   if (!quiet) {
     std::lock_guard<std::mutex> lock(sh.mu);
     const ViewState* v = sh.live ? sh.live.get() : sh.log.get();

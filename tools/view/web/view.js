@@ -14,7 +14,8 @@ const view = {
   dirty: false,
   charts: {},
 };
-window.viewTest = { samples: 0, events: 0, last: null, faultShownAt: null, faultShownCycle: null, redraws: 0 };
+window.viewTest = { samples: 0, events: 0, last: null, faultShownAt: null, faultShownCycle: null, redraws: 0,
+                    ended: false };
 
 const NO_BOUND = 0.655;  // CTRL_TELEMETRY sends "no bound" at its maximum, 0.65535
 
@@ -153,7 +154,7 @@ function startLive() {
   schedule();
   if (view.events) return;
   const es = view.events = new EventSource("events");
-  es.onmessage = ev => {
+  const onData = ev => {
     const msg = JSON.parse(ev.data);
     window.viewTest.events++;
     const t = view.col.t_s, rows = view.live;
@@ -172,6 +173,14 @@ function startLive() {
     showStatus(msg.status);
     if (msg.samples.length) schedule();
   };
+  es.onmessage = onData;
+  // The view's last event: it has stopped (its run ended), so there is nothing to retry.
+  es.addEventListener("end", ev => {
+    es.close();
+    onData(ev);
+    window.viewTest.ended = true;
+    $("source").textContent = "live: " + view.info.bus + " (the view has stopped; the page keeps what it received)";
+  });
   es.onerror = () => { $("source").textContent = "live: " + view.info.bus + " (connection lost, retrying)"; };
   es.onopen = () => { $("source").textContent = "live: " + view.info.bus; };
 }
