@@ -106,7 +106,11 @@ try:
     time.sleep(0.2)
     alive(view, "after 64 idle connections")
     # A stop ends an open live stream cleanly: its last event is "end", then the chunked body's
-    # last chunk (a body cut short is what a browser reports as an error).
+    # last chunk (a body cut short is what a browser reports as an error). A page's idle kept-alive
+    # connection holds the stop up for 1 s at most (httplib's default would be 5 s).
+    idle = http.client.HTTPConnection("127.0.0.1", PORT, timeout=5)
+    idle.request("GET", "/api/info")
+    idle.getresponse().read()
     c = http.client.HTTPConnection("127.0.0.1", PORT, timeout=5)
     c.request("GET", "/events")
     r = c.getresponse()
@@ -119,8 +123,12 @@ try:
         check(ended, f"SIGTERM with a live page open: the stream's last event is 'end' ({(first + rest)[-120:]!r})")
     except http.client.IncompleteRead as e:
         check(False, f"SIGTERM with a live page open: the stream was cut short ({e!r})")
+    rc = view.wait(10)
+    stop_s = time.monotonic() - t0
+    check(rc == 0 and stop_s < 3, f"and then it stops, exit status {rc}, {stop_s:.2f} s after SIGTERM (under 3 s) "
+                                  "with an idle connection open")
     c.close()
-    check(view.wait(10) == 0, f"and then it stops, exit status 0, {time.monotonic() - t0:.2f} s after SIGTERM")
+    idle.close()
 finally:
     if view.poll() is None:
         view.terminate()

@@ -196,6 +196,9 @@ int main(int argc, char** argv) {
   httplib::Server svr;
   svr.new_task_queue = [max_clients] { return new httplib::ThreadPool(max_clients + 4); };
   svr.set_payload_max_length(kMaxUploadBytes);
+  // httplib looks at a stop only between requests: an idle kept-alive connection (a page's
+  // fetches) would hold the stop up for the whole timeout (5 s by default).
+  svr.set_keep_alive_timeout(std::chrono::duration_cast<std::chrono::seconds>(kStreamsEndWithin).count());
   std::atomic<unsigned> clients{0};
 
   auto serve_file = [&](const std::string& name, const char* type) {
