@@ -1,5 +1,6 @@
 // DBC reader: a small lexer (identifiers, numbers, strings, punctuation, each with its line) and
-// a recursive-descent parser over the statements the frame map uses. Start-up code only.
+// a recursive-descent parser over the DBC statements. What refers to a message by id (BA_, VAL_,
+// SIG_VALTYPE_, SG_MUL_VAL_) is resolved once the file is read. Start-up code only.
 #include "protocol/dbc.hpp"
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <unordered_set>
 
 #include "protocol/can_frame.hpp"
+#include "protocol/dbc_signals.hpp"
 
 namespace exc::protocol {
 
@@ -173,18 +175,45 @@ const std::unordered_set<std::string>& keywords() {
 // Statements that carry nothing the frame map needs; they end with ';'.
 const std::unordered_set<std::string>& skipped_statements() {
   static const std::unordered_set<std::string> k = {
-      "VAL_", "VAL_TABLE_", "BO_TX_BU_", "EV_", "ENVVAR_DATA_", "SGTYPE_", "SGTYPE_VAL_",
+      "BO_TX_BU_", "EV_", "ENVVAR_DATA_", "SGTYPE_", "SGTYPE_VAL_",
       "BA_DEF_SGTYPE_", "BA_SGTYPE_", "SIG_TYPE_REF_", "SIG_GROUP_", "BA_DEF_REL_", "BA_REL_",
       "BA_DEF_DEF_REL_", "BU_SG_REL_", "BU_EV_REL_", "BU_BO_REL_", "CAT_DEF_", "CAT_", "FILTER"};
   return k;
+}
+
+// The attributes the reader interprets (finish()).
+bool interpreted(const std::string& attribute) {
+  static const std::unordered_set<std::string> k = {"Baudrate", "BaudrateCANFD", "GenMsgCycleTime", "GenMsgSendType",
+                                                    "GenMsgDelayTime", "CANFD_BRS", "VFrameFormat", "E2E_DataID",
+                                                    "E2E_Profile"};
+  return k.count(attribute) != 0;
 }
 
 // Vector's placeholder node and the pseudo message that holds unassigned signals.
 constexpr std::string_view kNoNode = "Vector__XXX";
 constexpr std::string_view kIndependentSignals = "VECTOR__INDEPENDENT_SIG_MSG";
 
+// A message id as a DBC writes it, normalised: bit 31 for an extended id, whether the file set
+// it or the id is over 11 bits. BO_ and the statements that refer to a message agree on it.
+std::uint32_t message_key(std::uint64_t written) {
+  const auto id = static_cast<std::uint32_t>(written & 0x7FFFFFFFull);
+  return ((written & 0x80000000ull) != 0 || id > 0x7FF) ? id | 0x80000000u : id;
+}
+std::uint32_t message_key(const MessageDef& m) { return m.id | (m.extended ? 0x80000000u : 0u); }
+
 // ---------------------------------------------------------------------------------------------
 // Parser
+
+// A statement that names a message's signal (VAL_, SIG_VALTYPE_, SG_MUL_VAL_), resolved once
+// the file is read.
+struct Pending {
+  std::size_t line = 0;
+  std::uint32_t key = 0;  // message_key
+  std::string signal, switch_name;
+  SignalType type = SignalType::kInteger;
+  std::vector<ValueLabel> values;
+  std::vector<MuxRange> ranges;
+};
 
 class Parser {
  public:
@@ -279,9 +308,8 @@ class Parser {
       expect_punct(':', "after BU_");
       while (peek().kind == Tok::kIdent && !peek().col0 && !at_keyword()) {
         const Token& t = next();
-        if (std::find(dbc_.nodes.begin(), dbc_.nodes.end(), t.text) != dbc_.nodes.end())
-          fail(t.line, "duplicate node '" + t.text + "'");
-        dbc_.nodes.push_back(t.text);
+        // A node listed twice is the same node (real files have it; the format does not forbid it).
+        if (std::find(dbc_.nodes.begin(), dbc_.nodes.end(), t.text) == dbc_.nodes.end()) dbc_.nodes.push_back(t.text);
       }
     } else if (k == "BO_") {
       message(line);
@@ -296,9 +324,13 @@ class Parser {
     } else if (k == "BA_") {
       attribute_assignment(line);
     } else if (k == "SIG_VALTYPE_") {
-      fail(line, "SIG_VALTYPE_ (IEEE float signals) not supported");
+      signal_value_type(line);
     } else if (k == "SG_MUL_VAL_") {
-      fail(line, "SG_MUL_VAL_ (extended multiplexing) not supported");
+      mux_values(line);
+    } else if (k == "VAL_") {
+      value_descriptions(line);
+    } else if (k == "VAL_TABLE_") {
+      value_table(line);
     } else if (skipped_statements().count(k) != 0) {
       skip_statement(k, line);
     } else {
@@ -321,14 +353,14 @@ class Parser {
     m.extended = (raw_id & 0x80000000ull) != 0;
     const std::uint64_t id = raw_id & 0x7FFFFFFFull;
     if (!skip) {
-      if (!m.extended && id > 0x7FF)
-        fail(line, "standard message id " + std::to_string(id) + " exceeds 11 bits (set bit 31 for an extended id)");
-      if (m.extended && id > 0x1FFFFFFF) fail(line, "extended message id " + std::to_string(raw_id) + " exceeds 29 bits");
+      // An id over 11 bits without bit 31 can only be an extended one (some writers omit the bit).
+      if (!m.extended && id > 0x7FF) m.extended = true;
+      if (id > 0x1FFFFFFF) fail(line, "extended message id " + std::to_string(raw_id) + " exceeds 29 bits");
       if (size > 64) fail(line, "message size " + std::to_string(size) + " exceeds 64 bytes");
     }
     m.id = static_cast<std::uint32_t>(id);
     m.size = static_cast<std::uint8_t>(std::min<std::uint64_t>(size, 255));
-    raw_ids_.push_back(static_cast<std::uint32_t>(raw_id));
+    raw_ids_.push_back(message_key(raw_id));
 
     while (peek().kind == Tok::kIdent && peek().text == "SG_") signal(m);
 
@@ -345,27 +377,50 @@ class Parser {
     dbc_.messages.push_back(std::move(m));
   }
 
+  // The multiplex indicator between a signal's name and its ':': M, mN or mNM.
+  void mux_indicator(SignalDef& s, std::size_t line) {
+    const Token& t = next();
+    const std::string& x = t.text;
+    bool ok = t.kind == Tok::kIdent && !x.empty();
+    if (ok && x == "M") {
+      s.is_multiplexor = true;
+      return;
+    }
+    ok = ok && x[0] == 'm' && x.size() >= 2 && is_digit(x[1]);
+    std::size_t i = 1;
+    std::uint64_t v = 0;
+    while (ok && i < x.size() && is_digit(x[i])) {
+      ok = v <= (~std::uint64_t{0} - 9) / 10;
+      v = v * 10 + static_cast<std::uint64_t>(x[i++] - '0');
+    }
+    if (ok && i < x.size()) {
+      ok = x[i] == 'M' && i + 1 == x.size();
+      s.is_multiplexor = true;
+    }
+    if (!ok) fail(line, "signal '" + s.name + "': multiplex indicator " + describe(t) + " is none of M, mN, mNM");
+    s.mux_ranges.push_back({v, v});  // its switch is found when the message is complete
+  }
+
   void signal(MessageDef& m) {
     const Token& kw = next();  // SG_
     const std::size_t line = kw.line;
     SignalDef s;
     s.line = line;
     s.name = expect(Tok::kIdent, "signal name").text;
-    if (!peek_punct(':'))
-      fail(line, "multiplexed signal '" + s.name + "' (indicator " + describe(peek()) + ") not supported");
-    next();
+    if (!peek_punct(':')) mux_indicator(s, line);
+    expect_punct(':', "after the signal name and multiplex indicator");
     const std::uint64_t start = unsigned_int("start bit");
     expect_punct('|', "between start bit and length");
     const std::uint64_t length = unsigned_int("signal length");
     expect_punct('@', "before the byte order");
     const std::uint64_t order = unsigned_int("byte order");
-    if (order == 0) fail(line, "signal '" + s.name + "': byte order @0 (big endian) not supported, use @1 (Intel)");
-    if (order != 1) fail(line, "signal '" + s.name + "': byte order @" + std::to_string(order) + " is neither 0 nor 1");
+    if (order != 0 && order != 1)
+      fail(line, "signal '" + s.name + "': byte order @" + std::to_string(order) + " is neither 0 (Motorola) nor 1 (Intel)");
+    s.little_endian = order == 1;
     const Token& sign = next();
     if (sign.kind != Tok::kPunct || (sign.text[0] != '+' && sign.text[0] != '-'))
       fail(line, "signal '" + s.name + "': expected '+' or '-' after the byte order, found " + describe(sign));
     s.is_signed = sign.text[0] == '-';
-    s.little_endian = true;
     expect_punct('(', "before factor,offset");
     s.factor = number("factor");
     expect_punct(',', "between factor and offset");
@@ -385,18 +440,17 @@ class Parser {
 
     if (m.name == kIndependentSignals) return;  // unassigned signals: not part of any frame
     if (length < 1 || length > 64) fail(line, "signal '" + s.name + "': length " + std::to_string(length) + " not in 1..64");
-    if (start >= 8u * 64u || start + length > 8u * m.size)
-      fail(line, "signal '" + s.name + "' (bits " + std::to_string(start) + ".." + std::to_string(start + length - 1) +
-                     ") beyond the message's " + std::to_string(m.size) + " bytes");
+    if (start >= 8u * 64u) fail(line, "signal '" + s.name + "': start bit " + std::to_string(start) + " beyond 64 bytes");
     s.start_bit = static_cast<std::uint16_t>(start);
     s.length = static_cast<std::uint8_t>(length);
+    const BitSpan b = bit_span(s);
+    if (b.last >= 8u * m.size)
+      fail(line, "signal '" + s.name + "' (" + (s.little_endian ? "Intel" : "Motorola") + " bits " + std::to_string(b.first) +
+                     ".." + std::to_string(b.last) + " of the payload) beyond the message's " + std::to_string(m.size) + " bytes");
     if (s.factor == 0) fail(line, "signal '" + s.name + "': factor 0");
     if (s.min > s.max) fail(line, "signal '" + s.name + "': minimum " + num_str(s.min) + " above maximum " + num_str(s.max));
-    for (const SignalDef& o : m.signals) {
+    for (const SignalDef& o : m.signals)
       if (o.name == s.name) fail(line, "duplicate signal '" + s.name + "' in message '" + m.name + "'");
-      if (s.start_bit < o.start_bit + o.length && o.start_bit < s.start_bit + s.length)
-        fail(line, "signal '" + s.name + "' overlaps signal '" + o.name + "' (line " + std::to_string(o.line) + ")");
-    }
     m.signals.push_back(std::move(s));
   }
 
@@ -492,8 +546,10 @@ class Parser {
         }
         if (d.type != ValType::kFloat && v.num != std::floor(v.num))
           fail(line, "attribute \"" + d.name + "\": " + v.str + " is not an integer");
-        // A definition with min == max == 0 means no limits.
-        if (!(d.min == 0 && d.max == 0) && (v.num < d.min || v.num > d.max))
+        // A definition with min == max == 0 means no limits. Only the attributes the bus uses are
+        // held to theirs: writers put values outside the range of others (canmatrix does, of
+        // GenSigStartValue), and nothing here acts on those.
+        if (interpreted(d.name) && !(d.min == 0 && d.max == 0) && (v.num < d.min || v.num > d.max))
           fail(line, std::string("attribute \"") + d.name + "\"" + (is_default ? " default " : ": ") + v.str + " outside [" +
                          num_str(d.min) + ", " + num_str(d.max) + "]");
         return v;
@@ -542,11 +598,193 @@ class Parser {
     if (a.obj != d->obj)
       fail(line, "attribute \"" + name + "\" is defined for " + obj_name(d->obj) + ", assigned to " + obj_name(a.obj));
     if (a.obj == ObjType::kMessage || a.obj == ObjType::kSignal) {
-      if (std::find(raw_ids_.begin(), raw_ids_.end(), a.raw_id) == raw_ids_.end())
-        fail(line, "BA_ \"" + name + "\" for unknown message id " + std::to_string(a.raw_id));
+      if (!known_message(a.raw_id))
+        fail(line, "BA_ \"" + name + "\" for unknown message id " + std::to_string(a.raw_id & 0x7FFFFFFFu));
     }
     a.value = check_value(*d, std::move(v), line, false);
     assigns_.push_back(std::move(a));
+  }
+
+  // A signed integer (VAL_ values are raw values; a 64-bit unsigned one keeps its bits).
+  std::int64_t integer(const char* what) {
+    const Token& t = expect(Tok::kNumber, what);
+    const char* b = t.text.data() + (t.text[0] == '+' ? 1 : 0);
+    const char* e = t.text.data() + t.text.size();
+    std::int64_t v = 0;
+    if (auto r = std::from_chars(b, e, v); r.ec == std::errc() && r.ptr == e) return v;
+    std::uint64_t u = 0;
+    if (auto r = std::from_chars(b, e, u); r.ec == std::errc() && r.ptr == e) return static_cast<std::int64_t>(u);
+    fail(t.line, std::string("expected an integer ") + what + ", found '" + t.text + "'");
+  }
+
+  // value "label" pairs up to the ';'.
+  std::vector<ValueLabel> value_labels(const char* statement) {
+    std::vector<ValueLabel> out;
+    while (!peek_punct(';')) {
+      if (peek().kind == Tok::kEnd) fail(peek().line, std::string(statement) + " statement not terminated by ';'");
+      ValueLabel l;
+      l.value = integer("value");
+      l.label = expect(Tok::kString, "value label").text;
+      out.push_back(std::move(l));
+    }
+    next();
+    return out;
+  }
+
+  // VAL_ <message id> <signal> {value "label"} ; or VAL_ <environment variable> ... ;
+  void value_descriptions(std::size_t line) {
+    if (peek().kind == Tok::kIdent) {
+      next();
+      (void)value_labels("VAL_");  // an environment variable's: nothing on the bus
+      return;
+    }
+    Pending p;
+    p.line = line;
+    p.key = message_key(message_id());
+    p.signal = expect(Tok::kIdent, "signal name").text;
+    p.values = value_labels("VAL_");
+    val_.push_back(std::move(p));
+  }
+
+  void value_table(std::size_t line) {
+    ValueTable t;
+    t.name = expect(Tok::kIdent, "value table name").text;
+    for (const ValueTable& o : dbc_.value_tables)
+      if (o.name == t.name) fail(line, "value table '" + t.name + "' defined twice");
+    t.values = value_labels("VAL_TABLE_");
+    dbc_.value_tables.push_back(std::move(t));
+  }
+
+  // SIG_VALTYPE_ <message id> <signal> [:] <0 integer | 1 float | 2 double> ;
+  void signal_value_type(std::size_t line) {
+    Pending p;
+    p.line = line;
+    p.key = message_key(message_id());
+    p.signal = expect(Tok::kIdent, "signal name").text;
+    if (peek_punct(':')) next();
+    const std::uint64_t t = unsigned_int("signal value type");
+    if (t > 2) fail(line, "SIG_VALTYPE_ " + std::to_string(t) + " for '" + p.signal + "' is not 0 (integer), 1 (float) or 2 (double)");
+    p.type = static_cast<SignalType>(t);
+    expect_punct(';', "at the end of SIG_VALTYPE_");
+    valtype_.push_back(std::move(p));
+  }
+
+  // SG_MUL_VAL_ <message id> <signal> <switch> lo-hi {, lo-hi} ;
+  void mux_values(std::size_t line) {
+    Pending p;
+    p.line = line;
+    p.key = message_key(message_id());
+    p.signal = expect(Tok::kIdent, "signal name").text;
+    p.switch_name = expect(Tok::kIdent, "multiplexor signal name").text;
+    while (true) {
+      MuxRange r;
+      r.lo = unsigned_int("range start");
+      // The lexer reads "3-5" as 3 and -5: the '-' is taken as the hi value's sign.
+      const Token& hi = expect(Tok::kNumber, "range end (lo-hi)");
+      if (hi.text[0] != '-') fail(hi.line, "expected lo-hi in SG_MUL_VAL_, found '" + hi.text + "'");
+      std::uint64_t v = 0;
+      const auto res = std::from_chars(hi.text.data() + 1, hi.text.data() + hi.text.size(), v);
+      if (res.ec != std::errc() || res.ptr != hi.text.data() + hi.text.size() || v < r.lo)
+        fail(hi.line, "SG_MUL_VAL_ range " + std::to_string(r.lo) + hi.text + " is not lo-hi with lo <= hi");
+      r.hi = v;
+      p.ranges.push_back(r);
+      if (!peek_punct(',')) break;
+      next();
+    }
+    expect_punct(';', "at the end of SG_MUL_VAL_");
+    mulval_.push_back(std::move(p));
+  }
+
+  // A message id as a statement refers to it, made the key of a BO_ read so far: as written, or
+  // (an id of 11 bits) with bit 31 toggled, since writers differ on it there. False if neither.
+  bool known_message(std::uint32_t& id) const {
+    const std::uint32_t key = message_key(id);
+    const std::uint32_t other = key ^ 0x80000000u;
+    if (std::find(raw_ids_.begin(), raw_ids_.end(), key) != raw_ids_.end()) {
+      id = key;
+    } else if ((key & 0x7FFFFFFFu) <= 0x7FF && std::find(raw_ids_.begin(), raw_ids_.end(), other) != raw_ids_.end()) {
+      id = other;
+    } else {
+      return false;
+    }
+    return true;
+  }
+
+  // The message and signal a pending statement names.
+  std::pair<MessageDef*, SignalDef*> target(const Pending& p, const char* statement) {
+    std::uint32_t key = p.key;
+    if (!known_message(key)) fail(p.line, std::string(statement) + " for unknown message id " + std::to_string(p.key & 0x7FFFFFFFu));
+    for (MessageDef& m : dbc_.messages) {
+      if (message_key(m) != key) continue;
+      for (SignalDef& sd : m.signals)
+        if (sd.name == p.signal) return {&m, &sd};
+      fail(p.line, std::string(statement) + ": message '" + m.name + "' has no signal '" + p.signal + "'");
+    }
+    fail(p.line, std::string(statement) + " for unknown message id " + std::to_string(p.key & 0x7FFFFFFFu));
+  }
+
+  void resolve_signal_statements() {
+    for (const Pending& p : valtype_) {
+      SignalDef& sd = *target(p, "SIG_VALTYPE_").second;
+      const unsigned want = p.type == SignalType::kFloat32 ? 32 : p.type == SignalType::kFloat64 ? 64 : sd.length;
+      if (sd.length != want)
+        fail(p.line, "signal '" + sd.name + "': " + std::to_string(sd.length) + " bits cannot hold a " +
+                         (p.type == SignalType::kFloat32 ? "float (32 bits)" : "double (64 bits)"));
+      sd.type = p.type;
+    }
+    for (const Pending& p : val_) target(p, "VAL_").second->values = p.values;
+    for (const Pending& p : mulval_) (void)target(p, "SG_MUL_VAL_");  // refuses an unknown message or signal
+    for (MessageDef& m : dbc_.messages) resolve_mux(m);
+  }
+
+  // Each multiplexed signal gets its switch: SG_MUL_VAL_'s, else the message's only multiplexor.
+  void resolve_mux(MessageDef& m) {
+    std::vector<std::size_t> muxers;
+    for (std::size_t i = 0; i < m.signals.size(); ++i)
+      if (m.signals[i].is_multiplexor) muxers.push_back(i);
+    auto index_of = [&](const std::string& name) {
+      for (std::size_t i = 0; i < m.signals.size(); ++i)
+        if (m.signals[i].name == name) return i;
+      return SignalDef::kNoSwitch;
+    };
+    for (const Pending& p : mulval_) {
+      std::uint32_t key = p.key;
+      if (!known_message(key) || key != message_key(m)) continue;
+      SignalDef& sd = *target(p, "SG_MUL_VAL_").second;
+      const std::size_t sw = index_of(p.switch_name);
+      if (sw == SignalDef::kNoSwitch || !m.signals[sw].is_multiplexor)
+        fail(p.line, "SG_MUL_VAL_: '" + p.switch_name + "' is no multiplexor (M) signal of message '" + m.name + "'");
+      if (sd.mux_ranges.empty()) fail(p.line, "SG_MUL_VAL_: signal '" + sd.name + "' is not multiplexed (no mN)");
+      if (sd.multiplexed()) fail(p.line, "SG_MUL_VAL_: signal '" + sd.name + "' given a multiplexor twice");
+      sd.mux_switch = sw;
+      sd.mux_ranges = p.ranges;
+    }
+    for (SignalDef& sd : m.signals) {
+      if (sd.mux_ranges.empty() || sd.multiplexed()) continue;
+      const auto self = static_cast<std::size_t>(&sd - m.signals.data());
+      std::vector<std::size_t> others;
+      for (std::size_t i : muxers)
+        if (i != self) others.push_back(i);
+      if (others.size() != 1)
+        fail(sd.line, "signal '" + sd.name + "' is multiplexed (m" + std::to_string(sd.mux_ranges[0].lo) + ") but message '" +
+                          m.name + "' has " + std::to_string(others.size()) + " other multiplexor signals" +
+                          (others.size() > 1 ? " and no SG_MUL_VAL_ for it" : ""));
+      sd.mux_switch = others[0];
+    }
+    // Extended multiplexing nests; a switch that depends on itself is never present.
+    for (const SignalDef& sd : m.signals) {
+      const SignalDef* cur = &sd;
+      for (std::size_t depth = 0; cur->multiplexed(); ++depth) {
+        if (depth > m.signals.size()) fail(sd.line, "signal '" + sd.name + "': its multiplexors form a cycle");
+        cur = &m.signals[cur->mux_switch];
+      }
+    }
+  }
+
+  bool assigned(const std::string& name, std::uint32_t raw_id) const {
+    for (const AttrAssign& a : assigns_)
+      if (a.def->name == name && a.obj == ObjType::kMessage && a.raw_id == raw_id) return true;
+    return false;
   }
 
   // The value of an attribute for one object: its BA_, else the BA_DEF_DEF_ default.
@@ -559,6 +797,7 @@ class Parser {
   }
 
   void finish() {
+    resolve_signal_statements();
     const std::unordered_set<std::string> nodes(dbc_.nodes.begin(), dbc_.nodes.end());
     auto known = [&](const std::string& n) { return n == kNoNode || nodes.count(n) != 0; };
 
@@ -567,7 +806,7 @@ class Parser {
     if (!(dbc_.bitrate > 0) || !(dbc_.data_bitrate > 0)) fail(0, "Baudrate and BaudrateCANFD must be positive");
 
     for (MessageDef& m : dbc_.messages) {
-      const std::uint32_t raw_id = m.id | (m.extended ? 0x80000000u : 0u);
+      const std::uint32_t raw_id = message_key(m);
       if (!known(m.sender)) fail(m.line, "message '" + m.name + "': sender '" + m.sender + "' is not a node of BU_");
       for (const SignalDef& s : m.signals)
         for (const std::string& r : s.receivers)
@@ -584,6 +823,9 @@ class Parser {
       }
       bool brs = false;
       if (const AttrValue* v = lookup("CANFD_BRS", ObjType::kMessage, raw_id)) brs = (v->str == "1" || v->num != 0);
+      // The id says standard or extended; a VFrameFormat only from the default (most files'
+      // default is StandardCAN, extended messages or not) says only classic or FD.
+      const bool assigned_format = assigned("VFrameFormat", raw_id);
       if (const AttrValue* v = lookup("VFrameFormat", ObjType::kMessage, raw_id)) {
         // Enum index: 0 StandardCAN, 1 ExtendedCAN, 14 StandardCAN_FD, 15 ExtendedCAN_FD. An INT or
         // FLOAT attribute may hold any number: -1 (not supported) for one that is no index.
@@ -591,7 +833,7 @@ class Parser {
         const int idx = index ? static_cast<int>(v->num) : -1;
         m.fd = (idx == 14 || idx == 15);
         const bool ext_format = (idx == 1 || idx == 15);
-        if ((idx == 0 || idx == 1 || idx == 14 || idx == 15) && ext_format != m.extended)
+        if (assigned_format && (idx == 0 || idx == 1 || idx == 14 || idx == 15) && ext_format != m.extended)
           fail(m.line, "message '" + m.name + "': VFrameFormat " + v->str + " disagrees with its " +
                            (m.extended ? "extended" : "standard") + " id");
         if (!(idx == 0 || idx == 1 || idx == 14 || idx == 15))
@@ -625,7 +867,8 @@ class Parser {
   Dbc dbc_;
   std::vector<AttrDef> defs_;
   std::vector<AttrAssign> assigns_;
-  std::vector<std::uint32_t> raw_ids_;  // ids of the BO_ seen so far, as written
+  std::vector<std::uint32_t> raw_ids_;  // ids of the BO_ seen so far (message_key)
+  std::vector<Pending> val_, valtype_, mulval_;  // the statements above, in file order
 };
 
 }  // namespace

@@ -1,7 +1,9 @@
 #pragma once
-// Reader for the subset of the Vector DBC format the frame map uses (config/excavator.dbc).
-// Start-up code: allocates and throws DbcError ("source:line: message") on anything it does not
-// accept, so a bad frame map stops the node before it sends a single frame.
+// Reader for Vector DBC files: both byte orders, integer and IEEE float signals, simple and
+// extended multiplexing, value tables and attributes (those the bus uses are interpreted).
+// Start-up code: allocates and throws DbcError ("source:line: message") on anything that is not
+// valid DBC, so a bad frame map stops the node before it sends a single frame. What the codec of
+// our own frame map accepts is narrower (Intel integers, no multiplexing): FrameCodec checks it.
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
@@ -11,21 +13,48 @@
 
 namespace exc::protocol {
 
+enum class SignalType : std::uint8_t { kInteger, kFloat32, kFloat64 };  // SIG_VALTYPE_ 0, 1, 2
+
+// Multiplexing: a message's multiplexor signals (M) choose which multiplexed signals (mN) the
+// frame carries. Simple: one multiplexor, each mN present when it reads N. Extended
+// (SG_MUL_VAL_): several multiplexors, nested (mNM), each signal present for a set of ranges of
+// its own multiplexor's value.
+struct MuxRange {
+  std::uint64_t lo = 0, hi = 0;  // inclusive
+};
+
+struct ValueLabel {
+  std::int64_t value = 0;  // the raw value
+  std::string label;
+};
+
 struct SignalDef {
   std::string name;
-  std::uint16_t start_bit = 0;  // Intel: bit number of the least significant bit
-  std::uint8_t length = 0;      // 1..64
-  bool little_endian = true;    // always true: Motorola (@0) is refused
+  // The DBC's start bit: Intel (@1), the bit number of the least significant bit; Motorola (@0),
+  // that of the most significant bit (bit b of byte k is 8k + b in both).
+  std::uint16_t start_bit = 0;
+  std::uint8_t length = 0;      // 1..64 (32 for kFloat32, 64 for kFloat64)
+  bool little_endian = true;    // Intel (@1); false: Motorola (@0)
   bool is_signed = false;       // two's complement
+  SignalType type = SignalType::kInteger;
   double factor = 1, offset = 0, min = 0, max = 0;
   std::string unit;
   std::vector<std::string> receivers;
+  bool is_multiplexor = false;  // M (or the M of mNM)
+  // Multiplexed (m): present when signal `mux_switch` of the message (its index in signals)
+  // reads a value in one of mux_ranges. Not multiplexed: mux_switch is kNoSwitch.
+  static constexpr std::size_t kNoSwitch = static_cast<std::size_t>(-1);
+  std::size_t mux_switch = kNoSwitch;
+  std::vector<MuxRange> mux_ranges;
+  std::vector<ValueLabel> values;  // VAL_ (or the VAL_TABLE_ it names): labels of raw values
   std::size_t line = 0;  // line of the SG_ in the source (for later errors)
+
+  bool multiplexed() const { return mux_switch != kNoSwitch; }
 };
 
 struct MessageDef {
   std::uint32_t id = 0;   // without the extended flag (bit 31 of the DBC id)
-  bool extended = false;
+  bool extended = false;  // bit 31 set, or an id over 11 bits written without it
   std::string name;
   std::uint8_t size = 0;  // data bytes
   std::string sender;
@@ -42,10 +71,16 @@ struct MessageDef {
   const SignalDef* find(std::string_view signal_name) const;
 };
 
+struct ValueTable {
+  std::string name;
+  std::vector<ValueLabel> values;
+};
+
 struct Dbc {
   std::string source;   // file name or the name given to parse_dbc
   std::string version;  // VERSION string
   std::vector<std::string> nodes;
+  std::vector<ValueTable> value_tables;  // VAL_TABLE_
   std::vector<MessageDef> messages;
   double bitrate = 1e6, data_bitrate = 5e6;  // global Baudrate, BaudrateCANFD (bit/s)
 

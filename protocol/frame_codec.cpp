@@ -600,6 +600,10 @@ FrameCodec::FrameCodec(const Dbc& dbc, const E2eConfig& e2e) : dbc_(&dbc), e2e_(
     auto bind = [&](std::size_t slot, const char* sig_name) {
       const SignalDef* sd = md->find(sig_name);
       if (sd == nullptr) fail(md->line, std::string("message ") + names.message + ": signal " + sig_name + " missing");
+      // The plans are Intel integers; the DBC reader takes more than the frame map may use.
+      if (!sd->little_endian || sd->type != SignalType::kInteger || sd->multiplexed() || sd->is_multiplexor)
+        fail(sd->line, std::string("signal ") + names.message + "." + sig_name + ": the codec binds Intel (@1) integer " +
+                           "signals without multiplexing only");
       detail::SignalLayout& s = m.sig[slot];
       s.start = sd->start_bit;
       s.length = sd->length;
@@ -655,6 +659,12 @@ FrameCodec::FrameCodec(const Dbc& dbc, const E2eConfig& e2e) : dbc_(&dbc), e2e_(
       const bool known = sd.name == "CRC" || sd.name == "AliveCounter" ||
                          std::find(own.begin(), own.end(), sd.name) != own.end();
       if (!known) fail(sd.line, std::string("message ") + names.message + ": signal " + sd.name + " unknown to the codec");
+      for (const SignalDef& o : md->signals) {
+        if (&o == &sd) break;
+        if (sd.start_bit < o.start_bit + o.length && o.start_bit < sd.start_bit + sd.length)
+          fail(sd.line, std::string("message ") + names.message + ": signal " + sd.name + " overlaps signal " + o.name +
+                            " (line " + std::to_string(o.line) + ")");
+      }
     }
   }
 }

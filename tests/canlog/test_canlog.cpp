@@ -341,4 +341,45 @@ TEST(DescribeDifference, DifferentMessagesAreBothDescribed) {
   EXPECT_EQ(describe_difference(dbc(), u, w).rfind("  data: ", 0), 0u);
 }
 
+
+
+// Another vendor's DBC: a Motorola signal, an IEEE float, a value label and a multiplexed
+// message, each shown as the frame carries it.
+const char* const kVendorDbc =
+    "VERSION \"\"\n"
+    "BU_: A B\n"
+    "BO_ 291 Moto: 8 A\n"
+    " SG_ Temp : 7|12@0- (0.5,-40) [-100|200] \"degC\" B\n"
+    " SG_ Gain : 32|32@1- (1,0) [-1e9|1e9] \"\" B\n"
+    "BO_ 512 Paged: 8 A\n"
+    " SG_ Page M : 0|8@1+ (1,0) [0|255] \"\" B\n"
+    " SG_ P0 m0 : 8|16@1+ (1,0) [0|65535] \"\" B\n"
+    " SG_ P1 m1 : 8|8@1+ (1,0) [0|1] \"\" B\n"
+    "SIG_VALTYPE_ 291 Gain : 1;\n"
+    "VAL_ 512 P1 0 \"off\" 1 \"on\" ;\n";
+
+Frame frame_of(std::uint32_t id, std::initializer_list<std::uint8_t> bytes) {
+  Frame f;
+  f.id = id;
+  f.len = static_cast<std::uint8_t>(bytes.size());
+  std::copy(bytes.begin(), bytes.end(), f.data.begin());
+  return f;
+}
+
+TEST(DescribeFrame, AnyDbcMotorolaFloatsLabelsAndMultiplexing) {
+  const Dbc vendor = parse_dbc(kVendorDbc, "vendor.dbc");
+  // Temp: byte 0 and the top nibble of byte 1 = 0x0AB0 >> 4 = 171: 171 x 0.5 - 40 = 45.5.
+  // Gain: 1.5f = 0x3FC00000 little-endian in bytes 4..7.
+  EXPECT_EQ(describe_frame(vendor, frame_of(291, {0x0A, 0xB0, 0, 0, 0x00, 0x00, 0xC0, 0x3F})),
+            "Moto 0x123 [8] Temp=45.5 degC Gain=1.5");
+  EXPECT_EQ(describe_frame(vendor, frame_of(512, {1, 1, 0, 0, 0, 0, 0, 0})), "Paged 0x200 [8] Page=1 P1=1 \"on\"");
+  EXPECT_EQ(describe_frame(vendor, frame_of(512, {0, 0x34, 0x12, 0, 0, 0, 0, 0})), "Paged 0x200 [8] Page=0 P0=4660");
+  // Another page: only the multiplexor, and the difference says which signals each carried.
+  EXPECT_EQ(describe_frame(vendor, frame_of(512, {9, 1, 0, 0, 0, 0, 0, 0})), "Paged 0x200 [8] Page=9");
+  const std::string d = describe_difference(vendor, frame_of(512, {1, 1, 0, 0, 0, 0, 0, 0}), frame_of(512, {0, 1, 0, 0, 0, 0, 0, 0}));
+  EXPECT_NE(d.find("Page: 1 (raw 1) -> 0 (raw 0)"), std::string::npos) << d;
+  EXPECT_NE(d.find("P1: 1 \"on\" (raw 1) -> (absent)"), std::string::npos) << d;
+  EXPECT_NE(d.find("P0: (absent) -> 1 (raw 1)"), std::string::npos) << d;
+}
+
 }  // namespace

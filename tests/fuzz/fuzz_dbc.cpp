@@ -5,20 +5,27 @@
 //    (or "source: message" for line 0), the line within the text, the message not empty;
 //  - an accepted DBC keeps the rules the reader enforces: ids within 11/29 bits, unique ids and
 //    names, classic sizes <= 8 and FD sizes a CAN FD length, signals of 1..64 bits inside the
-//    message, not overlapping, factor != 0, min <= max, finite numbers, known nodes,
-//    positive bit rates;
-//  - FrameCodec(dbc) binds or throws DbcError; if it binds, frames built for each message (the
+//    message in their byte order, floats of 32 and doubles of 64 bits, factor != 0, min <= max,
+//    finite numbers, known nodes, positive bit rates; every multiplexed signal switched by a
+//    multiplexor of its message through a chain without a cycle, with ranges lo <= hi;
+//  - decode_message on payloads from the input returns only signals that fit and are present,
+//    and each signal's bits written into a payload read back, every other bit kept;
+//  - FrameCodec(dbc) binds or throws DbcError; if it binds, its messages' signals are Intel
+//    integers without multiplexing and without overlap, and frames built for each message (the
 //    DBC's id, length and flags, good CRC and in-sequence counters of the message's E2E profile,
 //    payloads from the input) and encodes of edge values run through the codec checker: reject
 //    order, kind, crc_valid_content, nothing read beyond len, values finite and within range,
 //    encode's results read back by a fresh decoder.
+#include <array>
 #include <cstdint>
 #include <cstring>
+#include <span>
 #include <exception>
 #include <limits>
 #include <string>
 #include <string_view>
 
+#include "protocol/dbc_signals.hpp"
 #include "tests/fuzz/codec_model.hpp"
 
 namespace {
@@ -26,6 +33,7 @@ namespace {
 using namespace exc::fuzz;
 using exc::protocol::Dbc;
 using exc::protocol::DbcError;
+using exc::protocol::SignalType;
 
 constexpr const char* kSource = "fuzz.dbc";
 
@@ -44,6 +52,19 @@ bool known_node(const Dbc& d, const std::string& n) {
   return n == "Vector__XXX" || std::find(d.nodes.begin(), d.nodes.end(), n) != d.nodes.end();
 }
 
+void check_mux(const MessageDef& m, const SignalDef& s) {
+  const SignalDef* cur = &s;
+  for (std::size_t depth = 0; cur->multiplexed(); ++depth) {
+    if (depth > m.signals.size()) fail("accepted a multiplexor cycle at " + m.name + "." + s.name);
+    if (cur->mux_switch >= m.signals.size() || !m.signals[cur->mux_switch].is_multiplexor)
+      fail("accepted " + m.name + "." + cur->name + " switched by no multiplexor");
+    if (cur->mux_ranges.empty()) fail("accepted " + m.name + "." + cur->name + " multiplexed without a range");
+    for (const auto& r : cur->mux_ranges)
+      if (r.lo > r.hi) fail("accepted " + m.name + "." + cur->name + " with a range lo > hi");
+    cur = &m.signals[cur->mux_switch];
+  }
+}
+
 void check_dbc(const Dbc& d) {
   if (d.source != kSource) fail("Dbc::source differs from the name given");
   if (!(d.bitrate > 0) || !(d.data_bitrate > 0) || !std::isfinite(d.bitrate) || !std::isfinite(d.data_bitrate))
@@ -59,20 +80,57 @@ void check_dbc(const Dbc& d) {
     if (d.find(m.name) != &m || d.find_id(m.id, m.extended) != &m) fail("accepted duplicate message " + m.name);
     for (std::size_t j = 0; j < m.signals.size(); ++j) {
       const SignalDef& s = m.signals[j];
-      if (s.length < 1 || s.length > 64 || s.start_bit + s.length > 8u * m.size)
+      if (!exc::protocol::signal_fits(s, m.size))
         fail("accepted signal " + m.name + "." + s.name + " outside its message or of length " + std::to_string(s.length));
+      if ((s.type == SignalType::kFloat32 && s.length != 32) || (s.type == SignalType::kFloat64 && s.length != 64))
+        fail("accepted float signal " + m.name + "." + s.name + " of " + std::to_string(s.length) + " bits");
+      check_mux(m, s);
       if (!(s.factor != 0) || !std::isfinite(s.factor) || !std::isfinite(s.offset) || !std::isfinite(s.min) ||
           !std::isfinite(s.max) || s.min > s.max)
         fail("accepted signal " + m.name + "." + s.name + " with a bad factor, offset or range");
-      if (!s.little_endian) fail("accepted a Motorola signal");
       if (m.find(s.name) != &s) fail("accepted duplicate signal " + m.name + "." + s.name);
-      for (std::size_t k = 0; k < j; ++k) {
-        const SignalDef& o = m.signals[k];
-        if (s.start_bit < o.start_bit + o.length && o.start_bit < s.start_bit + s.length)
-          fail("accepted overlapping signals " + m.name + "." + s.name + " and " + o.name);
-      }
       for (const std::string& rcv : s.receivers)
         if (!known_node(d, rcv)) fail("accepted signal " + m.name + "." + s.name + " for an unknown node");
+    }
+  }
+}
+
+// Any DBC: decoding payloads from the input, and writing each signal's bits back.
+void exercise_signals(const Dbc& dbc, std::string_view text) {
+  std::array<std::uint8_t, 64> p{}, before{};
+  for (std::size_t i = 0; i < p.size(); ++i) p[i] = i < text.size() ? static_cast<std::uint8_t>(text[text.size() - 1 - i]) : 0;
+  for (const MessageDef& m : dbc.messages) {
+    const std::span<std::uint8_t> data(p.data(), m.size);
+    for (const auto& d : exc::protocol::decode_message(m, data)) {
+      if (!exc::protocol::signal_fits(*d.sig, m.size)) fail("decoded " + m.name + "." + d.sig->name + " beyond the payload");
+      if (!exc::protocol::signal_present(m, *d.sig, data)) fail("decoded " + m.name + "." + d.sig->name + ", not carried");
+    }
+    for (const SignalDef& s : m.signals) {
+      before = p;
+      const std::uint64_t bits = exc::protocol::signal_bits(s, data);
+      exc::protocol::put_signal_bits(s, data, ~bits);
+      if (exc::protocol::signal_bits(s, data) != (~bits & (s.length == 64 ? ~0ull : (1ull << s.length) - 1)))
+        fail("the bits written into " + m.name + "." + s.name + " do not read back");
+      exc::protocol::put_signal_bits(s, data, bits);
+      if (p != before) fail("writing " + m.name + "." + s.name + " back changed other bits");
+    }
+  }
+}
+
+// What the codec bound: Intel integers without multiplexing, none overlapping another.
+void check_bound(const Dbc& dbc) {
+  for (std::size_t k = 0; k < kKinds; ++k) {
+    const MessageDef* m = dbc.find(kMessageNames[k]);
+    if (m == nullptr) fail("the codec bound without a message of its table");
+    for (std::size_t j = 0; j < m->signals.size(); ++j) {
+      const SignalDef& s = m->signals[j];
+      if (!s.little_endian || s.type != SignalType::kInteger || s.multiplexed() || s.is_multiplexor)
+        fail("the codec bound " + m->name + "." + s.name + ", which is no Intel integer without multiplexing");
+      for (std::size_t i = 0; i < j; ++i) {
+        const SignalDef& o = m->signals[i];
+        if (s.start_bit < o.start_bit + o.length && o.start_bit < s.start_bit + s.length)
+          fail("the codec bound overlapping signals " + m->name + "." + s.name + " and " + o.name);
+      }
     }
   }
 }
@@ -137,6 +195,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     fail(std::string("parse_dbc threw something other than DbcError: ") + e.what());
   }
   check_dbc(dbc);
+  exercise_signals(dbc, text);
   try {
     exc::protocol::FrameCodec probe(dbc);
   } catch (const DbcError& e) {
@@ -145,6 +204,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const std::exception& e) {
     fail(std::string("FrameCodec threw something other than DbcError: ") + e.what());
   }
+  check_bound(dbc);
   exercise_codec(dbc, text);
   return 0;
 }

@@ -1,7 +1,7 @@
-# Protocol tests (codec, E2E, DBC agreement, bus load).
+# Protocol tests (codec, E2E, DBC agreement, the DBC format in full, bus load).
 # Registered like exc_test, with the test names prefixed "protocol." so that
 # `ctest -R protocol` selects them.
-add_executable(test_protocol test_protocol.cpp test_bus_load.cpp)
+add_executable(test_protocol test_protocol.cpp test_bus_load.cpp test_dbc_full.cpp)
 target_link_libraries(test_protocol PRIVATE exc_protocol GTest::gtest_main)
 exc_target_defaults(test_protocol)
 gtest_discover_tests(test_protocol TEST_PREFIX "protocol." DISCOVERY_TIMEOUT 60)
@@ -33,6 +33,10 @@ gtest_discover_tests(test_candump_log TEST_PREFIX "candump." DISCOVERY_TIMEOUT 6
 add_executable(protocol_dump protocol_dump.cpp)
 target_link_libraries(protocol_dump PRIVATE exc_protocol nlohmann_json::nlohmann_json)
 exc_target_defaults(protocol_dump)
+# Any DBC as our reader and generic signal access see it, as JSON (check_dbc_corpus.py).
+add_executable(dbc_probe dbc_probe.cpp)
+target_link_libraries(dbc_probe PRIVATE exc_protocol nlohmann_json::nlohmann_json)
+exc_target_defaults(dbc_probe)
 
 if(NOT CMAKE_CROSSCOMPILING)  # python on this machine runs protocol_dump
   # DBC agreement with canmatrix (Debian python3-canmatrix); skipped (77) when it cannot be imported.
@@ -40,6 +44,13 @@ if(NOT CMAKE_CROSSCOMPILING)  # python on this machine runs protocol_dump
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc_canmatrix.py
                    --dump $<TARGET_FILE:protocol_dump> --dbc ${EXC_SOURCE_DIR}/config/excavator.dbc)
   set_tests_properties(protocol_dbc_agrees_with_canmatrix PROPERTIES SKIP_RETURN_CODE 77)
+  # Any DBC: files canmatrix writes with every feature (both byte orders, floats, simple and
+  # extended multiplexing, value tables, extended ids, FD), read and decoded by both, field by
+  # field; frames encoded by both, byte for byte.
+  add_test(NAME protocol_dbc_corpus_agrees_with_canmatrix
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_dbc_corpus.py --probe $<TARGET_FILE:dbc_probe>
+                   --files 40 --frames 200 --seed 1)
+  set_tests_properties(protocol_dbc_corpus_agrees_with_canmatrix PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # The bus-load tool: verdict on the project DBC, and a bad option value named in the error.

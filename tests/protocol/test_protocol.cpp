@@ -389,9 +389,8 @@ TEST(ProtocolDbc, BadDbcsAreRefusedWithTheLineAndTheReason) {
       "BA_DEF_ BO_ \"VFrameFormat\" ENUM \"StandardCAN\",\"ExtendedCAN\",\"reserved\",\"reserved\",\"reserved\","
       "\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\",\"reserved\","
       "\"reserved\",\"StandardCAN_FD\",\"ExtendedCAN_FD\";\n";
+  const std::string muxed = " SG_ S1 M : 8|4@1+ (1,0) [0|15] \"\" B\n SG_ X m1 : 16|8@1+ (1,0) [0|255] \"\" B\n";
   const BadCase cases[] = {
-      {"Motorola", mini_dbc(" SG_ X : 15|8@0+ (1,0) [0|255] \"\" B\n"), 12, "byte order @0 (big endian) not supported"},
-      {"overlap", mini_dbc(" SG_ X : 4|8@1+ (1,0) [0|255] \"\" B\n"), 12, "overlaps signal 'CRC'"},
       {"beyond size", mini_dbc(" SG_ X : 60|8@1+ (1,0) [0|255] \"\" B\n"), 12, "beyond the message's 8 bytes"},
       {"bad FD size", mini_dbc("\n" + fd_defs + "BA_ \"VFrameFormat\" BO_ 16 14;\n", "BO_ 16 M1: 10 A"), 10,
        "size 10 is not a CAN FD length"},
@@ -400,13 +399,11 @@ TEST(ProtocolDbc, BadDbcsAreRefusedWithTheLineAndTheReason) {
       {"duplicate id", mini_dbc("\nBO_ 16 M2: 8 A\n"), 13, "duplicate message id 16"},
       {"duplicate name", mini_dbc("\nBO_ 17 M1: 8 A\n"), 13, "duplicate message name 'M1'"},
       {"duplicate signal", mini_dbc(" SG_ CRC : 8|8@1+ (1,0) [0|255] \"\" B\n"), 12, "duplicate signal 'CRC'"},
-      {"multiplexed", mini_dbc(" SG_ X M : 8|8@1+ (1,0) [0|255] \"\" B\n"), 12, "multiplexed signal 'X'"},
       {"factor 0", mini_dbc(" SG_ X : 8|8@1+ (0,0) [0|255] \"\" B\n"), 12, "factor 0"},
       {"min above max", mini_dbc(" SG_ X : 8|8@1+ (1,0) [5|1] \"\" B\n"), 12, "minimum 5 above maximum 1"},
       {"zero length", mini_dbc(" SG_ X : 8|0@1+ (1,0) [0|1] \"\" B\n"), 12, "length 0 not in 1..64"},
       {"unknown receiver", mini_dbc(" SG_ X : 8|8@1+ (1,0) [0|1] \"\" C\n"), 12, "receiver 'C' is not a node"},
       {"unknown sender", mini_dbc("", "BO_ 16 M1: 8 Z"), 10, "sender 'Z' is not a node"},
-      {"standard id over 11 bits", mini_dbc("", "BO_ 2048 M1: 8 A"), 10, "exceeds 11 bits"},
       {"lines counted through a multi-line comment",
        mini_dbc("\nCM_ BO_ 16 \"first line\nsecond line\nthird\";\nBA_ \"Nope\" BO_ 16 1;\n"), 16,
        "BA_ for undefined attribute \"Nope\""},
@@ -419,7 +416,26 @@ TEST(ProtocolDbc, BadDbcsAreRefusedWithTheLineAndTheReason) {
       {"enum index out of range", mini_dbc("\n" + fd_defs + "BA_ \"VFrameFormat\" BO_ 16 16;\n"), 14, "enum index 16 not in 0..15"},
       {"extended format on a standard id", mini_dbc("\n" + fd_defs + "BA_ \"VFrameFormat\" BO_ 16 15;\n"), 10,
        "VFrameFormat ExtendedCAN_FD disagrees with its standard id"},
-      {"float signals", mini_dbc("\nSIG_VALTYPE_ 16 CRC : 1;\n"), 13, "IEEE float signals"},
+      {"a float in 8 bits", mini_dbc("\nSIG_VALTYPE_ 16 CRC : 1;\n"), 13, "8 bits cannot hold a float (32 bits)"},
+      {"byte order 2", mini_dbc(" SG_ X : 8|8@2+ (1,0) [0|255] \"\" B\n"), 12, "byte order @2 is neither 0 (Motorola) nor 1"},
+      {"Motorola beyond size", mini_dbc(" SG_ X : 60|8@0+ (1,0) [0|255] \"\" B\n"), 12, "(Motorola bits 59..66 of the payload) beyond"},
+      {"bad multiplex indicator", mini_dbc(" SG_ X mx : 8|8@1+ (1,0) [0|255] \"\" B\n"), 12, "'mx' is none of M, mN, mNM"},
+      {"multiplexed without a multiplexor", mini_dbc(" SG_ X m1 : 8|8@1+ (1,0) [0|255] \"\" B\n"), 12,
+       "has 0 other multiplexor signals"},
+      {"two multiplexors, no SG_MUL_VAL_",
+       mini_dbc(" SG_ S1 M : 8|4@1+ (1,0) [0|15] \"\" B\n SG_ S2 M : 12|4@1+ (1,0) [0|15] \"\" B\n"
+                " SG_ X m1 : 16|8@1+ (1,0) [0|255] \"\" B\n"), 14, "has 2 other multiplexor signals and no SG_MUL_VAL_"},
+      {"SG_MUL_VAL_ to no multiplexor", mini_dbc(muxed + "\nSG_MUL_VAL_ 16 X CRC 1-1;\n"), 15,
+       "'CRC' is no multiplexor (M) signal"},
+      {"SG_MUL_VAL_ range backwards", mini_dbc(muxed + "\nSG_MUL_VAL_ 16 X S1 5-3;\n"), 15, "range 5-3 is not lo-hi"},
+      {"multiplexors in a cycle",
+       mini_dbc(" SG_ S1 m1M : 8|4@1+ (1,0) [0|15] \"\" B\n SG_ S2 m1M : 12|4@1+ (1,0) [0|15] \"\" B\n"
+                "\nSG_MUL_VAL_ 16 S1 S2 1-1;\nSG_MUL_VAL_ 16 S2 S1 1-1;\n"), 12, "its multiplexors form a cycle"},
+      {"SIG_VALTYPE_ 3", mini_dbc("\nSIG_VALTYPE_ 16 CRC : 3;\n"), 13, "SIG_VALTYPE_ 3 for 'CRC' is not 0"},
+      {"VAL_ for no signal", mini_dbc("\nVAL_ 16 Nope 0 \"a\";\n"), 13, "VAL_: message 'M1' has no signal 'Nope'"},
+      {"VAL_ for no message", mini_dbc("\nVAL_ 99 CRC 0 \"a\";\n"), 13, "VAL_ for unknown message id 99"},
+      {"VAL_TABLE_ twice", mini_dbc("\nVAL_TABLE_ T 0 \"a\";\nVAL_TABLE_ T 1 \"b\";\n"), 14, "value table 'T' defined twice"},
+      {"extended id over 29 bits", mini_dbc("", "BO_ 3758096384 M1: 8 A"), 10, "exceeds 29 bits"},
       {"missing colon", mini_dbc(" SG_ X : 8|8@1+ (1,0) [0|255] \"\" B\n\nBO_ 17 M2 8 A\n"), 14, "expected ':' after the message name"},
   };
   for (const BadCase& c : cases) {
@@ -526,6 +542,23 @@ std::string bind_error(Mutate mutate) {
 
 MessageDef& mut(Dbc& d, const char* name) { return *const_cast<MessageDef*>(d.find(name)); }
 SignalDef& mut_sig(Dbc& d, const char* m, const char* s) { return *const_cast<SignalDef*>(d.find(m)->find(s)); }
+
+TEST(ProtocolCodec, BindsOnlyIntelIntegersWithoutMultiplexingOrOverlap) {
+  // The reader takes all of these (test_dbc_full.cpp); the frame map's codec does not.
+  const std::string only = "the codec binds Intel (@1) integer signals without multiplexing only";
+  EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "ENC_ARM", "Position").little_endian = false; }).find(only), std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "ENC_ARM", "Position").type = SignalType::kFloat32; }).find(only),
+            std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "ENC_ARM", "Position").is_multiplexor = true; }).find(only), std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) {
+              mut_sig(d, "ENC_ARM", "Position").mux_switch = 0;
+              mut_sig(d, "ENC_ARM", "Position").mux_ranges = {{1, 1}};
+            }).find(only),
+            std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "ENC_ARM", "Position").start_bit = 12; }).find("overlaps signal"),
+            std::string::npos);
+  EXPECT_EQ(bind_error([](Dbc&) {}), "accepted");
+}
 
 TEST(ProtocolCodec, BindingRefusesAMapThatDoesNotFit) {
   EXPECT_NE(bind_error([](Dbc& d) { mut(d, "VALVE_CMD").name = "VALVE_COMMAND"; }).find("message VALVE_CMD missing"),

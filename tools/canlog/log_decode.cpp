@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <span>
 #include <string_view>
 #include <vector>
 
+#include "protocol/dbc_signals.hpp"
 #include "protocol/frame_codec.hpp"
 
 namespace exc::canlog {
@@ -66,38 +68,43 @@ std::vector<const SignalDef*> display_order(const MessageDef& m) {
   return out;
 }
 
-bool fits(const SignalDef& s, const Frame& f) {
-  return s.length >= 1 && s.length <= 64 && static_cast<unsigned>(s.start_bit) + s.length <= 8u * f.len;
+bool fits(const SignalDef& s, const Frame& f) { return protocol::signal_fits(s, std::min<std::size_t>(f.len, f.data.size())); }
+
+std::span<const std::uint8_t> payload(const Frame& f) { return {f.data.data(), std::min<std::size_t>(f.len, f.data.size())}; }
+
+// Whether the frame carries the signal: multiplexed ones only under their switch's value.
+bool carried(const MessageDef& m, const SignalDef& s, const Frame& f) {
+  if (!s.multiplexed()) return true;
+  for (const SignalDef& o : m.signals)
+    if (!fits(o, f)) return false;
+  return protocol::signal_present(m, s, payload(f));
 }
 
-// Raw value as a double (exact up to 2^53, which covers every signal of the frame map) and as
-// an integer for the "(raw N)" text.
+// The raw value, and as text: the integer, or a float signal's IEEE value in full.
 struct Raw {
-  bool is_signed = false;
-  std::int64_t s = 0;
-  std::uint64_t u = 0;
-  double value() const { return is_signed ? static_cast<double>(s) : static_cast<double>(u); }
-  bool operator==(const Raw& o) const { return is_signed ? s == o.s : u == o.u; }
-  std::string text() const { return is_signed ? std::to_string(s) : std::to_string(u); }
+  protocol::RawValue v;
+  double value() const { return v.as_double(); }
+  bool operator==(const Raw& o) const { return v.u == o.v.u; }  // the same bits
+  std::string text() const {
+    if (!v.is_float) return v.is_signed ? std::to_string(v.i) : std::to_string(v.u);
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v.f);
+    return buf;
+  }
 };
 
-Raw raw_of(const SignalDef& sig, const Frame& f) {
-  Raw r;
-  r.is_signed = sig.is_signed;
-  if (sig.is_signed)
-    r.s = protocol::get_raw_signed(f.data.data(), sig.start_bit, sig.length);
-  else
-    r.u = protocol::get_raw_unsigned(f.data.data(), sig.start_bit, sig.length);
-  return r;
-}
+Raw raw_of(const SignalDef& sig, const Frame& f) { return {protocol::raw_value(sig, protocol::signal_bits(sig, payload(f)))}; }
 
 // As many decimals as tell one raw step from the next (half a step resolved), trailing zeros
 // dropped: 0.25001 for a spool of 1/32767, 12345678 for a pressure of 381 Pa per count.
+// A float signal has no raw step: its value in full. A VAL_ label follows the value in quotes.
 std::string physical_text(const SignalDef& sig, const Raw& raw) {
-  const double v = raw.value() * sig.factor + sig.offset;
+  const double v = protocol::physical(sig, raw.v);
   char buf[64];
   const bool integral = std::floor(sig.factor) == sig.factor && std::floor(sig.offset) == sig.offset;
-  if (integral && std::fabs(v) < 9.0e15) {
+  if (raw.v.is_float) {
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+  } else if (integral && std::fabs(v) < 9.0e15) {
     std::snprintf(buf, sizeof buf, "%.0f", v);
   } else {
     const double half_step = std::fabs(sig.factor) / 2;
@@ -115,6 +122,7 @@ std::string physical_text(const SignalDef& sig, const Raw& raw) {
   std::string s = buf;
   if (s == "-0") s = "0";
   if (!sig.unit.empty()) s += " " + sig.unit;
+  if (const char* label = protocol::value_label(sig, raw.v)) s += std::string(" \"") + label + "\"";
   return s;
 }
 
@@ -199,10 +207,11 @@ std::string describe_frame(const protocol::Dbc& dbc, const Frame& f) {
       ++absent;
       continue;
     }
+    if (!carried(*m, *sig, f)) continue;
     const Raw r = raw_of(*sig, f);
     s += " " + sig->name + "=";
     if (is_crc(*sig)) {
-      s += crc_text(r.u, sig->length);
+      s += crc_text(r.v.u, sig->length);
       if (m->e2e_profile != 0 && f.len == m->size && !protocol::e2e_crc_valid(*m, f)) {
         protocol::Frame fixed = f;  // what the CRC should have been: the frame re-protected
         const std::uint16_t counter = m->e2e_profile == 1 ? (f.data[1] & 0x0Fu) : f.data[2];
@@ -212,7 +221,7 @@ std::string describe_frame(const protocol::Dbc& dbc, const Frame& f) {
       }
     } else {
       s += physical_text(*sig, r);
-      const double v = r.value() * sig->factor + sig->offset;
+      const double v = protocol::physical(*sig, r.v);
       const double tol = std::fabs(sig->factor) / 2;  // the codec's own rounding margin
       if (sig->min < sig->max && (v < sig->min - tol || v > sig->max + tol)) s += " (out of range)";
     }
@@ -237,25 +246,25 @@ std::string describe_difference(const protocol::Dbc& dbc, const Frame& a, const 
   const MessageDef* m = message_of(dbc, a);
   const bool rtr = (a.flags | b.flags) & protocol::kFrameRtr;
   if (m && !rtr) {
-    std::vector<bool> covered(8u * std::max(a.len, b.len), false);
+    // The payload bits some signal of the message covers (multiplexed ones whichever is carried).
+    std::vector<std::uint8_t> covered(std::max<std::size_t>(a.len, b.len), 0);
     for (const SignalDef* sig : display_order(*m)) {
-      for (unsigned i = 0; i < sig->length; ++i)
-        if (sig->start_bit + i < covered.size()) covered[sig->start_bit + i] = true;
-      const bool in_a = fits(*sig, a), in_b = fits(*sig, b);
+      if (protocol::signal_fits(*sig, covered.size())) protocol::put_signal_bits(*sig, covered, ~std::uint64_t{0});
+      const bool in_a = fits(*sig, a) && carried(*m, *sig, a), in_b = fits(*sig, b) && carried(*m, *sig, b);
       if (!in_a && !in_b) continue;
       const Raw ra = in_a ? raw_of(*sig, a) : Raw{}, rb = in_b ? raw_of(*sig, b) : Raw{};
       if (in_a && in_b && ra == rb) continue;
       auto text = [&](bool in, const Raw& r) {
         if (!in) return std::string("(absent)");
-        if (is_crc(*sig)) return crc_text(r.u, sig->length);
+        if (is_crc(*sig)) return crc_text(r.v.u, sig->length);
         return physical_text(*sig, r) + " (raw " + r.text() + ")";
       };
       out += "  " + sig->name + ": " + text(in_a, ra) + " -> " + text(in_b, rb) + "\n";
     }
     bool other = false;
-    for (std::size_t bit = 0; bit < covered.size(); ++bit) {
-      if (covered[bit]) continue;
+    for (std::size_t bit = 0; bit < 8u * covered.size(); ++bit) {
       const std::size_t byte = bit / 8;
+      if ((covered[byte] >> (bit % 8)) & 1u) continue;
       const unsigned va = byte < a.len ? (a.data[byte] >> (bit % 8)) & 1u : 2u;
       const unsigned vb = byte < b.len ? (b.data[byte] >> (bit % 8)) & 1u : 2u;
       if (va != vb) other = true;
