@@ -669,6 +669,23 @@ class Parser {
     valtype_.push_back(std::move(p));
   }
 
+  // The hi of "lo-hi": the lexer reads "3-5" as 3 and -5, and "3 - 5" as 3, '-' and 5.
+  std::uint64_t range_end(std::uint64_t lo, std::size_t line) {
+    std::uint64_t hi = 0;
+    if (peek_punct('-')) {
+      next();
+      hi = unsigned_int("range end (lo-hi)");
+    } else {
+      const Token& t = expect(Tok::kNumber, "range end (lo-hi)");
+      const char* e = t.text.data() + t.text.size();
+      const auto r = std::from_chars(t.text.data() + 1, e, hi);
+      if (t.text[0] != '-' || r.ec != std::errc() || r.ptr != e) fail(t.line, "expected lo-hi in SG_MUL_VAL_, found '" + t.text + "'");
+    }
+    if (hi < lo)
+      fail(line, "SG_MUL_VAL_ range " + std::to_string(lo) + "-" + std::to_string(hi) + " is not lo-hi with lo <= hi");
+    return hi;
+  }
+
   // SG_MUL_VAL_ <message id> <signal> <switch> lo-hi {, lo-hi} ;
   void mux_values(std::size_t line) {
     Pending p;
@@ -679,14 +696,7 @@ class Parser {
     while (true) {
       MuxRange r;
       r.lo = unsigned_int("range start");
-      // The lexer reads "3-5" as 3 and -5: the '-' is taken as the hi value's sign.
-      const Token& hi = expect(Tok::kNumber, "range end (lo-hi)");
-      if (hi.text[0] != '-') fail(hi.line, "expected lo-hi in SG_MUL_VAL_, found '" + hi.text + "'");
-      std::uint64_t v = 0;
-      const auto res = std::from_chars(hi.text.data() + 1, hi.text.data() + hi.text.size(), v);
-      if (res.ec != std::errc() || res.ptr != hi.text.data() + hi.text.size() || v < r.lo)
-        fail(hi.line, "SG_MUL_VAL_ range " + std::to_string(r.lo) + hi.text + " is not lo-hi with lo <= hi");
-      r.hi = v;
+      r.hi = range_end(r.lo, line);
       p.ranges.push_back(r);
       if (!peek_punct(',')) break;
       next();

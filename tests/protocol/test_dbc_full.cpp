@@ -147,7 +147,7 @@ const char* const kFullDbc =
     "VAL_ 512 P1 0 \"off\" 1 \"on\" ;\n"
     "SG_MUL_VAL_ 513 Inner Outer 2-2;\n"
     "SG_MUL_VAL_ 513 Deep Inner 5-6, 9-9;\n"
-    "SG_MUL_VAL_ 513 Wide Outer 3-4;\n"
+    "SG_MUL_VAL_ 513 Wide Outer 3 - 4;\n"  // spaced, as some writers do
     "SG_MUL_VAL_ 513 Dbl Outer 7-7;\n";
 
 std::vector<std::string> carried(const MessageDef& m, std::array<std::uint8_t, 8> data) {
