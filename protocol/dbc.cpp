@@ -817,10 +817,15 @@ class Parser {
 
     for (MessageDef& m : dbc_.messages) {
       const std::uint32_t raw_id = message_key(m);
-      if (!known(m.sender)) fail(m.line, "message '" + m.name + "': sender '" + m.sender + "' is not a node of BU_");
+      // Hand-edited files name nodes BU_ does not list (opendbc's "XXX"): kept, and listed, so
+      // that the codec can refuse them in the frame map.
+      auto note = [&](const std::string& n) {
+        if (!known(n) && std::find(dbc_.undeclared_nodes.begin(), dbc_.undeclared_nodes.end(), n) == dbc_.undeclared_nodes.end())
+          dbc_.undeclared_nodes.push_back(n);
+      };
+      note(m.sender);
       for (const SignalDef& s : m.signals)
-        for (const std::string& r : s.receivers)
-          if (!known(r)) fail(s.line, "signal '" + s.name + "': receiver '" + r + "' is not a node of BU_");
+        for (const std::string& r : s.receivers) note(r);
 
       if (const AttrValue* v = lookup("GenMsgCycleTime", ObjType::kMessage, raw_id)) {
         if (v->num < 0) fail(m.line, "message '" + m.name + "': negative GenMsgCycleTime");
@@ -849,6 +854,9 @@ class Parser {
         if (!(idx == 0 || idx == 1 || idx == 14 || idx == 15))
           fail(m.line, "message '" + m.name + "': VFrameFormat " + std::to_string(idx) + " (" + v->str + ") not supported");
       }
+      // Over 8 bytes a frame can only be FD: a file that does not say (opendbc's FD maps) is taken
+      // so; one whose message says classic is refused below.
+      if (!assigned_format && m.size > 8) m.fd = true;
       m.brs = m.fd && brs;  // BRS only exists on FD frames
       if (const AttrValue* v = lookup("E2E_DataID", ObjType::kMessage, raw_id)) {
         if (v->num < 0 || v->num > 65535) fail(m.line, "message '" + m.name + "': E2E_DataID not in 0..65535");

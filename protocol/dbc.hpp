@@ -80,6 +80,9 @@ struct Dbc {
   std::string source;   // file name or the name given to parse_dbc
   std::string version;  // VERSION string
   std::vector<std::string> nodes;
+  // Senders and receivers the file names but BU_ does not list (Vector__XXX aside), in the
+  // order they first appear. FrameCodec refuses them in the frame map's messages.
+  std::vector<std::string> undeclared_nodes;
   std::vector<ValueTable> value_tables;  // VAL_TABLE_
   std::vector<MessageDef> messages;
   double bitrate = 1e6, data_bitrate = 5e6;  // global Baudrate, BaudrateCANFD (bit/s)

@@ -654,6 +654,15 @@ FrameCodec::FrameCodec(const Dbc& dbc, const E2eConfig& e2e) : dbc_(&dbc), e2e_(
       bind(kOwn + i, own[i]);
     }
     m.n_signals = static_cast<std::uint8_t>(kOwn + own.size());
+    // The frame map's nodes are BU_'s: a name outside it is a typo that no node answers to.
+    auto undeclared = [&](const std::string& n) {
+      return std::find(dbc.undeclared_nodes.begin(), dbc.undeclared_nodes.end(), n) != dbc.undeclared_nodes.end();
+    };
+    if (undeclared(md->sender))
+      fail(md->line, std::string("message ") + names.message + ": sender " + md->sender + " is not a node of BU_");
+    for (const SignalDef& sd : md->signals)
+      for (const std::string& r : sd.receivers)
+        if (undeclared(r)) fail(sd.line, std::string("signal ") + names.message + "." + sd.name + ": receiver " + r + " is not a node of BU_");
     // A DBC signal the codec does not know would go out as zeros: refuse the map instead.
     for (const SignalDef& sd : md->signals) {
       const bool known = sd.name == "CRC" || sd.name == "AliveCounter" ||

@@ -20,7 +20,7 @@ import subprocess
 import sys
 
 # Built beside the programs for the tests alone: not in the table, no --help required.
-TEST_HELPERS = {"canlog_check", "canlog_gen", "canlog_sample", "protocol_dump", "udp_bus_node_test"}
+TEST_HELPERS = {"canlog_check", "canlog_gen", "canlog_sample", "dbc_probe", "protocol_dump", "udp_bus_node_test"}
 # In the table, with a help of its own: Google Benchmark's (its flags are --benchmark_*).
 OWN_HELP = {"benchmark_firmware"}
 OPTION = re.compile(r"(?<![\w-])(--[a-z][a-z0-9-]*)")

@@ -6,16 +6,17 @@
 //  - an accepted DBC keeps the rules the reader enforces: ids within 11/29 bits, unique ids and
 //    names, classic sizes <= 8 and FD sizes a CAN FD length, signals of 1..64 bits inside the
 //    message in their byte order, floats of 32 and doubles of 64 bits, factor != 0, min <= max,
-//    finite numbers, known nodes, positive bit rates; every multiplexed signal switched by a
-//    multiplexor of its message through a chain without a cycle, with ranges lo <= hi;
+//    finite numbers, every node BU_'s or listed as undeclared, positive bit rates; every
+//    multiplexed signal switched by a multiplexor of its message through a chain without a
+//    cycle, with ranges lo <= hi;
 //  - decode_message on payloads from the input returns only signals that fit and are present,
 //    and each signal's bits written into a payload read back, every other bit kept;
 //  - FrameCodec(dbc) binds or throws DbcError; if it binds, its messages' signals are Intel
-//    integers without multiplexing and without overlap, and frames built for each message (the
-//    DBC's id, length and flags, good CRC and in-sequence counters of the message's E2E profile,
-//    payloads from the input) and encodes of edge values run through the codec checker: reject
-//    order, kind, crc_valid_content, nothing read beyond len, values finite and within range,
-//    encode's results read back by a fresh decoder.
+//    integers without multiplexing and without overlap, their nodes all in BU_, and frames built
+//    for each message (the DBC's id, length and flags, good CRC and in-sequence counters of the
+//    message's E2E profile, payloads from the input) and encodes of edge values run through the
+//    codec checker: reject order, kind, crc_valid_content, nothing read beyond len, values
+//    finite and within range, encode's results read back by a fresh decoder.
 #include <array>
 #include <cstdint>
 #include <cstring>
@@ -48,8 +49,10 @@ void check_error(const DbcError& e, std::string_view text) {
   if (want.substr(0, want.find('\0')) != e.what()) fail(std::string("DbcError::what() is not source:line: message: ") + e.what());
 }
 
+// A node the DBC lists in BU_, or one it names elsewhere and the reader listed as undeclared.
 bool known_node(const Dbc& d, const std::string& n) {
-  return n == "Vector__XXX" || std::find(d.nodes.begin(), d.nodes.end(), n) != d.nodes.end();
+  return n == "Vector__XXX" || std::find(d.nodes.begin(), d.nodes.end(), n) != d.nodes.end() ||
+         std::find(d.undeclared_nodes.begin(), d.undeclared_nodes.end(), n) != d.undeclared_nodes.end();
 }
 
 void check_mux(const MessageDef& m, const SignalDef& s) {
@@ -122,10 +125,16 @@ void check_bound(const Dbc& dbc) {
   for (std::size_t k = 0; k < kKinds; ++k) {
     const MessageDef* m = dbc.find(kMessageNames[k]);
     if (m == nullptr) fail("the codec bound without a message of its table");
+    auto undeclared = [&](const std::string& n) {
+      return std::find(dbc.undeclared_nodes.begin(), dbc.undeclared_nodes.end(), n) != dbc.undeclared_nodes.end();
+    };
+    if (undeclared(m->sender)) fail("the codec bound " + m->name + ", sent by a node BU_ does not list");
     for (std::size_t j = 0; j < m->signals.size(); ++j) {
       const SignalDef& s = m->signals[j];
       if (!s.little_endian || s.type != SignalType::kInteger || s.multiplexed() || s.is_multiplexor)
         fail("the codec bound " + m->name + "." + s.name + ", which is no Intel integer without multiplexing");
+      for (const std::string& r : s.receivers)
+        if (undeclared(r)) fail("the codec bound " + m->name + "." + s.name + ", received by a node BU_ does not list");
       for (std::size_t i = 0; i < j; ++i) {
         const SignalDef& o = m->signals[i];
         if (s.start_bit < o.start_bit + o.length && o.start_bit < s.start_bit + s.length)

@@ -106,8 +106,13 @@ std::string encode_hex(const Dbc& dbc, const nlohmann::json& j) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const std::string usage = "usage: dbc_probe DBC < requests.json (a test helper of check_dbc_corpus.py)\n";
+  if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::fputs(usage.c_str(), stdout);
+    return 0;
+  }
   if (argc != 2) {
-    std::fprintf(stderr, "usage: dbc_probe DBC < requests.json\n");
+    std::fputs(usage.c_str(), stderr);
     return 2;
   }
   try {

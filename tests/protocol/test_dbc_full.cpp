@@ -129,8 +129,10 @@ const char* const kFullDbc =
     "BO_ 291 Moto: 8 A\n"
     " SG_ Temp : 7|12@0- (0.5,-40) [-100|200] \"degC\" B\n"
     " SG_ Gain : 32|32@1- (1,0) [-1e9|1e9] \"\" B\n"
-    "BO_ 419361024 J1939: 8 A\n"  // 0x18FEF100 without bit 31
-    " SG_ Speed : 8|16@1+ (0.00390625,0) [0|250.996] \"km/h\" B\n"
+    "BO_ 419361024 J1939: 8 XXX\n"  // 0x18FEF100 without bit 31
+    " SG_ Speed : 8|16@1+ (0.00390625,0) [0|250.996] \"km/h\" B,C\n"  // nodes BU_ does not list
+    "BO_ 1024 Wide: 64 A\n"  // over 8 bytes, no VFrameFormat: FD
+    " SG_ Last : 504|8@1+ (1,0) [0|255] \"\" B\n"
     "BO_ 512 Simple: 8 A\n"
     " SG_ Page M : 0|8@1+ (1,0) [0|255] \"\" B\n"
     " SG_ P0 m0 : 8|16@1+ (1,0) [0|65535] \"\" B\n"
@@ -162,6 +164,9 @@ TEST(DbcFull, EveryFeatureIsReadAndDecodes) {
   ASSERT_EQ(dbc.value_tables.size(), 1u);
   EXPECT_EQ(dbc.value_tables[0].values[1].label, "on");
 
+  EXPECT_EQ(dbc.undeclared_nodes, (std::vector<std::string>{"XXX", "C"}));  // kept, and listed
+  EXPECT_TRUE(dbc.find("Wide")->fd);
+  EXPECT_FALSE(dbc.find("Simple")->fd);
   const MessageDef& moto = *dbc.find("Moto");
   EXPECT_FALSE(moto.find("Temp")->little_endian);
   EXPECT_EQ(moto.find("Gain")->type, SignalType::kFloat32);

@@ -394,7 +394,8 @@ TEST(ProtocolDbc, BadDbcsAreRefusedWithTheLineAndTheReason) {
       {"beyond size", mini_dbc(" SG_ X : 60|8@1+ (1,0) [0|255] \"\" B\n"), 12, "beyond the message's 8 bytes"},
       {"bad FD size", mini_dbc("\n" + fd_defs + "BA_ \"VFrameFormat\" BO_ 16 14;\n", "BO_ 16 M1: 10 A"), 10,
        "size 10 is not a CAN FD length"},
-      {"classic over 8", mini_dbc("", "BO_ 16 M1: 12 A"), 10, "exceeds 8 bytes on classic CAN"},
+      {"classic over 8", mini_dbc("\n" + fd_defs + "BA_ \"VFrameFormat\" BO_ 16 0;\n", "BO_ 16 M1: 12 A"), 10,
+       "exceeds 8 bytes on classic CAN"},
       {"unknown keyword", mini_dbc("\nFOO_ 1 2;\n"), 13, "unknown keyword 'FOO_'"},
       {"duplicate id", mini_dbc("\nBO_ 16 M2: 8 A\n"), 13, "duplicate message id 16"},
       {"duplicate name", mini_dbc("\nBO_ 17 M1: 8 A\n"), 13, "duplicate message name 'M1'"},
@@ -402,8 +403,6 @@ TEST(ProtocolDbc, BadDbcsAreRefusedWithTheLineAndTheReason) {
       {"factor 0", mini_dbc(" SG_ X : 8|8@1+ (0,0) [0|255] \"\" B\n"), 12, "factor 0"},
       {"min above max", mini_dbc(" SG_ X : 8|8@1+ (1,0) [5|1] \"\" B\n"), 12, "minimum 5 above maximum 1"},
       {"zero length", mini_dbc(" SG_ X : 8|0@1+ (1,0) [0|1] \"\" B\n"), 12, "length 0 not in 1..64"},
-      {"unknown receiver", mini_dbc(" SG_ X : 8|8@1+ (1,0) [0|1] \"\" C\n"), 12, "receiver 'C' is not a node"},
-      {"unknown sender", mini_dbc("", "BO_ 16 M1: 8 Z"), 10, "sender 'Z' is not a node"},
       {"lines counted through a multi-line comment",
        mini_dbc("\nCM_ BO_ 16 \"first line\nsecond line\nthird\";\nBA_ \"Nope\" BO_ 16 1;\n"), 16,
        "BA_ for undefined attribute \"Nope\""},
@@ -558,6 +557,20 @@ TEST(ProtocolCodec, BindsOnlyIntelIntegersWithoutMultiplexingOrOverlap) {
   EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "ENC_ARM", "Position").start_bit = 12; }).find("overlaps signal"),
             std::string::npos);
   EXPECT_EQ(bind_error([](Dbc&) {}), "accepted");
+}
+
+TEST(ProtocolCodec, RefusesNodesTheFrameMapDoesNotDeclare) {
+  // The reader keeps a sender or receiver BU_ does not list (undeclared_nodes); the codec does not.
+  EXPECT_NE(bind_error([](Dbc& d) {
+              mut(d, "VALVE_CMD").sender = "NOBODY";
+              d.undeclared_nodes.push_back("NOBODY");
+            }).find("VALVE_CMD: sender NOBODY is not a node of BU_"),
+            std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) {
+              mut_sig(d, "ENC_ARM", "Position").receivers.push_back("NOBODY");
+              d.undeclared_nodes.push_back("NOBODY");
+            }).find("ENC_ARM.Position: receiver NOBODY is not a node of BU_"),
+            std::string::npos);
 }
 
 TEST(ProtocolCodec, BindingRefusesAMapThatDoesNotFit) {
