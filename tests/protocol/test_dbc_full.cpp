@@ -93,6 +93,8 @@ TEST(DbcSignals, RawValuesSignsAndFloats) {
   const SignalDef m = sig(0, 12, false, true);
   EXPECT_EQ(raw_value(m, signal_bits(m, d)).i, -2032);
   SignalDef f = sig(32, 32, true);
+  ASSERT_TRUE(signal_fits(f, 8));
+  ASSERT_TRUE(signal_fits(m, d.size()));
   f.type = SignalType::kFloat32;
   std::array<std::uint8_t, 8> p{};
   std::uint64_t bits = 0;
@@ -101,7 +103,8 @@ TEST(DbcSignals, RawValuesSignsAndFloats) {
   EXPECT_EQ(p[7], 0x3F);  // 1.5f = 0x3FC00000, little-endian in bytes 4..7
   EXPECT_EQ(p[6], 0xC0);
   EXPECT_EQ(raw_value(f, signal_bits(f, p)).f, 1.5);
-  SignalDef g = sig(0, 64, false);
+  SignalDef g = sig(7, 64, false);  // a Motorola 64-bit signal fills 8 bytes from bit 7 (MSB of byte 0)
+  ASSERT_TRUE(signal_fits(g, p.size()));
   g.type = SignalType::kFloat64;
   g.factor = 2;
   ASSERT_TRUE(bits_of_physical(g, -3.0, bits));
