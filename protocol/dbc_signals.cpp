@@ -2,7 +2,6 @@
 
 #include <bit>
 #include <cmath>
-#include <cstring>
 
 namespace exc::protocol {
 
@@ -111,6 +110,7 @@ bool signal_present(const MessageDef& m, const SignalDef& s, std::span<const std
   for (std::size_t depth = 0; cur->multiplexed() && depth <= m.signals.size(); ++depth) {
     if (cur->mux_switch >= m.signals.size()) return false;
     const SignalDef& sw = m.signals[cur->mux_switch];
+    if (!signal_fits(sw, data.size())) return false;  // a short frame: its page cannot be told
     const std::uint64_t v = raw_value(sw, signal_bits(sw, data)).u;
     bool in = false;
     for (const MuxRange& r : cur->mux_ranges) in = in || (v >= r.lo && v <= r.hi);
@@ -122,10 +122,8 @@ bool signal_present(const MessageDef& m, const SignalDef& s, std::span<const std
 
 std::vector<DecodedSignal> decode_message(const MessageDef& m, std::span<const std::uint8_t> data) {
   std::vector<DecodedSignal> out;
-  bool all_fit = true;
-  for (const SignalDef& s : m.signals) all_fit = all_fit && signal_fits(s, data.size());
   for (const SignalDef& s : m.signals) {
-    if (!signal_fits(s, data.size()) || (s.multiplexed() && (!all_fit || !signal_present(m, s, data)))) continue;
+    if (!signal_fits(s, data.size()) || !signal_present(m, s, data)) continue;
     DecodedSignal d;
     d.sig = &s;
     d.raw = raw_value(s, signal_bits(s, data));

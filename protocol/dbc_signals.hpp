@@ -28,13 +28,14 @@ bool signal_fits(const SignalDef& s, std::size_t payload_bytes) noexcept;
 std::uint64_t signal_bits(const SignalDef& s, std::span<const std::uint8_t> data) noexcept;
 void put_signal_bits(const SignalDef& s, std::span<std::uint8_t> data, std::uint64_t bits) noexcept;
 
-// The raw value of those bits: two's complement where signed, the IEEE value of a float signal
-// (exact: no integer above 2^53 is rounded for is_float == false, `i`/`u` hold it).
+// The raw value of those bits. `u` always holds the bits; `i` the two's-complement value of a
+// signed signal, `f` the IEEE value of a float one. Integers are kept exact (a 64-bit one is not
+// rounded to a double); as_double() is for display and arithmetic.
 struct RawValue {
   bool is_float = false, is_signed = false;
-  std::int64_t i = 0;
-  std::uint64_t u = 0;
-  double f = 0;
+  std::int64_t i = 0;   // is_signed
+  std::uint64_t u = 0;  // the bits, always
+  double f = 0;         // is_float
   double as_double() const noexcept { return is_float ? f : is_signed ? static_cast<double>(i) : static_cast<double>(u); }
 };
 RawValue raw_value(const SignalDef& s, std::uint64_t bits) noexcept;
@@ -49,7 +50,8 @@ bool bits_of_physical(const SignalDef& s, double value, std::uint64_t& bits) noe
 
 // Whether a frame of message m with this payload carries signal s: always for a signal that is
 // not multiplexed; else when its switch reads a value in its ranges and the switch itself is
-// carried (extended multiplexing nests). Precondition: every signal of m fits the payload.
+// carried (extended multiplexing nests). False when a switch of the chain lies beyond a short
+// payload; s itself need not fit (the caller asks signal_fits for that).
 bool signal_present(const MessageDef& m, const SignalDef& s, std::span<const std::uint8_t> data) noexcept;
 
 struct DecodedSignal {
@@ -58,8 +60,8 @@ struct DecodedSignal {
   double value = 0;            // physical
   const char* label = nullptr;  // its VAL_ label, if it has one
 };
-// The signals a frame carries, in the DBC's order. Signals that do not fit a short payload are
-// left out (the caller compares the length with the DBC's).
+// The signals a frame carries, in the DBC's order. On a short payload, a signal is left out when
+// it or a switch it hangs from lies beyond it (the caller compares the length with the DBC's).
 std::vector<DecodedSignal> decode_message(const MessageDef& m, std::span<const std::uint8_t> data);
 
 }  // namespace exc::protocol

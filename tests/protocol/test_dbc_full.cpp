@@ -187,6 +187,12 @@ TEST(DbcFull, EveryFeatureIsReadAndDecodes) {
   ASSERT_EQ(p1.size(), 3u);
   ASSERT_NE(p1[1].label, nullptr);
   EXPECT_STREQ(p1[1].label, "on");
+  // A short frame still tells its page: the switch fits, so does P1; Always lies beyond it.
+  const std::array<std::uint8_t, 2> short_p1{1, 1};
+  std::vector<std::string> short_names;
+  for (const DecodedSignal& d : decode_message(simple, short_p1)) short_names.push_back(d.sig->name);
+  EXPECT_EQ(short_names, (std::vector<std::string>{"Page", "P1"}));
+  EXPECT_FALSE(signal_present(simple, *simple.find("P1"), std::span<const std::uint8_t>()));  // no switch: no page
 
   // Extended: Deep needs Inner in 5..6 or 9, and Inner needs Outer = 2.
   const MessageDef& ext = *dbc.find("Extended");

@@ -6,7 +6,7 @@
 if(NOT TARGET excavator_view)
   return()
 endif()
-foreach(what live fault log)
+foreach(what live fault log vendor)
   exc_add_udp_test(view_browser_${what}
                    bash ${CMAKE_CURRENT_SOURCE_DIR}/view_browser.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@ @UDP_PORT@ ${what})
   set_tests_properties(view_browser_${what} PROPERTIES PROCESSORS 2 TIMEOUT 240 FAIL_REGULAR_EXPRESSION "FAIL"

@@ -1,6 +1,9 @@
 // ViewState, the live view's model: frames in, what the page shows out.
 #include <gtest/gtest.h>
 
+#include <map>
+#include <string>
+
 #include "protocol/dbc.hpp"
 #include "protocol/frame_codec.hpp"
 #include "tools/view/view_state.hpp"
@@ -144,6 +147,73 @@ TEST(ViewState, RatesAndBusLoadOverTheWindow) {
   const auto st = v.status();
   EXPECT_NEAR(st["rates_hz"]["SYNC"].get<double>(), 1000.0, 1.0);
   EXPECT_NEAR(st["bus_load"].get<double>(), 0.115, 0.001);  // busload: SYNC alone 11.50 %
+}
+
+TEST(ViewState, TheSignalsTableHoldsEachMessagesLatestAcceptedFrame) {
+  exc::view::ViewState v(dbc(), {});
+  EXPECT_EQ(v.charts_off(), "");
+  exc::protocol::FrameCodec tx(dbc());
+  Frame f;
+  ASSERT_TRUE(tx.encode(telemetry(10), f));
+  v.push(f, 1.0);
+  ASSERT_TRUE(tx.encode(telemetry(20), f));
+  Frame bad = f;
+  bad.data[10] ^= 1;
+  v.push(bad, 1.5);  // refused: the table keeps cycle 10
+  const auto t = v.signals();
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0]["message"], "CTRL_TELEMETRY");
+  EXPECT_EQ(t[0]["frames"], 1);
+  EXPECT_DOUBLE_EQ(t[0]["t_s"].get<double>(), 1.0);
+  std::map<std::string, std::string> sig;
+  for (const auto& p : t[0]["signals"]) sig[p[0]] = p[1];
+  EXPECT_EQ(sig["Cycle"], "10");
+  EXPECT_EQ(sig["EpsN"].rfind("0.001", 0), 0u) << sig["EpsN"];
+}
+
+// A vendor's DBC: not our frame map, so no samples; each frame checked for what the DBC states.
+const char* const kVendorDbc =
+    "VERSION \"\"\nNS_ :\nBS_:\nBU_: ECU ENC\n"
+    "BO_ 385 ENC_TPDO1: 4 ENC\n"
+    " SG_ Position : 7|16@0+ (0.01,0) [0|600] \"deg\" ECU\n"
+    " SG_ State : 16|8@1+ (1,0) [0|255] \"\" ECU\n"
+    "VAL_ 385 State 5 \"operational\" ;\n";
+
+TEST(ViewState, AVendorsDbcGivesTheSignalsTableOnly) {
+  const exc::protocol::Dbc vendor = exc::protocol::parse_dbc(kVendorDbc, "vendor.dbc");
+  exc::view::ViewState v(vendor, {});
+  EXPECT_NE(v.charts_off().find("missing"), std::string::npos) << v.charts_off();
+  Frame f;
+  f.id = 0x181;
+  f.len = 4;
+  f.data[0] = 0x30;  // Motorola: 0x3039 = 12345 x 0.01 = 123.45 deg
+  f.data[1] = 0x39;
+  f.data[2] = 5;
+  v.push(f, 2.0);
+  Frame out_of_range = f;
+  out_of_range.data[0] = 0xFF;  // 655.xx deg > 600
+  v.push(out_of_range, 2.1);
+  Frame fd = f;
+  fd.flags = exc::protocol::kFrameFd;
+  v.push(fd, 2.2);
+  Frame rtr = f;
+  rtr.flags = exc::protocol::kFrameRtr;
+  v.push(rtr, 2.3);
+  Frame longer = f;
+  longer.len = 5;
+  v.push(longer, 2.4);
+  EXPECT_EQ(v.sample_count(), 0u);
+  const auto t = v.signals();
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_EQ(t[0]["frames"], 1);
+  EXPECT_EQ(t[0]["id"], "0x181");
+  EXPECT_EQ(t[0]["signals"], nlohmann::json::parse(R"([["Position", "123.45 deg"], ["State", "5 \"operational\""]])"));
+  const auto st = v.status();
+  EXPECT_EQ(st["view_refused"]["out_of_range"], 1);
+  EXPECT_EQ(st["view_refused"]["wrong_format"], 1);
+  EXPECT_EQ(st["view_refused"]["unknown_id"], 1);
+  EXPECT_EQ(st["view_refused"]["wrong_length"], 1);
+  EXPECT_FALSE(st.contains("controller"));
 }
 
 }  // namespace

@@ -10,7 +10,10 @@
 #          a real-time run would share the two cores with Chromium's start-up)
 #   log    excavator_view --log on a recorded black box: scrubbing shows the log's samples; then
 #          a golden log opened on the page (uploaded) takes its place
-# usage: view_browser.sh <bin dir> <udp port> <http port> live|fault|log
+#   vendor excavator_view --log with a vendor's DBC (tests/view/vendor_devices.dbc: Motorola,
+#          multiplexed, float, extended id, value labels) on a log of random frames: no charts,
+#          the signals table equals canmatrix's decode of each message's last frame
+# usage: view_browser.sh <bin dir> <udp port> <http port> live|fault|log|vendor
 set -uo pipefail
 bin=$(cd "$1" && pwd) port=$2 http=$3 what=$4
 here=$(cd "$(dirname "$0")" && pwd) src=$(cd "$here/../.." && pwd)
@@ -67,5 +70,15 @@ case $what in
     node "$here/view_page.mjs" log "$url" "$out" "$upload" || { cat "$out/log.json"; die "the browser run failed"; }
     /usr/bin/python3 "$here/view_check.py" log "$out" "$out/bb.log" "$dbc" "$upload"
     ;;
-  *) die "usage: view_browser.sh <bin dir> <udp port> <http port> live|fault|log" ;;
+  vendor)
+    vdbc=$here/vendor_devices.dbc
+    /usr/bin/python3 "$here/view_check.py" vendor-log "$vdbc" "$out/vendor.log" || die "no vendor log written"
+    "$bin/excavator_view" --dbc "$vdbc" --log "$out/vendor.log" --listen "$http" >"$out/view.out" 2>&1 &
+    pids+=($!)
+    for _ in $(seq 100); do grep -q "http://" "$out/view.out" && break; sleep 0.05; done
+    grep -q "signals only" "$out/view.out" || die "the view did not say it shows the signals only: $(cat "$out/view.out")"
+    node "$here/view_page.mjs" signals "$url" "$out" || { cat "$out/signals.json"; die "the browser run failed"; }
+    /usr/bin/python3 "$here/view_check.py" vendor "$out" "$out/vendor.log" "$vdbc"
+    ;;
+  *) die "usage: view_browser.sh <bin dir> <udp port> <http port> live|fault|log|vendor" ;;
 esac

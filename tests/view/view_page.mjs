@@ -8,12 +8,14 @@
 //                                          middle and the end; then open FILE with the page's
 //                                          "open a candump log" (an upload) and look at its end
 //   node view_page.mjs hold  URL OUT_DIR SECONDS   keep the page open that long (a user watching)
+//   node view_page.mjs signals URL OUT_DIR  a log served with a vendor's DBC: the signals table,
+//                                          the notice that replaces the charts, what is hidden
 import fs from "node:fs";
 import puppeteer from "puppeteer-core";
 
 const [what, url, out] = process.argv.slice(2);
-if (!["live", "fault", "log", "hold"].includes(what) || !url || !out) {
-  console.error("usage: node view_page.mjs live|fault|log|hold URL OUT_DIR [SECONDS | FILE]");
+if (!["live", "fault", "log", "hold", "signals"].includes(what) || !url || !out) {
+  console.error("usage: node view_page.mjs live|fault|log|hold|signals URL OUT_DIR [SECONDS | FILE]");
   process.exit(2);
 }
 const sleep = ms => new Promise(r => setTimeout(r, ms));
@@ -55,6 +57,17 @@ try {
     await page.waitForFunction(() => window.viewTest.ended, { timeout: 120000 });
     await sleep(4000);
     result.end_text = await page.$eval("#source", e => e.textContent);
+    result.signals = (await state()).signals;
+  } else if (what === "signals") {
+    await page.waitForFunction(() => window.viewTest.signals !== null, { timeout: 15000 });
+    await sleep(300);
+    result.signals = (await state()).signals;
+    result.table_rows = await page.$$eval("#signals tr", rows => rows.map(r => r.textContent));
+    result.hidden = await page.evaluate(() => Object.fromEntries(
+      ["charts", "controller-panel", "charts-off", "scrub"].map(id => [id, document.getElementById(id).hidden])));
+    result.notice = await page.$eval("#charts-off", e => e.textContent);
+    result.refused = await page.$$eval("#refused tr", rows => rows.map(r => [r.cells[0].textContent, r.cells[1].textContent]));
+    await page.screenshot({ path: `${out}/signals.png`, fullPage: true });
   } else if (what === "hold") {
     await sleep(1000 * Number(process.argv[5] || 30));
     const s = await state();

@@ -73,12 +73,7 @@ bool fits(const SignalDef& s, const Frame& f) { return protocol::signal_fits(s, 
 std::span<const std::uint8_t> payload(const Frame& f) { return {f.data.data(), std::min<std::size_t>(f.len, f.data.size())}; }
 
 // Whether the frame carries the signal: multiplexed ones only under their switch's value.
-bool carried(const MessageDef& m, const SignalDef& s, const Frame& f) {
-  if (!s.multiplexed()) return true;
-  for (const SignalDef& o : m.signals)
-    if (!fits(o, f)) return false;
-  return protocol::signal_present(m, s, payload(f));
-}
+bool carried(const MessageDef& m, const SignalDef& s, const Frame& f) { return protocol::signal_present(m, s, payload(f)); }
 
 // The raw value, and as text: the integer, or a float signal's IEEE value in full.
 struct Raw {
@@ -187,6 +182,22 @@ std::string head(const Frame& f, const MessageDef* m) {
 
 }  // namespace
 
+std::vector<SignalText> signal_texts(const MessageDef& m, const Frame& f) {
+  std::vector<SignalText> out;
+  for (const SignalDef* sig : display_order(m)) {
+    if (!fits(*sig, f) || !carried(m, *sig, f)) continue;
+    const Raw r = raw_of(*sig, f);
+    SignalText t{sig, is_crc(*sig) ? crc_text(r.v.u, sig->length) : physical_text(*sig, r), false};
+    if (!is_crc(*sig)) {
+      const double v = protocol::physical(*sig, r.v);
+      const double tol = std::fabs(sig->factor) / 2;  // the codec's own rounding margin
+      t.out_of_range = sig->min < sig->max && (v < sig->min - tol || v > sig->max + tol);
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
 std::string describe_frame(const protocol::Dbc& dbc, const Frame& f) {
   if (f.error()) return describe_error_frame(f);
   const MessageDef* m = message_of(dbc, f);
@@ -201,31 +212,19 @@ std::string describe_frame(const protocol::Dbc& dbc, const Frame& f) {
     std::string want = m->fd ? (m->brs ? "FD+BRS" : "FD") : "classic";
     s += " (DBC: " + std::to_string(m->size) + " bytes " + want + ")";
   }
-  std::size_t absent = 0;
-  for (const SignalDef* sig : display_order(*m)) {
-    if (!fits(*sig, f)) {
-      ++absent;
-      continue;
-    }
-    if (!carried(*m, *sig, f)) continue;
-    const Raw r = raw_of(*sig, f);
-    s += " " + sig->name + "=";
-    if (is_crc(*sig)) {
-      s += crc_text(r.v.u, sig->length);
-      if (m->e2e_profile != 0 && f.len == m->size && !protocol::e2e_crc_valid(*m, f)) {
-        protocol::Frame fixed = f;  // what the CRC should have been: the frame re-protected
-        const std::uint16_t counter = m->e2e_profile == 1 ? (f.data[1] & 0x0Fu) : f.data[2];
-        protocol::e2e_reprotect(dbc, fixed, counter);
-        const std::uint64_t want = m->e2e_profile == 1 ? fixed.data[0] : fixed.data[0] | (fixed.data[1] << 8);
-        s += " (bad, expected " + crc_text(want, sig->length) + ")";
-      }
-    } else {
-      s += physical_text(*sig, r);
-      const double v = protocol::physical(*sig, r.v);
-      const double tol = std::fabs(sig->factor) / 2;  // the codec's own rounding margin
-      if (sig->min < sig->max && (v < sig->min - tol || v > sig->max + tol)) s += " (out of range)";
+  for (const SignalText& t : signal_texts(*m, f)) {
+    s += " " + t.sig->name + "=" + t.value;
+    if (t.out_of_range) s += " (out of range)";
+    if (is_crc(*t.sig) && m->e2e_profile != 0 && f.len == m->size && !protocol::e2e_crc_valid(*m, f)) {
+      protocol::Frame fixed = f;  // what the CRC should have been: the frame re-protected
+      const std::uint16_t counter = m->e2e_profile == 1 ? (f.data[1] & 0x0Fu) : f.data[2];
+      protocol::e2e_reprotect(dbc, fixed, counter);
+      const std::uint64_t want = m->e2e_profile == 1 ? fixed.data[0] : fixed.data[0] | (fixed.data[1] << 8);
+      s += " (bad, expected " + crc_text(want, t.sig->length) + ")";
     }
   }
+  std::size_t absent = 0;
+  for (const SignalDef& sig : m->signals) absent += fits(sig, f) ? 0 : 1;
   if (absent) s += " (" + std::to_string(absent) + " signal" + (absent > 1 ? "s" : "") + " beyond the data)";
   return s;
 }

@@ -2,6 +2,7 @@
 // Frames of a log in words, through the frame map: what candiff prints, and what the replay tool
 // shows for a frame it did not expect. Tools only (allocates).
 #include <string>
+#include <vector>
 
 #include "protocol/can_frame.hpp"
 #include "protocol/dbc.hpp"
@@ -17,6 +18,16 @@ namespace exc::canlog {
 //   "0x123 [4] DEADBEEF", "0x1ABCDEF0 ext FD [12] ...", "0x123 RTR [4]",
 //   "error frame 0x004 controller [8] 0004000000000000".
 std::string describe_frame(const protocol::Dbc& dbc, const protocol::Frame& f);
+
+// One signal of a frame as describe_frame writes it.
+struct SignalText {
+  const protocol::SignalDef* sig = nullptr;
+  std::string value;          // "0.25001", "-1.23457 rad", "3 \"on\"", a CRC in hex ("0x3A")
+  bool out_of_range = false;  // outside the DBC's [min, max] by more than half a raw step
+};
+// The signals a data frame of message m carries, in describe_frame's order (the E2E CRC and the
+// alive counter last); a signal beyond a short payload, or on a page the frame is not, is left out.
+std::vector<SignalText> signal_texts(const protocol::MessageDef& m, const protocol::Frame& f);
 
 // Same identifier, flags, length and data bytes [0, len); timestamps are not compared.
 bool same_frame(const protocol::Frame& a, const protocol::Frame& b) noexcept;

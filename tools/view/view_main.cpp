@@ -36,6 +36,7 @@ namespace fs = std::filesystem;
 using exc::view::ViewState;
 
 constexpr auto kPushEvery = std::chrono::milliseconds(50);  // SSE: the page's lag is at most this
+constexpr std::uint64_t kSignalsEvery = 20;  // the signals table in every 20th event (1 s): it decodes every message
 constexpr std::size_t kMaxUploadBytes = 256u << 20;           // a log upload
 constexpr std::size_t kMaxRowsPerRequest = 200000;
 // On a stop, the open live pages get this long to take their last event before the server
@@ -120,7 +121,8 @@ int main(int argc, char** argv) {
       "the controller's CTRL_TELEMETRY, CTRL_STATUS and CTRL_REJECTS frames with the DBC and serves a page with\n"
       "live strip charts (the task-frame errors against their bounds, the spools, the disturbance estimates,\n"
       "the tip against the reference in x-y) and a status panel (mode, faults, rejects, frame rates, bus load,\n"
-      "missed periods), about 30 s of history. With --log it serves a recorded candump -L log to scrub\n"
+      "missed periods), about 30 s of history, and a table of every message's latest signals. Given a DBC\n"
+      "that is not our frame map (--dbc, a vendor's), it shows the signals table only. With --log it serves a recorded candump -L log to scrub\n"
       "through instead; the page can also open a log itself. Serves 127.0.0.1 unless --bind names another\n"
       "address together with --allow-remote (the page is then read-only: no log uploads). Stops on\n"
       "SIGINT/SIGTERM or --duration. Exit status: 0 stopped; 2 bad options, a bus, log or port that cannot be\n"
@@ -142,7 +144,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--bind", bind, "Address to serve on (anything but loopback needs --allow-remote)")->capture_default_str();
   app.add_flag("--allow-remote", allow_remote, "Serve on a non-loopback --bind address; the page is then read-only");
-  app.add_option("--dbc", dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
+  app.add_option("--dbc", dbc_path, "DBC to decode with: the controller's frame map gives the charts, any other the signals table")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("--assets", assets, "Folder of the page's files (index.html, view.js, lib/dygraph.min.js)")
       ->capture_default_str();
   app.add_option("--history-s", history_s, "Seconds of controller time the live view keeps")
@@ -237,6 +239,7 @@ int main(int argc, char** argv) {
                         {"read_only", read_only}, {"history_s", history_s}};
     j["columns"] = nlohmann::json::array();
     for (const char* c : exc::view::kSampleColumns) j["columns"].push_back(c);
+    j["charts_off"] = (sh.live ? sh.live : sh.log)->charts_off();
     if (sh.log)
       j["log"] = {{"name", sh.log_name}, {"frames", sh.log_frames}, {"refused_lines", sh.log_refused_lines},
                   {"samples", sh.log->sample_count()}};
@@ -255,6 +258,10 @@ int main(int argc, char** argv) {
     std::lock_guard<std::mutex> lock(sh.mu);
     if (ViewState* v = dataset(req, res)) res.set_content(v->status().dump(), "application/json");
   });
+  svr.Get("/api/signals", [&](const httplib::Request& req, httplib::Response& res) {
+    std::lock_guard<std::mutex> lock(sh.mu);
+    if (ViewState* v = dataset(req, res)) res.set_content(v->signals().dump(), "application/json");
+  });
   // Live: one event every kPushEvery with the new samples and the status.
   svr.Get("/events", [&](const httplib::Request&, httplib::Response& res) {
     if (!sh.live) {
@@ -270,15 +277,14 @@ int main(int argc, char** argv) {
     }
     struct Stream {
       std::uint64_t sent = 0;  // the last sample seq this page has
-      bool first = true;
+      std::uint64_t events = 0;
     };
     auto st = std::make_shared<Stream>();
     res.set_header("Cache-Control", "no-cache");
     res.set_chunked_content_provider(
         "text/event-stream",
         [&, st](std::size_t, httplib::DataSink& sink) {
-          if (!st->first) std::this_thread::sleep_for(kPushEvery);  // the first event at once
-          st->first = false;
+          if (st->events++ > 0) std::this_thread::sleep_for(kPushEvery);  // the first event at once
           // A stopping view sends the samples still due as an "end" event and ends the chunked
           // body properly: the page then knows the view stopped, not that its connection broke.
           const bool ending = g_stop;
@@ -288,6 +294,7 @@ int main(int argc, char** argv) {
             nlohmann::json j = {{"samples", sh.live->samples_after(st->sent, ending ? kMaxRowsPerRequest : 5000)},
                                 {"status", sh.live->status()}};
             if (!j["samples"].empty()) st->sent = j["samples"].back()[0].get<std::uint64_t>();
+            if (ending || st->events % kSignalsEvery == 1) j["signals"] = sh.live->signals();
             msg += "data: " + j.dump() + "\n\n";
           }
           if (!sink.is_writable() || !sink.write(msg.data(), msg.size())) return false;
@@ -343,6 +350,9 @@ int main(int argc, char** argv) {
     std::cerr << "excavator_view: cannot serve on " << bind << ":" << port << " (in use, or not an address of this machine)\n";
     return 2;
   }
+  if (const std::string& off = (sh.live ? sh.live : sh.log)->charts_off(); !off.empty() && !quiet)
+    std::fprintf(stderr, "excavator_view: not the controller's frame map, so the page shows the signals only: %s\n",
+                 off.c_str());
   std::printf("excavator_view: http://%s:%d/ (%s%s)\n", bind.c_str(), bound, source_text.c_str(),
               read_only ? ", read-only" : "");
   std::fflush(stdout);

@@ -1,5 +1,6 @@
 #include "tools/view/view_state.hpp"
 
+#include <cstdio>
 
 #include "firmware/supervisor/supervisor.hpp"
 #include "protocol/bus_load.hpp"
@@ -25,11 +26,35 @@ nlohmann::json fault_names(std::uint32_t bits) {
   return names;
 }
 
+// The checks a DBC alone states, for one the codec does not bind: as FrameCodec::decode makes
+// them, less the alive counter (its window needs the codec's plan of the message).
+protocol::Reject dbc_check(const protocol::MessageDef* m, const protocol::Frame& f) {
+  if (!m || (f.flags & protocol::kFrameRtr)) return protocol::Reject::kUnknownId;
+  if (f.fd() != m->fd) return protocol::Reject::kWrongFormat;
+  if (f.len != m->size) return protocol::Reject::kWrongLength;
+  if (m->e2e_profile != 0 && !protocol::e2e_crc_valid(*m, f)) return protocol::Reject::kBadCrc;
+  for (const canlog::SignalText& t : canlog::signal_texts(*m, f))
+    if (t.out_of_range) return protocol::Reject::kOutOfRange;
+  return protocol::Reject::kNone;
+}
+
+std::string id_text(const protocol::MessageDef& m) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, m.extended ? "0x%08X ext" : "0x%03X", static_cast<unsigned>(m.id));
+  return buf;
+}
+
 const char* mode_name(std::uint8_t m) { return m < std::size(kSupervisorModeNames) ? kSupervisorModeNames[m] : "?"; }
 
 }  // namespace
 
-ViewState::ViewState(const protocol::Dbc& dbc, const ViewOptions& options) : dbc_(dbc), opt_(options), codec_(dbc) {
+ViewState::ViewState(const protocol::Dbc& dbc, const ViewOptions& options)
+    : dbc_(dbc), opt_(options), latest_(dbc.messages.size()) {
+  try {
+    codec_.emplace(dbc);
+  } catch (const std::exception& e) {
+    charts_off_ = e.what();
+  }
   if (const protocol::MessageDef* sync = dbc.find("SYNC"); sync && sync->cycle_time_ms > 0) period_s_ = sync->cycle_time_ms * 1e-3;
 }
 
@@ -41,12 +66,21 @@ void ViewState::push(const protocol::Frame& f, double t_s) {
   ++c.frames;
   c.bus_time_s += bus_time_s(dbc_, f);
   if (f.error()) return;
+  const protocol::MessageDef* m = dbc_.find_id(f.id, (f.flags & protocol::kFrameExtended) != 0);
   protocol::Decoded d;
-  const protocol::Reject r = codec_.decode(f, d);
+  const protocol::Reject r = codec_ ? codec_->decode(f, d) : dbc_check(m, f);
   if (r != protocol::Reject::kNone) {
     ++refused_[static_cast<std::size_t>(r)];
     return;
   }
+  Latest& l = latest_[static_cast<std::size_t>(m - dbc_.messages.data())];
+  l.frame = f;
+  l.t_s = t_s;
+  ++l.frames;
+  if (codec_) on_decoded(d, t_s);
+}
+
+void ViewState::on_decoded(const protocol::Decoded& d, double t_s) {
   switch (d.kind) {
     case MessageKind::kCtrlTelemetry: on_telemetry(d.ctrl_telemetry); break;
     case MessageKind::kCtrlStatus:
@@ -120,6 +154,19 @@ nlohmann::json ViewState::samples_after(std::uint64_t after, std::size_t limit) 
                     s.ref[0], s.ref[1], s.mode, s.controlled ? 1 : 0, s.flags});
   }
   return rows;
+}
+
+nlohmann::json ViewState::signals() const {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t i = 0; i < latest_.size(); ++i) {
+    const Latest& l = latest_[i];
+    if (l.frames == 0) continue;
+    const protocol::MessageDef& m = dbc_.messages[i];
+    nlohmann::json sig = nlohmann::json::array();
+    for (const canlog::SignalText& t : canlog::signal_texts(m, l.frame)) sig.push_back({t.sig->name, t.value});
+    out.push_back({{"message", m.name}, {"id", id_text(m)}, {"frames", l.frames}, {"t_s", l.t_s}, {"signals", sig}});
+  }
+  return out;
 }
 
 nlohmann::json ViewState::status() const {

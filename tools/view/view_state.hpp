@@ -6,12 +6,18 @@
 // The controller's CTRL_TELEMETRY frames are the samples (every 10th period); CTRL_STATUS,
 // CTRL_REJECTS and VALVE_STATUS give the status panel. Every frame goes through the codec's
 // checks first (the view is one more receiver of every message): one that fails is counted by
-// reason and never shown.
+// reason and never shown. The latest accepted frame of each message is kept for the signals
+// table, which decodes any DBC. A DBC the codec does not bind (a vendor's, without our frame
+// map) gives the signals table only: no samples, no controller status; its frames are checked
+// for what such a DBC states (identifier, format, length, the E2E CRC where it names one,
+// ranges).
 #include <array>
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -44,8 +50,11 @@ struct ViewOptions {
 
 class ViewState {
  public:
-  // Throws what FrameCodec throws for a DBC without the messages the view reads.
+  // Any DBC. One the codec does not bind gives no samples; charts_off() says why.
   ViewState(const protocol::Dbc& dbc, const ViewOptions& options);
+
+  // Empty when the DBC is our frame map; else the codec's reason ("VALVE_CMD: missing", ...).
+  const std::string& charts_off() const noexcept { return charts_off_; }
 
   // One frame seen on the bus at time t_s (wall clock or the log's timestamps, s).
   void push(const protocol::Frame& f, double t_s);
@@ -54,17 +63,30 @@ class ViewState {
   nlohmann::json samples_after(std::uint64_t after, std::size_t limit = 100000) const;
   // The status panel: mode, faults, rejects, frame rates per message, bus load, missed periods.
   nlohmann::json status() const;
+  // The latest accepted frame of each message seen, in the DBC's order, decoded:
+  //   [{"message": "VALVE_CMD", "id": "0x201", "frames": 12, "t_s": 1.5,
+  //     "signals": [["Enable", "1"], ["Spool1", "0.25001"], ...]}, ...]
+  // each value as the log decoder writes it (unit, VAL_ label). Cost: decodes every message.
+  nlohmann::json signals() const;
   std::uint64_t last_seq() const noexcept { return seq_; }
   std::uint64_t frames() const noexcept { return frames_; }
   std::size_t sample_count() const noexcept { return samples_.size(); }
 
  private:
+  void on_decoded(const protocol::Decoded& d, double t_s);
   void on_telemetry(const protocol::CtrlTelemetryMsg& m);
   void roll_rates(double t_s);
 
   const protocol::Dbc& dbc_;
   ViewOptions opt_;
-  protocol::FrameCodec codec_;
+  std::optional<protocol::FrameCodec> codec_;  // our frame map only
+  std::string charts_off_;
+  struct Latest {
+    protocol::Frame frame;
+    double t_s = 0;
+    std::uint64_t frames = 0;  // accepted
+  };
+  std::vector<Latest> latest_;  // per message of the DBC, by index
   double period_s_ = 1e-3;
   std::deque<Sample> samples_;
   std::uint64_t seq_ = 0, frames_ = 0;

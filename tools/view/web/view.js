@@ -15,7 +15,7 @@ const view = {
   charts: {},
 };
 window.viewTest = { samples: 0, events: 0, last: null, faultShownAt: null, faultShownCycle: null, redraws: 0,
-                    ended: false };
+                    ended: false, signals: null };
 
 const NO_BOUND = 0.655;  // CTRL_TELEMETRY sends "no bound" at its maximum, 0.65535
 
@@ -142,6 +142,25 @@ function showStatus(st) {
   table("rates", st.rates_hz, v => v.toFixed(1));
 }
 
+// Every message's latest signals (api/signals; live, in every 20th event): a head row per
+// message, then a row per signal.
+function showSignals(list) {
+  window.viewTest.signals = list;
+  const t = $("signals");
+  t.innerHTML = "";
+  for (const m of list) {
+    const th = document.createElement("th");
+    th.colSpan = 2;
+    th.textContent = `${m.message} ${m.id}: ${m.frames} frame${m.frames === 1 ? "" : "s"}, the last at ${m.t_s.toFixed(3)} s`;
+    t.insertRow().appendChild(th);
+    for (const [name, value] of m.signals) {
+      const tr = t.insertRow();
+      tr.insertCell().textContent = name;
+      tr.insertCell().textContent = value;
+    }
+  }
+}
+
 function schedule() {
   if (view.dirty) return;
   view.dirty = true;
@@ -171,6 +190,7 @@ function startLive() {
     }
     if (view.mode !== "live") return;
     showStatus(msg.status);
+    if (msg.signals) showSignals(msg.signals);
     if (msg.samples.length) schedule();
   };
   es.onmessage = onData;
@@ -187,18 +207,20 @@ function startLive() {
 
 async function startLog() {
   view.mode = "log";
-  const [rows, st] = await Promise.all([fetch("api/samples?source=log").then(r => r.json()),
-                                        fetch("api/status?source=log").then(r => r.json())]);
+  const [rows, st, sig] = await Promise.all([fetch("api/samples?source=log").then(r => r.json()),
+                                             fetch("api/status?source=log").then(r => r.json()),
+                                             fetch("api/signals?source=log").then(r => r.json())]);
   view.log = rows;
   const info = await fetch("api/info").then(r => r.json());
   $("source").textContent = `log: ${info.log.name}, ${info.log.frames} frames, ${rows.length} samples` +
     (info.log.refused_lines ? `, ${info.log.refused_lines} lines refused` : "");
-  $("scrub").hidden = false;
+  $("scrub").hidden = !!view.info.charts_off;  // no samples to scrub through
   $("back-live").hidden = info.source !== "live";
   const pos = $("scrub-pos");
   pos.max = Math.max(0, rows.length - 1);
   pos.value = pos.max;
   showStatus(st);
+  showSignals(sig);
   schedule();
 }
 
@@ -207,6 +229,12 @@ async function main() {
   view.info.columns.forEach((name, i) => { view.col[name] = i; });
   $("readonly").hidden = !view.info.read_only;
   $("open-log").hidden = view.info.read_only;
+  // A DBC that is not the controller's frame map: its signals only.
+  const off = view.info.charts_off;
+  $("charts").hidden = $("controller-panel").hidden = !!off;
+  $("charts-off").hidden = !off;
+  if (off) $("charts-off").textContent = `This DBC is not the controller's frame map (${off}): no charts, ` +
+    "no controller status; every message's latest signals are below.";
   setupCharts();
   $("scrub-pos").addEventListener("input", schedule);
   $("back-live").addEventListener("click", startLive);
