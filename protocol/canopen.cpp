@@ -1,0 +1,161 @@
+#include "protocol/canopen.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace exc::protocol::canopen {
+
+namespace {
+
+Frame classic(std::uint32_t id, std::uint8_t len) noexcept {
+  Frame f;
+  f.id = id;
+  f.len = len;
+  return f;
+}
+
+void put_u16(Frame& f, unsigned at, std::uint16_t v) noexcept {
+  f.data[at] = static_cast<std::uint8_t>(v);
+  f.data[at + 1] = static_cast<std::uint8_t>(v >> 8);
+}
+
+void put_u32(Frame& f, unsigned at, std::uint32_t v) noexcept {
+  for (unsigned k = 0; k < 4; ++k) f.data[at + k] = static_cast<std::uint8_t>(v >> (8 * k));
+}
+
+Frame sdo(std::uint32_t id, std::uint8_t command, std::uint16_t index, std::uint8_t sub, std::uint32_t data) noexcept {
+  Frame f = classic(id, 8);
+  f.data[0] = command;
+  put_u16(f, 1, index);
+  f.data[3] = sub;
+  put_u32(f, 4, data);
+  return f;
+}
+
+[[noreturn]] void refuse(const Dbc& dbc, const std::string& what) {
+  throw std::invalid_argument(dbc.source + ": canopen_cia406: " + what);
+}
+
+const MessageDef& message(const Dbc& dbc, const std::string& name, std::uint32_t id, std::uint8_t size) {
+  const MessageDef* m = dbc.find(name);
+  if (!m) refuse(dbc, "message " + name + " missing");
+  if (m->id != id || m->extended)
+    refuse(dbc, name + ": identifier " + std::to_string(m->id) + ", the predefined connection set gives " +
+                    std::to_string(id));
+  if (m->fd || m->size != size)
+    refuse(dbc, name + ": " + std::to_string(m->size) + (m->fd ? " bytes FD" : " bytes") + ", CiA 301 gives " +
+                    std::to_string(size) + " bytes classic");
+  return *m;
+}
+
+}  // namespace
+
+const char* nmt_state_name(std::uint8_t s) noexcept {
+  switch (static_cast<NmtState>(s)) {
+    case NmtState::kBootUp: return "boot-up";
+    case NmtState::kStopped: return "stopped";
+    case NmtState::kOperational: return "operational";
+    case NmtState::kPreOperational: return "pre-operational";
+  }
+  return "?";
+}
+
+const char* abort_name(std::uint32_t code) noexcept {
+  switch (code) {
+    case abort_code::kTimeout: return "SDO protocol timed out";
+    case abort_code::kUnknownCommand: return "command specifier not valid or unknown";
+    case abort_code::kUnsupportedAccess: return "unsupported access to an object";
+    case abort_code::kReadOnly: return "attempt to write a read only object";
+    case abort_code::kNoObject: return "object does not exist in the object dictionary";
+    case abort_code::kNotMappable: return "object cannot be mapped to the PDO";
+    case abort_code::kLengthMismatch: return "data type does not match, length of service parameter does not match";
+    case abort_code::kNoSubIndex: return "sub-index does not exist";
+    case abort_code::kValueRange: return "invalid value for parameter";
+    case abort_code::kGeneral: return "general error";
+    case abort_code::kDeviceState: return "data cannot be transferred or stored because of the present device state";
+    default: return "?";
+  }
+}
+
+Frame nmt_frame(NmtCommand c, std::uint8_t node) noexcept {
+  Frame f = classic(kNmtId, 2);
+  f.data[0] = static_cast<std::uint8_t>(c);
+  f.data[1] = node;
+  return f;
+}
+
+Frame heartbeat_frame(std::uint8_t node, NmtState s) noexcept {
+  Frame f = classic(heartbeat_id(node), 1);
+  f.data[0] = static_cast<std::uint8_t>(s);
+  return f;
+}
+
+Frame sync_frame(std::uint8_t counter) noexcept {
+  Frame f = classic(kSyncId, counter ? 1 : 0);
+  f.data[0] = counter;
+  return f;
+}
+
+Frame sdo_download_frame(std::uint8_t node, const SdoEntry& e) noexcept {
+  return sdo(sdo_rx_id(node), sdo_download_command(e.bytes), e.index, e.sub, e.value);
+}
+
+Frame sdo_upload_request_frame(std::uint8_t node, std::uint16_t index, std::uint8_t sub) noexcept {
+  return sdo(sdo_rx_id(node), kSdoUploadRequest, index, sub, 0);
+}
+
+Frame sdo_answer_frame(std::uint8_t node, std::uint8_t command, std::uint16_t index, std::uint8_t sub,
+                       std::uint32_t data) noexcept {
+  return sdo(sdo_tx_id(node), command, index, sub, data);
+}
+
+Frame emcy_frame(std::uint8_t node, std::uint16_t error_code, std::uint8_t error_register) noexcept {
+  Frame f = classic(emcy_id(node), 8);
+  put_u16(f, 0, error_code);
+  f.data[2] = error_register;
+  return f;
+}
+
+bool read_sdo(const Frame& f, SdoFields& out) noexcept {
+  if (f.len != 8 || f.fd() || f.error() || (f.flags & kFrameRtr) || (f.flags & kFrameExtended)) return false;
+  out.command = f.data[0];
+  out.index = static_cast<std::uint16_t>(f.data[1] | f.data[2] << 8);
+  out.sub = f.data[3];
+  out.data = 0;
+  for (unsigned k = 0; k < 4; ++k) out.data |= static_cast<std::uint32_t>(f.data[4 + k]) << (8 * k);
+  return true;
+}
+
+unsigned expedited_download_bytes(std::uint8_t command) noexcept {
+  // 001x nnes: download initiate; e = 1 expedited, s = 1 size indicated, n = 4 - bytes.
+  if ((command & 0xF3u) != 0x23u) return 0;
+  return 4u - ((command >> 2) & 0x3u);
+}
+
+Cia406Encoder check_cia406_dbc(const Dbc& dbc, const std::string& prefix) {
+  const MessageDef* tpdo = dbc.find(prefix + "_TPDO1");
+  if (!tpdo) refuse(dbc, "message " + prefix + "_TPDO1 missing");
+  if (tpdo->id <= 0x180 || tpdo->id > 0x180 + 127)
+    refuse(dbc, tpdo->name + ": identifier " + std::to_string(tpdo->id) + " is no TPDO1 of the predefined set (0x181..0x1FF)");
+  const auto node = static_cast<std::uint8_t>(tpdo->id - 0x180);
+  message(dbc, prefix + "_TPDO1", tpdo1_id(node), 4);
+  message(dbc, prefix + "_HEARTBEAT", heartbeat_id(node), 1);
+  message(dbc, prefix + "_SDO_RX", sdo_rx_id(node), 8);
+  message(dbc, prefix + "_SDO_TX", sdo_tx_id(node), 8);
+  message(dbc, prefix + "_EMCY", emcy_id(node), 8);
+  message(dbc, "NMT", kNmtId, 2);
+  message(dbc, "SYNC", kSyncId, 1);
+  const SignalDef* pos = tpdo->find("Position");
+  if (!pos) refuse(dbc, tpdo->name + ": signal Position missing");
+  if (pos->start_bit != 0 || pos->length != 32 || !pos->little_endian || pos->is_signed ||
+      pos->type != SignalType::kInteger || pos->multiplexed())
+    refuse(dbc, tpdo->name + ".Position: must be 0|32@1+ (the mapping 0x60040020, an Unsigned32 position value)");
+  const double counts = 2 * M_PI / pos->factor;
+  const double whole = std::round(counts);
+  if (!(pos->factor > 0) || std::fabs(counts - whole) > 1e-6 * whole || whole < 2 || whole > 4294967295.0)
+    refuse(dbc, tpdo->name + ".Position: factor " + std::to_string(pos->factor) +
+                    " is not 2 pi over a whole number of counts per revolution");
+  return {node, static_cast<std::uint32_t>(whole), pos->offset};
+}
+
+}  // namespace exc::protocol::canopen

@@ -1,0 +1,350 @@
+// The canopen_cia406 profile: the ECU's side (firmware/devices/cia406_master) against the plant's
+// encoder (plant_sim/devices/cia406_device) on an ideal bus, 1 ms periods; the bad devices of
+// docs/devices.md, each with the period its failure is found in; the shipped DBC's check.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "firmware/devices/cia406_master.hpp"
+#include "plant_sim/devices/cia406_device.hpp"
+#include "protocol/candump_log.hpp"
+#include "protocol/canopen.hpp"
+#include "protocol/dbc.hpp"
+#include "protocol/dbc_signals.hpp"
+
+namespace {
+
+namespace co = exc::protocol::canopen;
+using exc::devices::Cia406Master;
+using exc::plant::Cia406Device;
+using exc::protocol::Frame;
+using State = Cia406Master::State;
+using Failure = Cia406Master::Failure;
+
+constexpr std::uint8_t kNode = 0x21;
+constexpr std::int64_t kPeriodUs = 1000;
+
+// Master and device on one bus: every frame either sends reaches the other at once.
+struct Bench {
+  Cia406Master master;
+  Cia406Device device;
+  std::int64_t t_us = 0;
+  std::vector<Frame> wire;  // every frame, in bus order
+  std::uint32_t counts = 0;
+  bool deliver_tpdo = true;
+  std::int64_t tpdo_delay_us = 0;  // TPDO1s arrive this late
+  bool native_sync = false;        // our frame map's 6-byte SYNC instead of CiA 301's
+
+  explicit Bench(Cia406Device::Misbehaviour bad = {}, Cia406Master::Config mc = {}, std::int64_t boot_us = 50000)
+      : master([&] {
+          mc.node_id = kNode;
+          return mc;
+        }()),
+        device({kNode, boot_us, bad}) {
+    device.power_on(0);
+    master.start(0);
+  }
+  void exchange() {
+    for (bool any = true; any;) {
+      any = false;
+      Frame f;
+      while (master.next_frame(f)) {
+        wire.push_back(f);
+        device.on_frame(f, t_us);
+        any = true;
+      }
+      while (device.next_frame(f)) {
+        wire.push_back(f);
+        if (f.id == co::tpdo1_id(kNode) && (!deliver_tpdo || tpdo_delay_us)) {
+          if (deliver_tpdo) master.on_frame(f, t_us + tpdo_delay_us);
+        } else {
+          master.on_frame(f, t_us);
+        }
+        any = true;
+      }
+    }
+  }
+  // One period: the timeouts, the SYNC (the encoder samples `counts`), the answers.
+  void period() {
+    t_us += kPeriodUs;
+    master.tick(t_us);
+    device.tick(t_us);
+    exchange();
+    device.set_position_counts(counts);
+    Frame sync = co::sync_frame(static_cast<std::uint8_t>(t_us / kPeriodUs % 240 + 1));
+    if (native_sync) sync.len = 6;
+    wire.push_back(sync);
+    master.on_sync(t_us);
+    device.on_frame(sync, t_us);
+    exchange();
+  }
+  // Periods until the master's state is `s` (or `limit` periods): the periods it took.
+  int until(State s, int limit = 5000) {
+    for (int k = 1; k <= limit; ++k) {
+      period();
+      if (master.state() == s) return k;
+    }
+    return -1;
+  }
+  std::string describe() const {
+    char buf[200];
+    master.describe(buf);
+    return buf;
+  }
+};
+
+TEST(Cia406, BringsTheEncoderUpAndReadsItEveryPeriod) {
+  Bench b;
+  // Boot-up at 50 ms; the 11 downloads and NMT start answer at once on this bus; operational at
+  // the encoder's first heartbeat, its next period.
+  EXPECT_EQ(b.until(State::kOperational), 51);
+  EXPECT_EQ(b.device.nmt_state(), co::NmtState::kOperational);
+  EXPECT_EQ(b.device.counts_per_rev(), 1u << 17);
+  EXPECT_EQ(b.device.sync_window_us(), 500u);
+  EXPECT_EQ(b.device.heartbeat_ms(), 10);
+  EXPECT_TRUE(b.device.tpdo_valid());
+  // The exchange in order: reset, boot-up, each download and its answer, start, heartbeat.
+  ASSERT_GE(b.wire.size(), 2 + 2 * Cia406Master::kStartupSteps.size() + 2);
+  std::vector<Frame> w;
+  for (const Frame& f : b.wire)
+    if (f.id != co::kSyncId) w.push_back(f);
+  EXPECT_EQ(w[0].id, co::kNmtId);
+  EXPECT_EQ(w[0].data[0], 0x82);
+  EXPECT_EQ(w[1].id, co::heartbeat_id(kNode));
+  EXPECT_EQ(w[1].data[0], 0x00);
+  for (std::size_t k = 0; k < Cia406Master::kStartupSteps.size(); ++k) {
+    co::SdoFields q, a;
+    ASSERT_TRUE(co::read_sdo(w[2 + 2 * k], q));
+    ASSERT_TRUE(co::read_sdo(w[3 + 2 * k], a));
+    EXPECT_EQ(q.index, Cia406Master::kStartupSteps[k].index);
+    EXPECT_EQ(a.command, co::kSdoDownloadDone) << "step " << k;
+  }
+  const std::size_t after = 2 + 2 * Cia406Master::kStartupSteps.size();
+  EXPECT_EQ(w[after].id, co::kNmtId);
+  EXPECT_EQ(w[after].data[0], 0x01);
+  EXPECT_EQ(w[after].data[1], kNode);
+
+  // Operational: each period's position is this SYNC's.
+  std::uint32_t got = 0;
+  const std::uint64_t before = b.master.counters().positions;  // the period it became operational
+  for (std::uint32_t k = 0; k < 1000; ++k) {
+    b.counts = (k * 977u) % (1u << 17);
+    b.period();
+    ASSERT_TRUE(b.master.position(got)) << "period " << k << ": " << b.describe();
+    ASSERT_EQ(got, b.counts);
+  }
+  EXPECT_EQ(b.master.counters().positions - before, 1000u);
+  EXPECT_GE(b.master.counters().heartbeats, 100u);
+  EXPECT_EQ(b.master.counters().late + b.master.counters().refused + b.master.counters().doubled, 0u);
+}
+
+TEST(Cia406, AnEncoderThatNeverBootsFailsAtTheBootTimeout) {
+  Cia406Device::Misbehaviour bad;
+  bad.silent = true;
+  Bench b(bad);
+  EXPECT_EQ(b.until(State::kFailed), 1000);  // boot_timeout_us
+  EXPECT_EQ(b.master.failure(), Failure::kNoBootUp);
+}
+
+TEST(Cia406, AnSdoAbortAtStartUpFailsAtOnceAndSaysWhat) {
+  Cia406Device::Misbehaviour bad;
+  bad.abort_index = 0x6001;
+  Bench b(bad);
+  EXPECT_EQ(b.until(State::kFailed), 50);
+  EXPECT_EQ(b.master.failure(), Failure::kSdoAbort);
+  EXPECT_EQ(b.master.abort_code(), co::abort_code::kValueRange);
+  EXPECT_EQ(b.master.failed_step(), 1u);
+  const std::string d = b.describe();
+  EXPECT_NE(d.find("0x06090030 (invalid value for parameter) writing 0x6001:00 = 131072"), std::string::npos) << d;
+  std::uint32_t got = 0;
+  for (int k = 0; k < 100; ++k) b.period();
+  EXPECT_FALSE(b.master.position(got));
+  EXPECT_NE(b.device.nmt_state(), co::NmtState::kOperational);  // never started
+}
+
+TEST(Cia406, AnEncoderThatStaysPreOperationalFailsAtTheStartTimeout) {
+  Cia406Device::Misbehaviour bad;
+  bad.stay_pre_operational = true;
+  Bench b(bad);
+  EXPECT_EQ(b.until(State::kFailed), 50 + 200);
+  EXPECT_EQ(b.master.failure(), Failure::kStayedPreOperational);
+}
+
+TEST(Cia406, AMissingHeartbeatFailsOneTimeoutAfterTheLastOne) {
+  Cia406Device::Misbehaviour bad;
+  bad.heartbeat_stops_us = 500000;
+  Bench b(bad);
+  ASSERT_EQ(b.until(State::kOperational), 51);
+  // Heartbeats at 51 ms, then every 10 ms from 60: the last at 490 ms; failed once more than
+  // 25 ms have passed.
+  EXPECT_EQ(b.until(State::kFailed), 516 - 51);
+  EXPECT_EQ(b.master.failure(), Failure::kHeartbeatLost);
+  std::uint32_t got = 0;
+  EXPECT_FALSE(b.master.position(got));
+}
+
+TEST(Cia406, AWrongPdoLengthFailsAtTheFirstOne) {
+  Cia406Device::Misbehaviour bad;
+  bad.pdo_length = 6;
+  Bench b(bad);
+  EXPECT_EQ(b.until(State::kFailed), 51);  // operational at 51, and that period's SYNC brings the first TPDO1
+  EXPECT_EQ(b.master.failure(), Failure::kBadPdoLength);
+  EXPECT_EQ(b.master.counters().refused, 1u);
+  EXPECT_EQ(b.master.counters().positions, 0u);
+}
+
+TEST(Cia406, ARestartedEncoderFails) {
+  Cia406Device::Misbehaviour bad;
+  bad.restart_us = 300000;
+  Bench b(bad, {}, 10000);  // boots in 10 ms: its boot-up comes before the heartbeat timeout
+  EXPECT_EQ(b.until(State::kFailed), 310);
+  EXPECT_EQ(b.master.failure(), Failure::kRestarted);
+}
+
+TEST(Cia406, OurSixByteSyncIsAnEmergencyForACanopenDevice) {
+  Bench b;
+  ASSERT_EQ(b.until(State::kOperational), 51);
+  b.native_sync = true;
+  b.period();
+  EXPECT_EQ(b.master.state(), State::kFailed);
+  EXPECT_EQ(b.master.failure(), Failure::kEmergency);
+  EXPECT_EQ(b.master.emergency_code(), 0x8240);  // CiA 301: unexpected SYNC data length
+  EXPECT_EQ(b.device.emcy_sent(), 1u);
+}
+
+TEST(Cia406, ALateOrDoubledTpdoIsNotThisSyncsPosition) {
+  Bench b;
+  ASSERT_EQ(b.until(State::kOperational), 51);
+  std::uint32_t got = 0;
+  b.tpdo_delay_us = 501;  // beyond the 500 us window
+  b.period();
+  EXPECT_FALSE(b.master.position(got));
+  EXPECT_EQ(b.master.counters().late, 1u);
+  b.tpdo_delay_us = 500;  // at its edge: in time
+  b.period();
+  EXPECT_TRUE(b.master.position(got));
+  b.tpdo_delay_us = 0;
+  b.period();
+  ASSERT_TRUE(b.master.position(got));
+  Frame copy = co::sdo_answer_frame(kNode, 0, 0, 0, 0);  // any frame: then a second TPDO1
+  copy.id = co::tpdo1_id(kNode);
+  copy.len = 4;
+  b.master.on_frame(copy, b.t_us);
+  EXPECT_FALSE(b.master.position(got));
+  EXPECT_EQ(b.master.counters().doubled, 1u);
+  b.deliver_tpdo = false;  // none at all: no position, and no failure (the node's input checks decide)
+  b.period();
+  EXPECT_FALSE(b.master.position(got));
+  EXPECT_EQ(b.master.state(), State::kOperational);
+}
+
+TEST(Cia406, FramesOfAWrongFormAreRefusedNotActedOn) {
+  Bench b;
+  ASSERT_EQ(b.until(State::kOperational), 51);
+  Frame hb = co::heartbeat_frame(kNode, co::NmtState::kStopped);
+  hb.len = 2;  // not a heartbeat
+  b.master.on_frame(hb, b.t_us);
+  Frame fd = co::heartbeat_frame(kNode, co::NmtState::kStopped);
+  fd.flags = exc::protocol::kFrameFd;
+  b.master.on_frame(fd, b.t_us);
+  EXPECT_EQ(b.master.state(), State::kOperational);
+  EXPECT_EQ(b.master.counters().refused, 2u);
+  b.master.on_frame(co::heartbeat_frame(kNode, co::NmtState::kStopped), b.t_us);  // a real one
+  EXPECT_EQ(b.master.failure(), Failure::kLeftOperational);
+  char buf[160];
+  b.master.describe(buf);
+  EXPECT_NE(std::string(buf).find("heartbeat says stopped"), std::string::npos) << buf;
+}
+
+TEST(Cia406, TheDeviceRefusesWhatItsDictionaryDoesNot) {
+  Cia406Device d({kNode, 0, {}});
+  d.power_on(0);
+  d.tick(0);
+  Frame f;
+  ASSERT_TRUE(d.next_frame(f));  // boot-up
+  const auto answer = [&](const co::SdoEntry& e) {
+    d.on_frame(co::sdo_download_frame(kNode, e), 0);
+    Frame a;
+    EXPECT_TRUE(d.next_frame(a));
+    co::SdoFields r;
+    EXPECT_TRUE(co::read_sdo(a, r));
+    return r.command == co::kSdoAbort ? r.data : 0u;
+  };
+  EXPECT_EQ(answer({0x6004, 0, 4, 1}), co::abort_code::kReadOnly);
+  EXPECT_EQ(answer({0x2000, 0, 4, 1}), co::abort_code::kNoObject);
+  EXPECT_EQ(answer({0x6001, 1, 4, 1}), co::abort_code::kNoSubIndex);
+  EXPECT_EQ(answer({0x6001, 0, 2, 1}), co::abort_code::kLengthMismatch);
+  EXPECT_EQ(answer({0x1A00, 1, 4, 0x60040020}), co::abort_code::kDeviceState);  // TPDO1 still valid
+  EXPECT_EQ(answer({0x1800, 1, 4, 0x80000000u | co::tpdo1_id(kNode)}), 0u);
+  EXPECT_EQ(answer({0x1A00, 1, 4, 0x60040020}), co::abort_code::kDeviceState);  // count not 0
+  EXPECT_EQ(answer({0x1A00, 0, 1, 0}), 0u);
+  EXPECT_EQ(answer({0x1A00, 1, 4, 0x60030020}), co::abort_code::kNotMappable);
+  EXPECT_EQ(answer({0x6001, 0, 4, 0}), co::abort_code::kValueRange);
+}
+
+const exc::protocol::Dbc& shipped() {
+  static const exc::protocol::Dbc d = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/devices/cia406_encoders.dbc");
+  return d;
+}
+
+TEST(Cia406, TheShippedDbcIsThePredefinedConnectionSet) {
+  const std::string joints[] = {"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"};
+  for (unsigned j = 0; j < 3; ++j) {
+    const co::Cia406Encoder e = co::check_cia406_dbc(shipped(), joints[j]);
+    EXPECT_EQ(e.node_id, 0x21 + j);
+    EXPECT_EQ(e.counts_per_rev, 1u << 17);
+    EXPECT_DOUBLE_EQ(e.offset_rad, -M_PI);
+  }
+  exc::protocol::Dbc bad = shipped();
+  for (auto& m : bad.messages)
+    if (m.name == "ENC_ARM_HEARTBEAT") m.id = 0x723;
+  try {
+    co::check_cia406_dbc(bad, "ENC_ARM");
+    FAIL() << "a heartbeat of another node was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("ENC_ARM_HEARTBEAT: identifier 1827, the predefined connection set gives 1826"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// The bring-up and 20 periods as the DBC decodes them (our generic decoder); the same log is
+// written for canmatrix and tshark (tests/devices/check_cia406_log.py) when asked.
+TEST(Cia406, TheExchangeDecodesWithTheShippedDbc) {
+  Bench b;
+  ASSERT_EQ(b.until(State::kOperational), 51);
+  b.counts = 65536 + 1234;
+  const std::size_t from = b.wire.size();
+  for (int k = 0; k < 20; ++k) b.period();
+  const exc::protocol::Dbc& dbc = shipped();
+  std::size_t decoded = 0, positions = 0;
+  for (std::size_t i = 0; i < b.wire.size(); ++i) {
+    const Frame& f = b.wire[i];
+    const exc::protocol::MessageDef* m = dbc.find_id(f.id);
+    ASSERT_NE(m, nullptr) << "frame 0x" << std::hex << f.id << " is not in the DBC";
+    ASSERT_EQ(f.len, m->size) << m->name;
+    ++decoded;
+    if (m->name == "ENC_BOOM_TPDO1" && i >= from) {
+      const auto s = exc::protocol::decode_message(*m, std::span<const std::uint8_t>(f.data.data(), f.len));
+      ASSERT_EQ(s.size(), 1u);
+      EXPECT_NEAR(s[0].value, (65536 + 1234) * 2 * M_PI / 131072 - M_PI, 1e-12);
+      ++positions;
+    }
+  }
+  EXPECT_EQ(positions, 20u);
+  EXPECT_GT(decoded, 100u);
+  if (const char* out = std::getenv("EXC_CIA406_LOG")) {
+    exc::protocol::CandumpWriter log(out);
+    std::int64_t t = 0;
+    for (const Frame& f : b.wire) {
+      Frame g = f;
+      g.timestamp_ns = 1'700'000'000'000'000'000 + (t += 10000);
+      ASSERT_TRUE(log.write(g, "vcan0"));
+    }
+  }
+}
+
+}  // namespace
