@@ -21,6 +21,10 @@ import tempfile
 
 import canmatrix.formats
 
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from verdict import check, finish  # noqa: E402
+
 LINE = re.compile(r"^\((\d+)\.(\d{6})\) \S+ ([0-9A-F]{3})#([0-9A-F]*)$")
 NODE = 0x21
 COUNTS = 65536 + 1234
@@ -28,14 +32,6 @@ COUNTS = 65536 + 1234
 DOWNLOADS = [(0x6000, 0, 0x0004), (0x6001, 0, 131072), (0x6002, 0, 131072), (0x1800, 1, 0x80000000 | 0x1A1),
              (0x1A00, 0, 0), (0x1A00, 1, 0x60040020), (0x1A00, 0, 1), (0x1800, 2, 1), (0x1800, 1, 0x1A1),
              (0x1007, 0, 500), (0x1017, 0, 10)]
-failed = 0
-
-
-def check(ok, what):
-    global failed
-    print(("ok: " if ok else "FAIL: ") + what)
-    failed += 0 if ok else 1
-    return ok
 
 
 def main():
@@ -118,8 +114,7 @@ def main():
         if not ok:
             bad.append(f"0x{ident:03X} {data.hex()}: tshark {r}")
     check(not bad, f"tshark's CANopen dissector reads every frame as sent ({len(bad)} differ{': ' + bad[0] if bad else ''})")
-    print(f"{'FAIL' if failed else 'PASS'}: {failed} check(s) failed")
-    return 1 if failed else 0
+    return finish()
 
 
 if __name__ == "__main__":

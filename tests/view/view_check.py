@@ -23,11 +23,16 @@ Exit status 0 when every check passes, 1 otherwise.
 """
 import json
 import math
+import os
 import random
 import re
 import sys
 
 import canmatrix.formats
+
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from verdict import check, finish  # noqa: E402
 import matplotlib.image
 
 # The page's columns (tools/view/view_state.hpp kSampleColumns) and the DBC signal of each.
@@ -40,14 +45,6 @@ ANY_LINE = re.compile(r"^\((\d+)\.(\d{6})\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#(#[0
 LINE = re.compile(r"^\((\d+)\.(\d{6})\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})##([0-9A-F])([0-9A-F]*)$")
 TRACES = [(0x1f, 0x5f, 0xbf), (0x22, 0xaa, 0x22), (0xdd, 0x88, 0x00)]  # view.js: blue, green, orange
 
-failed = 0
-
-
-def check(ok, what):
-    global failed
-    print(("ok: " if ok else "FAIL: ") + what)
-    failed += 0 if ok else 1
-    return ok
 
 
 def decoded(log, dbc, name):
@@ -273,8 +270,7 @@ def main():
     else:
         print(__doc__)
         return 2
-    print(f"{'FAIL' if failed else 'PASS'}: {failed} check(s) failed")
-    return 1 if failed else 0
+    return finish()
 
 
 if __name__ == "__main__":
