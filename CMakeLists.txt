@@ -59,6 +59,7 @@ add_subdirectory(machine_params)
 add_subdirectory(protocol)
 add_subdirectory(firmware)
 add_subdirectory(hal)
+add_subdirectory(plant_sim/devices)  # the profiles' devices: no MuJoCo, so in every build
 if(EXC_BUILD_PLANT)
   add_subdirectory(plant_sim)
 endif()

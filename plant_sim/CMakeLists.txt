@@ -1,9 +1,3 @@
-# The devices of the standard profiles as the plant simulates them (docs/devices.md).
-add_library(exc_plant_devices STATIC devices/cia406_device.cpp)
-target_include_directories(exc_plant_devices PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(exc_plant_devices PUBLIC exc_protocol)
-exc_target_defaults(exc_plant_devices)
-
 # The simulated machine: MuJoCo multibody + our hydraulics + sensors. Bench only (not on the ECU).
 add_library(exc_plant STATIC mjcf_builder.cpp hydraulics.cpp sensors.cpp plant.cpp plant_node.cpp valve_driver.cpp)
 target_include_directories(exc_plant PUBLIC ${PROJECT_SOURCE_DIR})

@@ -52,12 +52,12 @@ option(EXC_VM_TESTS "Run the SocketCAN tests and the vcan bench through tools/vm
 add_subdirectory(machine_params)
 add_subdirectory(firmware)  # the ECU; its observers' and force loop's tests need the plant (guarded there)
 add_subdirectory(protocol)
+add_subdirectory(devices)  # the standard profiles: the ECU's side against the plant's devices
 add_subdirectory(hal)
 add_subdirectory(cli)  # configuration and command line: bad input refused before anything moves
 add_subdirectory(replay)  # goldens also in the ECU build; the bench's black boxes with the plant
 if(EXC_BUILD_PLANT)  # MuJoCo
   add_subdirectory(plant_sim)
-  add_subdirectory(devices)  # the standard profiles: the ECU's side against the plant's devices
   add_subdirectory(sim)  # excavator_sim: controller and plant in one process
   add_subdirectory(bench)  # controller and plant as two processes on a bus
   add_subdirectory(view)  # the live view in a browser, beside the bench

@@ -3,7 +3,7 @@
 # bounded time. Inputs that crash a target are copied into its seed corpus (tests/fuzz/
 # corpus_<target>/), where the g++ ctest replays them on every build (regression).
 #   bash tools/fuzz.sh [TARGET] [SECONDS] [-- extra libFuzzer flags]
-#   TARGET: candump_log (default), frame_codec, dbc, machine_params, scenario, or all (every
+#   TARGET: candump_log (default), frame_codec, dbc, machine_params, scenario, devices, or all (every
 #   target, SECONDS each, one after the other); SECONDS: 60 (default).
 #   Exit 0: nothing found; 1: a crash (or the build failed); 2: bad arguments.
 # Each run starts from the seed corpus, the project's live config files (the DBC, the machine
@@ -11,7 +11,7 @@
 # runs found (build/fuzz/corpus_<target>/).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-all_targets=(candump_log frame_codec dbc machine_params scenario)
+all_targets=(candump_log frame_codec dbc machine_params scenario devices)
 target=${1:-candump_log}
 seconds=${2:-60}
 shift $(( $# >= 2 ? 2 : $# ))
@@ -27,6 +27,7 @@ target_info() {
     dbc) corpus_name=corpus_dbc; dict=dbc.dict; live=("$root"/config/excavator.dbc); max_len=16384 ;;
     machine_params) corpus_name=corpus_machine_params; dict=toml.dict; live=("$root"/config/machine.toml); max_len=16384 ;;
     scenario) corpus_name=corpus_scenario; dict=toml.dict; live=("$root"/scenarios/*.toml) ;;
+    devices) corpus_name=corpus_devices; dict=; max_len=4096 ;;
     *) return 1 ;;
   esac
 }
@@ -63,7 +64,9 @@ run_target() {
   local log=$build/fuzz_$t.log
   echo "fuzz.sh: running fuzz_$t for ${seconds} s (log: $log)"
   set +e
-  (cd "$build" && "$build/bin/fuzz_$t" "$work" "$seeds" -dict="$root/tests/fuzz/$dict" -max_total_time="$seconds" \
+  local dict_arg=()
+  [[ -n $dict ]] && dict_arg=(-dict="$root/tests/fuzz/$dict")
+  (cd "$build" && "$build/bin/fuzz_$t" "$work" "$seeds" "${dict_arg[@]}" -max_total_time="$seconds" \
     -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 -artifact_prefix="$artifacts" -print_final_stats=1 "$@") >"$log" 2>&1
   local rc=$?
   set -e

@@ -200,18 +200,4 @@ std::uint32_t Cia406Device::read(std::uint16_t index, std::uint8_t sub, std::uin
   }
 }
 
-void Cia406Device::push(const protocol::Frame& f) noexcept {
-  if (count_ == kQueue) return;  // a full transmit queue drops, as a controller's would
-  queue_[(head_ + count_) % kQueue] = f;
-  ++count_;
-}
-
-bool Cia406Device::next_frame(protocol::Frame& out) noexcept {
-  if (count_ == 0) return false;
-  out = queue_[head_];
-  head_ = (head_ + 1) % kQueue;
-  --count_;
-  return true;
-}
-
 }  // namespace exc::plant

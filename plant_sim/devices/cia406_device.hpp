@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "hal/frame_ring.hpp"
 #include "protocol/can_frame.hpp"
 #include "protocol/canopen.hpp"
 
@@ -55,7 +56,7 @@ class Cia406Device {
   void on_frame(const protocol::Frame& f, std::int64_t t_us) noexcept;
   void tick(std::int64_t t_us) noexcept;  // boot-up and heartbeat when due
   // The next frame to send, in order; false when none waits.
-  bool next_frame(protocol::Frame& out) noexcept;
+  bool next_frame(protocol::Frame& out) noexcept { return queue_.pop(out); }
 
   protocol::canopen::NmtState nmt_state() const noexcept { return state_; }
   bool booted() const noexcept { return booted_; }
@@ -67,7 +68,6 @@ class Cia406Device {
   std::uint64_t emcy_sent() const noexcept { return emcy_; }
 
  private:
-  static constexpr std::size_t kQueue = 8;
   void reset_communication() noexcept;
   void boot(std::int64_t t_us) noexcept;
   void on_nmt(const protocol::Frame& f, std::int64_t t_us) noexcept;
@@ -76,7 +76,7 @@ class Cia406Device {
   // The download's answer: 0 when written, else the abort code.
   std::uint32_t write(std::uint16_t index, std::uint8_t sub, unsigned bytes, std::uint32_t v) noexcept;
   std::uint32_t read(std::uint16_t index, std::uint8_t sub, std::uint32_t& v) const noexcept;
-  void push(const protocol::Frame& f) noexcept;
+  void push(const protocol::Frame& f) noexcept { queue_.push(f); }  // a full queue drops, as a controller's would
 
   Config cfg_;
   protocol::canopen::NmtState state_ = protocol::canopen::NmtState::kBootUp;
@@ -89,8 +89,7 @@ class Cia406Device {
   std::uint32_t sync_window_us_ = 0, tpdo_cob_ = 0, mapping_ = 0x60040020;
   std::uint8_t transmission_ = 1, mapped_ = 1;
   std::uint64_t syncs_ = 0, emcy_ = 0;
-  std::array<protocol::Frame, kQueue> queue_{};
-  std::size_t head_ = 0, count_ = 0;
+  hal::FrameRing queue_{8};
 };
 
 }  // namespace exc::plant

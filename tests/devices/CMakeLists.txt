@@ -2,8 +2,24 @@
 exc_test(test_cia406 test_cia406.cpp)
 target_link_libraries(test_cia406 PRIVATE exc_devices exc_plant_devices)
 target_compile_definitions(test_cia406 PRIVATE EXC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# The exchange as canmatrix (the shipped DBC) and tshark (Wireshark's CANopen dissector) read it.
-add_test(NAME devices_cia406_log_decodes_in_canmatrix_and_tshark
-         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_cia406_log.py $<TARGET_FILE:test_cia406>
-                 ${PROJECT_SOURCE_DIR}/config/devices/cia406_encoders.dbc)
-set_tests_properties(devices_cia406_log_decodes_in_canmatrix_and_tshark PROPERTIES TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL")
+
+exc_test(test_j1939_valve test_j1939_valve.cpp)
+target_link_libraries(test_j1939_valve PRIVATE exc_devices exc_plant_devices)
+target_compile_definitions(test_j1939_valve PRIVATE EXC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Each profile's exchange as canmatrix (the shipped DBC) and tshark (Wireshark's dissector) read it
+# (host tools running the test binary: not in a cross build).
+if(CMAKE_CROSSCOMPILING)
+  return()
+endif()
+foreach(profile cia406 j1939)
+  set(test_bin test_cia406)
+  set(dbc cia406_encoders.dbc)
+  if(profile STREQUAL j1939)
+    set(test_bin test_j1939_valve)
+    set(dbc j1939_valves.dbc)
+  endif()
+  add_test(NAME devices_${profile}_log_decodes_in_canmatrix_and_tshark
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_device_log.py ${profile} $<TARGET_FILE:${test_bin}>
+                   ${PROJECT_SOURCE_DIR}/config/devices/${dbc})
+  set_tests_properties(devices_${profile}_log_decodes_in_canmatrix_and_tshark PROPERTIES TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL")
+endforeach()

@@ -4,6 +4,7 @@
 #   fuzz_dbc             the DBC reader from text, and the codec on every DBC that binds one
 #   fuzz_machine_params  the machine parameter file (parse_machine_params from text)
 #   fuzz_scenario        the scenario files (parse_scenario from text, the project's machine)
+#   fuzz_devices         the device profiles: the ECU's sides and the plant's devices on any frames
 # Default (g++): each target with a standalone driver that replays its seed corpus (plus the
 # project's live config files) and a few thousand deterministic mutations of it, under
 # ASan/UBSan where the compiler has them; a ctest per target (fuzz_<name>_corpus).
@@ -109,6 +110,16 @@ exc_fuzz_target(machine_params SOURCE fuzz_machine_params.cpp OBJECTS exc_fuzz_c
                 DICT toml.dict INPUTS ${PROJECT_SOURCE_DIR}/config/machine.toml)
 exc_fuzz_target(scenario SOURCE fuzz_scenario.cpp OBJECTS exc_fuzz_config CORPUS corpus_scenario DICT toml.dict
                 INPUTS ${PROJECT_SOURCE_DIR}/scenarios)
+
+# The device profiles' two sides (CANopen CiA 406, J1939 valves); the plant's devices need no MuJoCo.
+if(TARGET exc_plant_devices)
+  exc_fuzz_sources(exc_fuzz_devices_sources exc_devices exc_plant_devices)
+  add_library(exc_fuzz_devices OBJECT ${exc_fuzz_devices_sources})
+  target_include_directories(exc_fuzz_devices PUBLIC ${PROJECT_SOURCE_DIR})
+  target_compile_options(exc_fuzz_devices PRIVATE ${exc_fuzz_cflags})
+  exc_target_defaults(exc_fuzz_devices)
+  exc_fuzz_target(devices SOURCE fuzz_devices.cpp OBJECTS exc_fuzz_devices exc_fuzz_protocol CORPUS corpus_devices)
+endif()
 
 # The findings as unit tests on the plain libraries (the default build's GoogleTest suite).
 if(NOT EXC_FUZZ)
