@@ -167,8 +167,13 @@ void Cia406Master::on_tpdo(const protocol::Frame& f, std::int64_t t_us) noexcept
     have_position_ = false;
     return;
   }
-  counts_ = static_cast<std::uint32_t>(f.data[0] | f.data[1] << 8 | f.data[2] << 16) |
-            static_cast<std::uint32_t>(f.data[3]) << 24;
+  const std::uint32_t counts = static_cast<std::uint32_t>(f.data[0] | f.data[1] << 8 | f.data[2] << 16) |
+                               static_cast<std::uint32_t>(f.data[3]) << 24;
+  if (counts >= cfg_.counts_per_rev) {  // beyond the measuring range written to 0x6002: not a position
+    ++n_.refused;
+    return;
+  }
+  counts_ = counts;
   have_position_ = true;
   ++n_.positions;
 }

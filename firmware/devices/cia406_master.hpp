@@ -8,7 +8,7 @@
 //   starting        NMT start; an operational heartbeat must follow within start_timeout_us
 //   operational     a heartbeat at least every heartbeat_timeout_us, always "operational"; the
 //                   position is this SYNC's when one TPDO1 of 4 bytes came within
-//                   sync_window_us of on_sync() and before the next one
+//                   sync_window_us of on_sync() and before the next one, below counts_per_rev
 //   failed          latched, with the reason (failure(), describe()); nothing leaves it but a
 //                   new start(). The caller puts the machine in its safe state.
 // Frames are pushed in and pulled out by the caller; time comes with each call (integer us,
@@ -82,7 +82,8 @@ class Cia406Master {
     std::uint64_t positions = 0;      // TPDO1s taken as their SYNC's
     std::uint64_t late = 0;           // TPDO1s outside the window (not used)
     std::uint64_t doubled = 0;        // windows with a second TPDO1 (neither used)
-    std::uint64_t refused = 0;        // frames of this node of a wrong form (length, format), not acted on
+    std::uint64_t refused = 0;        // frames of this node of a wrong form (length, format, a count
+                                      // beyond the range), not acted on
     std::uint64_t unexpected = 0;     // well-formed frames the state does not expect (ignored)
     std::uint64_t heartbeats = 0;
   };

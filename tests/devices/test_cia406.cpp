@@ -244,6 +244,21 @@ TEST(Cia406, ALateOrDoubledTpdoIsNotThisSyncsPosition) {
 TEST(Cia406, FramesOfAWrongFormAreRefusedNotActedOn) {
   Bench b;
   ASSERT_EQ(b.until(State::kOperational), 51);
+  b.deliver_tpdo = false;  // this period's TPDO1 comes from the test: one count beyond the range
+  b.period();
+  Frame beyond = co::sdo_answer_frame(kNode, 0, 0, 0, 0);
+  beyond.id = co::tpdo1_id(kNode);
+  beyond.len = 4;
+  beyond.data = {0x00, 0x00, 0x02, 0x00};  // 2^17
+  b.master.on_frame(beyond, b.t_us);
+  std::uint32_t got = 0;
+  EXPECT_FALSE(b.master.position(got));
+  EXPECT_EQ(b.master.counters().refused, 1u);
+  beyond.data = {0xFF, 0xFF, 0x01, 0x00};  // 2^17 - 1: the last count
+  b.master.on_frame(beyond, b.t_us);
+  ASSERT_TRUE(b.master.position(got));
+  EXPECT_EQ(got, (1u << 17) - 1);
+  b.deliver_tpdo = true;
   Frame hb = co::heartbeat_frame(kNode, co::NmtState::kStopped);
   hb.len = 2;  // not a heartbeat
   b.master.on_frame(hb, b.t_us);
@@ -251,7 +266,7 @@ TEST(Cia406, FramesOfAWrongFormAreRefusedNotActedOn) {
   fd.flags = exc::protocol::kFrameFd;
   b.master.on_frame(fd, b.t_us);
   EXPECT_EQ(b.master.state(), State::kOperational);
-  EXPECT_EQ(b.master.counters().refused, 2u);
+  EXPECT_EQ(b.master.counters().refused, 3u);
   b.master.on_frame(co::heartbeat_frame(kNode, co::NmtState::kStopped), b.t_us);  // a real one
   EXPECT_EQ(b.master.failure(), Failure::kLeftOperational);
   char buf[160];

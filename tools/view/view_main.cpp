@@ -122,11 +122,11 @@ int main(int argc, char** argv) {
       "live strip charts (the task-frame errors against their bounds, the spools, the disturbance estimates,\n"
       "the tip against the reference in x-y) and a status panel (mode, faults, rejects, frame rates, bus load,\n"
       "missed periods), about 30 s of history, and a table of every message's latest signals. Given a DBC\n"
-      "that is not our frame map (--dbc, a vendor's), it shows the signals table only. With --log it serves a recorded candump -L log to scrub\n"
-      "through instead; the page can also open a log itself. Serves 127.0.0.1 unless --bind names another\n"
-      "address together with --allow-remote (the page is then read-only: no log uploads). Stops on\n"
-      "SIGINT/SIGTERM or --duration. Exit status: 0 stopped; 2 bad options, a bus, log or port that cannot be\n"
-      "opened."};
+      "that is not our frame map (--dbc, a vendor's), it shows the signals table only. With --log it serves a\n"
+      "recorded candump -L log to scrub through instead; the page can also open a log itself. Serves 127.0.0.1\n"
+      "unless --bind names another address together with --allow-remote (the page is then read-only: no log\n"
+      "uploads). Stops on SIGINT/SIGTERM or --duration. Exit status: 0 stopped; 2 bad options, a bus, log or\n"
+      "port that cannot be opened."};
   std::string bus_text = "auto", log_path, bind = "127.0.0.1", assets = default_assets();
   std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
   int port = 8765;

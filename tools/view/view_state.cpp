@@ -73,10 +73,12 @@ void ViewState::push(const protocol::Frame& f, double t_s) {
     ++refused_[static_cast<std::size_t>(r)];
     return;
   }
-  Latest& l = latest_[static_cast<std::size_t>(m - dbc_.messages.data())];
-  l.frame = f;
-  l.t_s = t_s;
-  ++l.frames;
+  if (m) {  // accepted: a message of the DBC (the guard keeps a codec's own lookup honest)
+    Latest& l = latest_[static_cast<std::size_t>(m - dbc_.messages.data())];
+    l.frame = f;
+    l.t_s = t_s;
+    ++l.frames;
+  }
   if (codec_) on_decoded(d, t_s);
 }
 
