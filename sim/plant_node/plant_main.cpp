@@ -1,6 +1,7 @@
 // excavator_plant: the simulated machine on the bus. Joint encoders and the valve driver answer
-// every SYNC; fresh valve commands are applied as they arrive; the valve driver's command
-// timeout puts the spools to neutral and latches when commands stop. 0.1 ms internal step.
+// every SYNC (in real time: within 16 periods of its arrival, never a stale backlog); fresh
+// valve commands are applied as they arrive; the valve driver's command timeout puts the spools
+// to neutral and latches when commands stop. 0.1 ms internal step.
 //   lockstep:  the SYNC paces the plant (it steps one period per SYNC, no clock)
 //   real time: plant time follows the wall clock from the first SYNC; the plant wakes on each
 //              frame and computes the 0.1 ms steps up to now, each frame acting at the plant
@@ -34,6 +35,7 @@
 #include "sim/lockstep/operator_pace.hpp"
 #include "sim/lockstep/plant_driver.hpp"
 #include "plant_sim/plant_node.hpp"
+#include "plant_sim/sync_window.hpp"
 #include "tools/common/record_file.hpp"
 #include "hal/rt_clock.hpp"
 #include "sim/scenario/scenario_cli.hpp"
@@ -204,6 +206,7 @@ int main(int argc, char** argv) {
       for (const std::string& w : exc::hal::apply_realtime(rt)) std::cerr << "excavator_plant: " << w << "\n";
     }
     std::uint64_t answered = 0, steps = 0, longest_catch_up = 0, late_syncs = 0, tx_failures = 0;
+    exc::plant::SyncWindow sync_window(exc::plant::kSyncWindowPeriods * period_ns);  // real time only
     double max_step_s = 0;
     std::string error;
     exc::protocol::Frame f;
@@ -239,7 +242,9 @@ int main(int argc, char** argv) {
       // plant holds at the next grid instant until its SYNC arrives (at most `kSyncWait`), as a
       // CAN bus delivers SYNC to every node within microseconds; the userspace bus's transit
       // jitter (about 0.1 ms here) would otherwise be sampling jitter no CAN machine has. A SYNC
-      // later than that is sampled on arrival and counted.
+      // later than that is sampled on arrival and counted. A SYNC received longer than
+      // kSyncWindowPeriods ago is not answered at all: after a long stall, only the new ones are.
+      exc::plant::SyncWindow& window = sync_window;
       const auto step_ns = static_cast<std::int64_t>(std::llround(kStep * 1e9));
       bool started = false;
       std::int64_t rt0 = 0, last_sync = exc::hal::monotonic_ns();
@@ -250,6 +255,11 @@ int main(int argc, char** argv) {
       auto handle = [&](const exc::protocol::Frame& fr) {
         if (const auto sync = node.on_frame(fr)) {
           if (*sync < first_sync) return;
+          if (!window.admits(fr.timestamp_ns, exc::hal::realtime_ns())) {
+            next_sync = static_cast<std::uint64_t>(*sync) + 1 - first_sync;  // heard: the grid goes on
+            last_sync = exc::hal::monotonic_ns();
+            return;
+          }
           const std::uint64_t grid = (static_cast<std::uint64_t>(*sync) - first_sync) * per_cycle;
           for (; steps < grid && grid - steps <= per_cycle; ++steps) synced.step();  // early: to its instant
           if (steps > grid) ++late_syncs;
@@ -269,6 +279,8 @@ int main(int argc, char** argv) {
           }
           while (port->receive(f)) {
             if (const auto first = started ? std::nullopt : node.on_frame(f)) {  // the first SYNC: plant time 0
+              last_sync = exc::hal::monotonic_ns();
+              if (!window.admits(f.timestamp_ns, exc::hal::realtime_ns())) continue;  // queued while it started
               started = true;
               since_first_sync.origin_ns = exc::hal::monotonic_ns();
               first_sync = *first;
@@ -317,9 +329,11 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(c.command_counts[i]));
     std::printf("\n");
     if (!lockstep)
-      std::printf("  real time: SYNCs later than 0.5 ms after their instant %llu; most steps computed in one wake-up %llu\n"
-                  "  (0.1 ms each), longest wake-up (steps + I/O) %.1f us\n",
-                  static_cast<unsigned long long>(late_syncs), static_cast<unsigned long long>(longest_catch_up),
+      std::printf("  real time: SYNCs later than 0.5 ms after their instant %llu; not answered (received over %.1f ms\n"
+                  "  before the plant could answer) %llu; most steps computed in one wake-up %llu (0.1 ms each),\n"
+                  "  longest wake-up (steps + I/O) %.1f us\n",
+                  static_cast<unsigned long long>(late_syncs), static_cast<double>(sync_window.length_ns()) * 1e-6,
+                  static_cast<unsigned long long>(sync_window.outside()), static_cast<unsigned long long>(longest_catch_up),
                   max_step_s * 1e6);
     if (c.sync_to_actuation_n) {
       std::printf("  SYNC to actuation (plant time): mean %.0f us, max %.0f us; per 0.1 ms:",
@@ -356,6 +370,7 @@ int main(int argc, char** argv) {
       nlohmann::ordered_json j = {
           {"syncs_answered", answered}, {"steps", steps}, {"voluntary_switches", usage.ru_nvcsw},
           {"longest_stall_s", static_cast<double>(longest_catch_up) * kStep}, {"late_syncs", late_syncs},
+          {"syncs_outside_window", sync_window.outside()},
           {"valve_commands", c.commands}, {"watchdog_trips", c.watchdog_trips}, {"driver_resets", c.driver_resets},
           {"driver_latched_at_end", node.watchdog_tripped()}, {"driver_neutral_since_s", node.driver().neutral_since()},
           {"longest_command_gap_s", node.driver().longest_command_gap()}};

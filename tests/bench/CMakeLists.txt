@@ -49,6 +49,12 @@ exc_add_udp_test(bench_realtime_process_fault_controller
 set_tests_properties(bench_realtime_process_fault_plant bench_realtime_process_fault_controller
                      PROPERTIES RUN_SERIAL TRUE TIMEOUT 150 SKIP_RETURN_CODE 77)
 
+# A plant that stalls (SIGSTOP 200 ms) answers the SYNC of now, never its queued backlog, whose
+# 7-bit SyncCycle would match the controller's periods 128 apart (plant_sim/sync_window.hpp).
+exc_add_udp_test(bench_realtime_plant_stall_answers_no_backlog
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/plant_stall.sh ${CMAKE_BINARY_DIR}/bin @UDP_PORT@)
+set_tests_properties(bench_realtime_plant_stall_answers_no_backlog PROPERTIES RUN_SERIAL TRUE TIMEOUT 60)
+
 # The lockstep bench over kernel vcan (tools/vm/run.sh: in a qemu VM where this kernel has no CAN)
 # equals it over the UDP bus. PROCESSORS 2: a VM under TCG keeps both cores busy.
 if(EXC_VM_TESTS)

@@ -10,8 +10,9 @@ black box, where the frames are in the order the controller handled them.
 
 plant       the plant killed, restarted, the controller re-armed:
   - before the kill the controller is armed without a fault (else the attempt was disturbed);
-  - the detection (CTRL_STATUS.FaultCycle) is the period input_timeout_periods (config/machine.toml)
-    after the last period in which the first input to go silent was fresh; FirstFault is that
+  - the detection (CTRL_STATUS.FaultCycle) is the first period input_timeout_periods
+    (config/machine.toml) cycles, skipped deadlines included, after the last period in which the
+    first input to go silent was fresh; FirstFault is that
     input's timeout (+1), Faults holds the timeouts that reached the limit then;
   - the status says safe (Mode 3) within 3 periods of the detection (in this design: the same
     period), and every valve command from the detection on is neutral (Enable 0, spools 0);
@@ -46,8 +47,9 @@ both        the recording is complete and consistent: canrecord wrote every fram
   frame to frame (a new sender starts at 0 only where the test restarted one); every period has
   exactly one valve command and one status with the period's cycle; SYNC numbering jumps add up to
   the controller's missed periods; SYNCs, commands, statuses, CTRL_REJECTS (every 100th cycle)
-  equal the controller's cycles; the plant answered every SYNC from its first on with one frame
-  of each answer, in order, as many as its syncs_answered, truth records as many; what the
+  equal the controller's cycles; the plant answered SYNCs from its first on in order, with one
+  frame of each answer, as many as its syncs_answered, truth records as many, and left unanswered
+  only SYNCs it counts as received over its window before it could answer (16 periods); what the
   controller's black box says it sent (CTRL_TELEMETRY, every 10th cycle, included) is, frame for
   frame, what the recording holds.
 Exit status: 0 every check passed; 1 a check failed; 3 the attempt was disturbed by the
@@ -205,34 +207,42 @@ def answer_groups(run, frames, killed=False):
     return groups, problems
 
 
-def match_answers(v, run, per, groups, what, first_after=None, start_cycle=None, allow_tail=False):
-    """Each group answers the next SYNC in order, from the first one's SYNC: the SYNC of cycle
-    `start_cycle` (known from the plant's truth), else the last SYNC before the first group (after
-    the recording line `first_after`, inclusive) whose cycle's low 7 bits are its SyncCycle. Returns the
-    period index of each group."""
+def match_answers(v, run, per, groups, what, first_after=None, start_cycle=None, allow_tail=False, outside=None):
+    """Each group answers a later SYNC than the one before it: the newest SYNC before the group
+    whose cycle's low 7 bits are its SyncCycle (the real-time plant answers a SYNC only within 16
+    periods of its arrival, never one 128 periods older with the same low bits). The first group's SYNC is
+    the one of cycle `start_cycle` (known from the plant's truth) if given, else found as the
+    others, after the recording line `first_after` (inclusive). The SYNCs skipped between groups
+    are ones the plant left unanswered, outside its window: at most `outside`, its own count of
+    them, when known. Returns the period index of each group."""
     if not groups:
         v.check(False, f"{what}: answered SYNCs")
         return []
-    start = None
-    for k, p in enumerate(per):
-        if p["sync"].line > groups[0]["line"]:
+    lines = [p["sync"].line for p in per]
+    ks, bad = [], []
+    for j, g in enumerate(groups):
+        lo = ks[-1] + 1 if ks else 0
+        k = bisect.bisect_left(lines, g["line"]) - 1  # the newest SYNC before the group
+        if j == 0 and start_cycle is not None:
+            while k >= lo and per[k]["cycle"] != start_cycle:
+                k -= 1
+        else:
+            while k >= lo and (per[k]["cycle"] & 0x7F) != g["sc"]:
+                k -= 1
+        if k < lo or (j == 0 and first_after is not None and per[k]["sync"].line < first_after):
+            bad.append((g["line"], g["sc"]))
             break
-        if start_cycle is not None:
-            if p["cycle"] == start_cycle:
-                start = k
-        elif (first_after is None or p["sync"].line >= first_after) and (p["cycle"] & 0x7F) == groups[0]["sc"]:
-            start = k
-    if start is None:
-        v.check(False, f"{what}: the SYNC of the first answer (SyncCycle {groups[0]['sc']}) is in the recording")
-        return []
-    bad = [(g["line"], g["sc"]) for j, g in enumerate(groups)
-           if start + j >= len(per) or (per[start + j]["cycle"] & 0x7F) != g["sc"] or per[start + j]["sync"].line > g["line"]]
-    tail = len(per) - (start + len(groups))
-    v.check(not bad, f"{what}: {len(groups)} answer sets answer consecutive SYNCs from cycle {per[start]['cycle']} on, "
-                     f"each after its SYNC" + (f" (first mismatch at line {bad[0][0]})" if bad else ""))
-    if allow_tail:
-        print(f"  {tail} SYNC(s) after the last answered one")
-    return [start + j for j in range(len(groups))]
+        ks.append(k)
+    skipped = sum(b - a - 1 for a, b in zip(ks, ks[1:]))
+    v.check(not bad, f"{what}: {len(groups)} answer sets answer SYNCs in order from cycle "
+                     f"{per[ks[0]]['cycle'] if ks else '?'} on, each after its SYNC, {skipped} SYNC(s) between them "
+                     f"unanswered" + (f" (first mismatch at line {bad[0][0]}, SyncCycle {bad[0][1]})" if bad else ""))
+    if outside is not None:
+        v.check(skipped <= outside, f"{what}: those {skipped} unanswered SYNCs are among the {outside} the plant counts "
+                                    f"as received over its window before it could answer them")
+    if allow_tail and ks:
+        print(f"  {len(per) - ks[-1] - 1} SYNC(s) after the last answered one")
+    return ks if not bad else []
 
 
 def check_recording(v, run, restarts):
@@ -518,7 +528,9 @@ def plant_case(v, run):
                         f"faults {fault_names(s['faults'])}; {why}")
 
     # Item 1: detection, safe state, neutral commands.
-    expect_k = L + T
+    # The supervisor counts the periods the loop skipped too (supervisor.hpp): the detection is the
+    # first period T cycles after the last fresh one, whichever SYNCs the loop sent between.
+    expect_k = next((k for k in range(L + 1, len(per)) if per[k]["cycle"] >= per[L]["cycle"] + T), len(per))
     expect_bits = sum(1 << j for j in range(4) if last_fresh[j] == L)
     expect_first = min(j for j in range(4) if last_fresh[j] == L) + 1
     safe_k = next((k for k in range(L, len(per)) if status[k] and status[k]["mode"] == 3), None)
@@ -550,7 +562,8 @@ def plant_case(v, run):
           f"at line {last_answer.line}")
     v.check(det_k is not None and det_k == expect_k,
             f"detection (FaultCycle {s['fault_cycle']}) {None if det_k is None else det_k - L} periods after the last fresh "
-            f"answer (cycle {per[L]['cycle']}); input_timeout_periods = {T}, so expected cycle {per[expect_k]['cycle'] if expect_k < len(per) else '?'}")
+            f"answer (cycle {per[L]['cycle']}); input_timeout_periods = {T} (skipped deadlines included), so expected the "
+            f"first period from cycle {per[L]['cycle'] + T}: {per[expect_k]['cycle'] if expect_k < len(per) else '?'}")
     v.check(s["first"] == expect_first,
             f"FirstFault {s['first']} = {FAULTS[s['first'] - 1] if 0 < s['first'] <= len(FAULTS) else '?'} + 1 "
             f"(expected {FAULTS[expect_first - 1]}: silent longest)")
@@ -634,7 +647,7 @@ def plant_case(v, run):
     psum = run.json("plant2.json")
     truth = read_truth(os.path.join(run.dir, "plant2.truth"))
     ks = match_answers(v, run, per, g2, "the restarted plant", start_cycle=truth[0]["cycle"] if truth else None,
-                       allow_tail=True)
+                       allow_tail=True, outside=psum and psum.get("syncs_outside_window"))
     v.check(psum is not None and psum["syncs_answered"] == len(g2) == len(truth)
             and [t["cycle"] for t in truth] == [per[k]["cycle"] for k in ks],
             f"the restarted plant's summary: {psum and psum['syncs_answered']} SYNCs answered (the log: {len(g2)}), truth "
@@ -702,8 +715,10 @@ def controller_case(v, run):
     per_all = periods(run, s1 + s_sb, s2[0].line)
     g_before = [g for g in groups if g["line"] < s2[0].line]
     g_after = [g for g in groups if g["line"] > s2[0].line]
-    ks = match_answers(v, run, per_all, g_before, "the plant (controller, then standby)")
-    ks2 = match_answers(v, run, per2, g_after, "the plant (restarted controller)", first_after=s2[0].line, allow_tail=True)
+    outside = psum and psum.get("syncs_outside_window")
+    ks = match_answers(v, run, per_all, g_before, "the plant (controller, then standby)", outside=outside)
+    ks2 = match_answers(v, run, per2, g_after, "the plant (restarted controller)", first_after=s2[0].line, allow_tail=True,
+                        outside=outside)
     if len(truth) != len(groups) or not ks:
         return
     tr_before, tr_after = truth[:len(g_before)], truth[len(g_before):]

@@ -8,6 +8,7 @@
 #include "machine_params/machine_params_toml.hpp"
 #include "plant_sim/plant.hpp"
 #include "plant_sim/plant_node.hpp"
+#include "plant_sim/sync_window.hpp"
 
 namespace {
 
@@ -260,3 +261,19 @@ TEST(PlantNode, ARandomDelayActsEachCommandLateButInOrderAndMissedOnesNeverArriv
 }
 
 }  // namespace
+
+// The real-time plant's SYNC window: answered up to exactly its length after the SYNC arrived,
+// refused one nanosecond later, each refusal counted; an unknown receive time counts as now. The
+// plant's window stays inside the 128 periods after which a 7-bit SyncCycle repeats.
+TEST(SyncWindow, AnswersASyncOnlyWithinItsWindowAfterItsArrival) {
+  static_assert(exc::plant::kSyncWindowPeriods > 0 && exc::plant::kSyncWindowPeriods < 128 / 2);
+  constexpr std::int64_t kPeriodNs = 1'000'000;
+  exc::plant::SyncWindow w(exc::plant::kSyncWindowPeriods * kPeriodNs);
+  const std::int64_t rx = 5'000'000'000, end = rx + exc::plant::kSyncWindowPeriods * kPeriodNs;
+  EXPECT_TRUE(w.admits(rx, rx));
+  EXPECT_TRUE(w.admits(rx, end));
+  EXPECT_FALSE(w.admits(rx, end + 1));
+  EXPECT_FALSE(w.admits(rx, rx + 128 * kPeriodNs));  // the stale answer whose 7-bit echo would match
+  EXPECT_TRUE(w.admits(0, rx + 128 * kPeriodNs));
+  EXPECT_EQ(w.outside(), 2u);
+}
