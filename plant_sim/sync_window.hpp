@@ -1,9 +1,9 @@
 #pragma once
 // The plant's real-time answers: a SYNC is answered only within its window after it was received,
 // as CiA 301's synchronous window (object 1007h) discards a synchronous TPDO past its end. A node
-// that stalled longer answers the SYNCs that came after, never the backlog it queued: an answer
-// 128 periods late carries the same 7-bit SyncCycle as the current period's, and the controller
-// could not tell the two apart. The window (kSyncWindowPeriods) is far inside those 128 periods
+// that stalled longer answers the SYNCs that came after, never the backlog it queued: a valve
+// status 128 periods late carries the same 7-bit SyncCycle as the current period's (the
+// encoders' echo has 15 bits). The window (kSyncWindowPeriods) is far inside those 128 periods
 // and far above the host's stalls of a few ms, whose late answers the controller counts as late.
 #include <cstdint>
 

@@ -6,6 +6,7 @@
 #include "protocol/frame_codec.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -88,14 +89,14 @@ constexpr auto kOperatorCmdFields = std::make_tuple(phys("Request", &Op::request
 constexpr auto kSyncFields = std::make_tuple(phys("Cycle", &SyncMsg::cycle));
 constexpr auto kEncoderFields = std::make_tuple(phys("Status", &Enc::status),
                                                 counts("Position", &Enc::position_counts, &Enc::position_rad, 0),
-                                                raw("SyncCycle", &Enc::sync_cycle, kSyncCycleMask));
+                                                raw("SyncCycle", &Enc::sync_cycle, kEncoderSyncCycleMask));
 constexpr auto kValveStatusFields = std::make_tuple(
     phys("Faults", &Vs::faults), phys("SpoolFeedback1", &Vs::spool_feedback, 0),
     phys("SpoolFeedback2", &Vs::spool_feedback, 1), phys("SpoolFeedback3", &Vs::spool_feedback, 2),
     counts("PressureCap1", &Vs::p_cap_counts, &Vs::p_cap_pa, 0), counts("PressureRod1", &Vs::p_rod_counts, &Vs::p_rod_pa, 0),
     counts("PressureCap2", &Vs::p_cap_counts, &Vs::p_cap_pa, 1), counts("PressureRod2", &Vs::p_rod_counts, &Vs::p_rod_pa, 1),
     counts("PressureCap3", &Vs::p_cap_counts, &Vs::p_cap_pa, 2), counts("PressureRod3", &Vs::p_rod_counts, &Vs::p_rod_pa, 2),
-    raw("SyncCycle", &Vs::sync_cycle, kSyncCycleMask), raw("LastCmdCycle", &Vs::last_cmd_cycle, kCommandCycleMask),
+    raw("SyncCycle", &Vs::sync_cycle, kStatusSyncCycleMask), raw("LastCmdCycle", &Vs::last_cmd_cycle, kCommandCycleMask),
     saturate("CmdStale", &Vs::counts, at(CommandCount::kStale)),
     saturate("CmdRepeated", &Vs::counts, at(CommandCount::kRepeated)),
     saturate("CmdWrongSequence", &Vs::counts, at(CommandCount::kWrongSequence)),
@@ -154,18 +155,25 @@ constexpr auto kJobAckTable =
                     phys("Detail", &Ja::detail), phys("StoredJobs", &Ja::stored_jobs));
 
 // The signal names of one message's table, for the binding.
+// raw_masks: a raw field's mask (the low bits the codec sends), 0 for the others.
 struct MessageNames {
   MessageKind kind;
   const char* message;
   std::size_t n;
   std::array<const char*, detail::kMaxSignals - kOwn> signals;
+  std::array<std::uint32_t, detail::kMaxSignals - kOwn> raw_masks;
 };
+template <Rule R, typename Msg, typename M>
+constexpr std::uint32_t raw_mask_of(const Field<R, Msg, M>& f) {
+  return R == Rule::kRaw ? f.mask : 0;
+}
+constexpr std::uint32_t raw_mask_of(const auto&) { return 0; }
 template <typename Fields>
 constexpr MessageNames names_of(MessageKind kind, const char* message, const Fields& fields) {
   static_assert(std::tuple_size_v<Fields> <= detail::kMaxSignals - kOwn, "raise detail::kMaxSignals");
-  MessageNames m{kind, message, std::tuple_size_v<Fields>, {}};
+  MessageNames m{kind, message, std::tuple_size_v<Fields>, {}, {}};
   std::size_t i = 0;
-  std::apply([&](const auto&... f) { ((m.signals[i++] = f.signal), ...); }, fields);
+  std::apply([&](const auto&... f) { ((m.signals[i] = f.signal, m.raw_masks[i] = raw_mask_of(f), ++i), ...); }, fields);
   return m;
 }
 constexpr std::array<MessageNames, kKinds> kMessages = {{
@@ -651,7 +659,19 @@ FrameCodec::FrameCodec(const Dbc& dbc, const E2eConfig& e2e) : dbc_(&dbc), e2e_(
       if (std::find(own.begin(), own.begin() + static_cast<std::ptrdiff_t>(i), std::string_view(own[i])) !=
           own.begin() + static_cast<std::ptrdiff_t>(i))
         fail(md->line, std::string("message ") + names.message + ": signal " + own[i] + " bound twice by the codec's table");
-      bind(kOwn + i, own[i]);
+      const SignalDef* sd = bind(kOwn + i, own[i]);
+      // A raw field holds exactly the low bits the codec sends: a narrower one would make every
+      // answer look like another SYNC's, a wider one repeat sooner than the receiver assumes.
+      if (const std::uint32_t mask = names.raw_masks[i]; mask != 0) {
+        const detail::SignalLayout& sl = m.sig[kOwn + i];
+        const int bits = std::popcount(mask);
+        if (sl.is_signed || sl.length != bits || sl.raw_lo != 0 || sl.raw_hi != mask)
+          fail(sd->line, std::string("signal ") + names.message + "." + own[i] + ": the codec sends the low " +
+                             std::to_string(bits) + " bits of a cycle here: an unsigned " + std::to_string(bits) +
+                             "-bit field with the raw range [0|" + std::to_string(mask) + "] (this one: " +
+                             std::to_string(sl.length) + " bits, [" + std::to_string(sl.raw_lo) + "|" +
+                             std::to_string(sl.raw_hi) + "])");
+      }
     }
     m.n_signals = static_cast<std::uint8_t>(kOwn + own.size());
     // The frame map's nodes are BU_'s: a name outside it is a typo that no node answers to.

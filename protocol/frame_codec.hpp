@@ -50,10 +50,13 @@ struct SyncMsg {
   std::uint32_t cycle = 0;
   bool operator==(const SyncMsg&) const = default;
 };
-// Answers carry the low 7 bits of the SYNC's cycle they answer (CANopen's SYNC counter idea):
-// the receiver tells an answer to this SYNC from a delayed or replayed one. Valve commands carry
-// the low 16 bits.
-inline constexpr std::uint32_t kSyncCycleMask = 0x7F;
+// Answers carry the low bits of the SYNC's cycle they answer (CANopen's SYNC counter idea): the
+// receiver tells an answer to this SYNC from a delayed or replayed one. The encoders' 15 bits
+// repeat only after 32.8 s, so that no answer a node held back can pass for a current one; the
+// valve status has room for 7 (an old one shows in LastCmdCycle's age, 16 bits). Valve commands
+// carry the low 16 bits. The binding refuses a DBC whose field is not exactly this wide.
+inline constexpr std::uint32_t kEncoderSyncCycleMask = 0x7FFF;
+inline constexpr std::uint32_t kStatusSyncCycleMask = 0x7F;
 inline constexpr std::uint32_t kCommandCycleMask = 0xFFFF;
 
 inline constexpr std::uint8_t kEncoderSensorFault = 1u << 0;  // EncoderMsg::status
@@ -61,7 +64,7 @@ inline constexpr std::uint8_t kEncoderSensorFault = 1u << 0;  // EncoderMsg::sta
 struct EncoderMsg {
   std::uint8_t status = 0;             // kEncoderSensorFault
   std::uint32_t position_counts = 0;   // raw 17-bit absolute position (encode uses this)
-  std::uint32_t sync_cycle = 0;        // the SYNC's cycle (encode sends its low 7 bits; decode gives them)
+  std::uint32_t sync_cycle = 0;        // the SYNC's cycle (encode sends its low 15 bits; decode gives them)
   double position_rad = 0;             // decode fills it: counts * factor + offset of the DBC
   bool operator==(const EncoderMsg&) const = default;
 };
@@ -87,7 +90,7 @@ struct ValveStatusMsg {
   std::array<std::uint16_t, 3> p_cap_counts{};   // raw transducer counts (encode uses these)
   std::array<std::uint16_t, 3> p_rod_counts{};
   std::array<double, 3> p_cap_pa{}, p_rod_pa{};  // decode fills them from the counts
-  std::uint32_t sync_cycle = 0;                  // as EncoderMsg::sync_cycle
+  std::uint32_t sync_cycle = 0;                  // the SYNC's cycle (low 7 bits on the wire)
   std::uint32_t last_cmd_cycle = 0;              // SyncCycle of the last command acted on (low 16 bits)
   std::array<std::uint16_t, kCommandCounts> counts{};  // indexed by CommandCount
   bool operator==(const ValveStatusMsg&) const = default;

@@ -234,7 +234,7 @@ void ControllerNode::on_answer(protocol::Reject r, const protocol::Decoded& d, c
   if (!valid && !d.crc_valid_content) return;
   const bool valve = d.kind == protocol::MessageKind::kValveStatus;
   const std::uint32_t answers = valve ? d.valve_status.sync_cycle : d.enc.sync_cycle;
-  const bool this_sync = answers == (cycle_ & protocol::kSyncCycleMask);
+  const bool this_sync = answers == (cycle_ & (valve ? protocol::kStatusSyncCycleMask : protocol::kEncoderSyncCycleMask));
   const auto bit = static_cast<std::uint8_t>(valve ? kInputValve : 1u << d.joint());
   if (this_sync) note_answer(bit, f);
   if (!valid) return;

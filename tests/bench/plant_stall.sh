@@ -4,7 +4,7 @@
 # for 200 ms while the controller goes on, then resumed, the bus recorded. Checked
 # (plant_stall_check.py): no answer on the recording is to a SYNC more than 32 periods older than
 # the newest SYNC before it (before the window, the resumed plant sent its 200 queued SYNCs'
-# answers in a burst, their 7-bit SyncCycle matching the controller's periods 128 apart); the
+# answers in a burst; a 7-bit SyncCycle, the valve status's, matches periods 128 apart); the
 # plant counts the SYNCs it left unanswered (at least half the stop's 200); the controller took
 # none of the burst as fresh (no second answer to one SYNC).
 # usage: plant_stall.sh <bin dir> <hub port>

@@ -10,7 +10,7 @@ import buslog  # noqa: E402
 from verdict import check, finish  # noqa: E402
 
 ANSWERS = ("ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS")
-MAX_AGE = 32  # periods: the plant's window (16) and host stalls; a backlog reaches 127
+MAX_AGE = 32  # periods: the plant's window (16) and host stalls; a backlog's reach the echo's range
 STOP_PERIODS = 200
 
 out, dbc_path = sys.argv[1], sys.argv[2]
@@ -19,13 +19,15 @@ frames = buslog.read_log(os.path.join(out, "bus.log"), dbc)
 plant = json.load(open(os.path.join(out, "plant.json")))
 ctrl = json.load(open(os.path.join(out, "controller.json")))
 
+# Each answer's SYNC: the newest one before it with its SyncCycle's low bits (the DBC's width).
+mask = {n: (1 << dbc.by_name[n]["signals"]["SyncCycle"]["length"]) - 1 for n in ANSWERS}
 newest, ages, answers = None, [], 0
 for f in frames:
     if f.name == "SYNC":
         newest = f.raw["Cycle"]
     elif f.name in ANSWERS and newest is not None:
         answers += 1
-        ages.append((newest - f.raw["SyncCycle"]) & 0x7F)  # its SYNC: the newest one with these low bits
+        ages.append((newest - f.raw["SyncCycle"]) & mask[f.name])
 old = [a for a in ages if a > MAX_AGE]
 print(f"recorded {len(frames)} frames, {answers} answers; answers by age (periods behind the newest SYNC): "
       + ", ".join(f"{a}: {ages.count(a)}" for a in sorted(set(ages))[:8]) + (" ..." if len(set(ages)) > 8 else ""))

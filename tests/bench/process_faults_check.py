@@ -143,6 +143,12 @@ class Run:
         self.scenario = None
         self.id = {n: self.dbc.id_of(n) for n in ANSWERS + CTRL_TX + ("OPERATOR_CMD",)}
         self.name_of = {v: k for k, v in self.id.items()}
+        # The low bits of the SYNC cycle each answer echoes (the DBC's SyncCycle width).
+        self.echo_mask = {n: (1 << self.dbc.by_name[n]["signals"]["SyncCycle"]["length"]) - 1 for n in ANSWERS}
+
+    def echoes(self, f, cycle):
+        """Whether answer frame f names the SYNC of `cycle`."""
+        return f.raw.get("SyncCycle") == cycle & self.echo_mask[self.name_of[f.id]]
 
     def text(self, name):
         p = os.path.join(self.dir, name)
@@ -182,24 +188,26 @@ def producer_frames(run, per):
 
 
 def answer_groups(run, frames, killed=False):
-    """The plant's answers among `frames`, as groups of the four (in DBC order, one SyncCycle);
-    returns (groups, problems). killed: the plant died here, so its last set may be incomplete."""
+    """The plant's answers among `frames`, as groups of the four (in DBC order, one SYNC: each
+    SyncCycle the low bits of the first's); returns (groups, problems); a group's sc is the first
+    answer's SyncCycle (ANSWERS[0], the widest echo). killed: the plant died here, so its last set
+    may be incomplete."""
     groups, problems, cur = [], [], []
     for f in run.of(*ANSWERS, frames=frames):
         cur.append(f)
         if len(cur) < 4:
             continue
         names = [run.name_of[g.id] for g in cur]
-        scs = {g.raw["SyncCycle"] for g in cur}
-        if names != list(ANSWERS) or len(scs) != 1:
-            problems.append(f"line {cur[0].line}: answers {names} for SyncCycle {sorted(scs)}")
+        sc = cur[0].raw["SyncCycle"]
+        if names != list(ANSWERS) or any(not run.echoes(g, sc) for g in cur):
+            problems.append(f"line {cur[0].line}: answers {names} for SyncCycle {[g.raw['SyncCycle'] for g in cur]}")
             cur = cur[1:]
             continue
-        groups.append(dict(sc=scs.pop(), frames=cur, t=cur[0].t, line=cur[0].line))
+        groups.append(dict(sc=sc, frames=cur, t=cur[0].t, line=cur[0].line))
         cur = []
     if cur:
         names = [run.name_of[g.id] for g in cur]
-        if killed and names == list(ANSWERS[:len(cur)]) and len({g.raw["SyncCycle"] for g in cur}) == 1:
+        if killed and names == list(ANSWERS[:len(cur)]) and all(run.echoes(g, cur[0].raw["SyncCycle"]) for g in cur):
             print(f"  the plant was killed after {len(cur)} of the 4 answers to a SYNC ({', '.join(names)}, "
                   f"SyncCycle {cur[0].raw['SyncCycle']})")
         else:
@@ -209,8 +217,8 @@ def answer_groups(run, frames, killed=False):
 
 def match_answers(v, run, per, groups, what, first_after=None, start_cycle=None, allow_tail=False, outside=None):
     """Each group answers a later SYNC than the one before it: the newest SYNC before the group
-    whose cycle's low 7 bits are its SyncCycle (the real-time plant answers a SYNC only within 16
-    periods of its arrival, never one 128 periods older with the same low bits). The first group's SYNC is
+    whose cycle's low bits are its SyncCycle (the real-time plant answers a SYNC only within 16
+    periods of its arrival, never from a backlog whose low bits a later period repeats). The first group's SYNC is
     the one of cycle `start_cycle` (known from the plant's truth) if given, else found as the
     others, after the recording line `first_after` (inclusive). The SYNCs skipped between groups
     are ones the plant left unanswered, outside its window: at most `outside`, its own count of
@@ -227,7 +235,7 @@ def match_answers(v, run, per, groups, what, first_after=None, start_cycle=None,
             while k >= lo and per[k]["cycle"] != start_cycle:
                 k -= 1
         else:
-            while k >= lo and (per[k]["cycle"] & 0x7F) != g["sc"]:
+            while k >= lo and not run.echoes(g["frames"][0], per[k]["cycle"]):
                 k -= 1
         if k < lo or (j == 0 and first_after is not None and per[k]["sync"].line < first_after):
             bad.append((g["line"], g["sc"]))
@@ -336,7 +344,7 @@ def fresh_from_blackbox(run, bb):
             open_ = False
         elif open_ and f.id in {run.id[n] for n in ANSWERS} and f.format_ok and f.crc_ok:
             j = ANSWERS.index(run.name_of[f.id])
-            if f.raw["SyncCycle"] == (cycle & 0x7F) and not (j < 3 and f.raw["Status"] & 1):
+            if run.echoes(f, cycle) and not (j < 3 and f.raw["Status"] & 1):
                 fresh[cycle] |= 1 << j
     return fresh
 
@@ -382,7 +390,7 @@ def longest_late_run(run, part):
             i = bisect.bisect_left(times, p["sync"].t)
             on_time = False
             while i < len(frames) and frames[i].t <= p["sync"].t + SAMPLE_WINDOW:
-                on_time = on_time or frames[i].raw.get("SyncCycle") == (p["cycle"] & 0x7F)
+                on_time = on_time or run.echoes(frames[i], p["cycle"])
                 i += 1
             run_len = 0 if on_time else run_len + 1
             longest = max(longest, run_len)
@@ -544,12 +552,12 @@ def plant_case(v, run):
     print("  last fresh answers (periods, the black box): " + ", ".join(
         f"{ANSWERS[j]} cycle {per[last_fresh[j]]['cycle']}" for j in range(4)))
     # The recording's view: the SYNC each input's last answer answered (the latest one with its
-    # low 7 bits before it). The same period as the black box's last fresh one, or a later one
+    # low bits before it). The same period as the black box's last fresh one, or a later one
     # whose answer reached the controller after the period's command (late: not fresh).
     late_in_bb = {(f.raw["SyncCycle"], f.id) for f in bb if f.id in {run.id[n] for n in ANSWERS}}
     for j, name in enumerate(ANSWERS):
         fl = [f for f in ans1 if f.id == run.id[name]]
-        k_rec = max((k for k, p in enumerate(per) if p["sync"].line < fl[-1].line and (p["cycle"] & 0x7F) == fl[-1].raw["SyncCycle"]),
+        k_rec = max((k for k, p in enumerate(per) if p["sync"].line < fl[-1].line and run.echoes(fl[-1], p["cycle"])),
                     default=None)
         same = k_rec == last_fresh[j]
         late = k_rec is not None and k_rec > last_fresh[j] and (fl[-1].raw["SyncCycle"], fl[-1].id) in late_in_bb \

@@ -270,11 +270,12 @@ std::array<MessageFields, kKinds> build_message_fields() {
   add(MessageKind::kOperatorCmd, EXC_FUZZ_FIELD("ControllerSelect", kPhys, kU8, op.controller_select));
   add(MessageKind::kOperatorCmd, EXC_FUZZ_FIELD("ContourSelect", kPhys, kU8, op.contour_select));
   add(MessageKind::kSync, EXC_FUZZ_FIELD("Cycle", kPhys, kU32, sync.cycle));
-  // Answers carry the low 7 bits of the SYNC's cycle they answer (DBC: SyncCycle 7 bits).
+  // Answers carry the low bits of the SYNC's cycle they answer (DBC: SyncCycle 15 bits in the
+  // encoders, 7 in the valve status).
   for (MessageKind k : kEncoders) {
     add(k, EXC_FUZZ_FIELD("Status", kPhys, kU8, enc.status));
     add(k, EXC_FUZZ_RAW_FIELD("Position", kU32, enc.position_counts, enc.position_rad));
-    add(k, low_bits(EXC_FUZZ_FIELD("SyncCycle", kLowBits, kU32, enc.sync_cycle), 0x7F));
+    add(k, low_bits(EXC_FUZZ_FIELD("SyncCycle", kLowBits, kU32, enc.sync_cycle), 0x7FFF));
   }
   add(MessageKind::kValveStatus, EXC_FUZZ_FIELD("Faults", kPhys, kU8, valve_status.faults));
   add(MessageKind::kValveStatus, EXC_FUZZ_FIELD("SpoolFeedback1", kPhys, kDouble, valve_status.spool_feedback[0]));

@@ -323,8 +323,12 @@ TEST(ProtocolDbc, ProjectDbcParsesWithTheExpectedMessages) {
   EXPECT_EQ(dbc.find_id(0x181, true), nullptr);
   const SignalDef* pos = dbc.find("ENC_ARM")->find("Position");
   ASSERT_NE(pos, nullptr);
-  EXPECT_EQ(pos->start_bit, 32);
+  EXPECT_EQ(pos->start_bit, 43);  // after Status (24..27) and the 15-bit SyncCycle (28..42)
   EXPECT_EQ(pos->length, 17);
+  const SignalDef* echo = dbc.find("ENC_ARM")->find("SyncCycle");
+  ASSERT_NE(echo, nullptr);
+  EXPECT_EQ(echo->start_bit, 28);
+  EXPECT_EQ(echo->length, 15);
   EXPECT_FALSE(pos->is_signed);
   EXPECT_DOUBLE_EQ(pos->factor, 2 * std::numbers::pi / 131072);
   EXPECT_DOUBLE_EQ(pos->offset, -std::numbers::pi);
@@ -557,6 +561,25 @@ TEST(ProtocolCodec, BindsOnlyIntelIntegersWithoutMultiplexingOrOverlap) {
   EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "ENC_ARM", "Position").start_bit = 12; }).find("overlaps signal"),
             std::string::npos);
   EXPECT_EQ(bind_error([](Dbc&) {}), "accepted");
+}
+
+// A SYNC echo holds exactly the low bits the codec sends and the receiver compares: a 7-bit
+// encoder echo (the frame map before the 15 bits) would make every answer look like another
+// SYNC's from cycle 128 on; a wider one would repeat later than the receiver assumes.
+TEST(ProtocolCodec, RefusesASyncEchoOfAnotherWidth) {
+  EXPECT_NE(bind_error([](Dbc& d) {
+              SignalDef& s = mut_sig(d, "ENC_BOOM", "SyncCycle");
+              s.length = 7;
+              s.max = 127;
+            }).find("ENC_BOOM.SyncCycle: the codec sends the low 15 bits of a cycle here: an unsigned 15-bit field "
+                    "with the raw range [0|32767] (this one: 7 bits, [0|127])"),
+            std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "VALVE_STATUS", "SyncCycle").max = 100; })
+                .find("VALVE_STATUS.SyncCycle: the codec sends the low 7 bits of a cycle here"),
+            std::string::npos);
+  EXPECT_NE(bind_error([](Dbc& d) { mut_sig(d, "VALVE_CMD", "SyncCycle").is_signed = true; })
+                .find("VALVE_CMD.SyncCycle: the codec sends the low 16 bits"),
+            std::string::npos);
 }
 
 TEST(ProtocolCodec, RefusesNodesTheFrameMapDoesNotDeclare) {

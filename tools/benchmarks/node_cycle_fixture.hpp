@@ -2,8 +2,8 @@
 // The whole controller period as the ECU runs it, without the bus: SYNC encoded; the three
 // encoder frames and the valve status decoded and E2E-checked; observer, contouring law and
 // force loop; valve command and status encoded. The plant's frames are encoded once, for 65536
-// periods (whole turns of the P05 alive counter, the answers' 7-bit SYNC cycle and the valve
-// driver's 16-bit LastCmdCycle), and fed again in turn, so the measured time is the controller's
+// periods (whole turns of the P05 alive counter, the answers' 15- and 7-bit SYNC cycles and the
+// valve driver's 16-bit LastCmdCycle), and fed again in turn, so the measured time is the controller's
 // alone. Case 1 with the proposed controller, armed; the operator's heartbeat every 50 periods.
 #include <array>
 #include <cmath>
@@ -74,7 +74,7 @@ class NodeCycleFixture {
   bool armed() const noexcept { return node_.mode() == NodeMode::kArmed; }
 
  private:
-  // Whole turns of the P05 alive counter (256), the answers' SYNC cycle (128) and LastCmdCycle (65536).
+  // Whole turns of the P05 alive counter (256), the answers' SYNC cycles (32768, 128) and LastCmdCycle (65536).
   static constexpr std::size_t kRing = 65536;
   static constexpr std::size_t kHeartbeatPeriods = 50;  // the machine file's 50 ms
   MachineParams machine_;

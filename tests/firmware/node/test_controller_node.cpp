@@ -255,6 +255,45 @@ TEST(ControllerNode, EncoderFaultBitKeepsTheLastValue) {
   EXPECT_EQ(b.node.counters().late_answers, 0u);
 }
 
+// Answers a node held back for 128 periods (a backlog it sent late: the valve status's 7-bit
+// echo then names the current period). The encoders' 15-bit echo does not: they are late, their
+// values unused, the period predicted. The valve status passes its echo, but the command it
+// reports acting on is 129 periods old: the command-age fault, safe at once.
+TEST(ControllerNode, AnswersHeldBack128PeriodsAreNotTakenAsCurrent) {
+  for (const bool valve : {false, true}) {
+    SCOPED_TRACE(valve ? "the valve status held back" : "the encoders held back");
+    NodeHarness b;
+    b.node.on_frame(b.request(1));
+    for (int k = 0; k < 200; ++k) {
+      if (k % 50 == 49) b.node.on_frame(b.heartbeat());
+      b.period();
+    }
+    ASSERT_EQ(b.node.mode(), exc::NodeMode::kArmed);
+    const std::uint64_t late = b.node.counters().late_answers, incomplete = b.node.counters().incomplete_cycles;
+    const double q0 = b.node.last_measurement().q[0];
+    b.node.begin_cycle();
+    for (int j = 0; j < 3; ++j) {
+      exc::protocol::EncoderMsg e;
+      e.position_counts = b.counts(b.sc.controller.q_initial[j] + 0.05);  // what the machine was 128 ms ago
+      e.sync_cycle = b.node.cycle() - (valve ? 0 : 128);
+      Frame f;
+      ASSERT_TRUE(b.sensors.encode(j, e, f));
+      b.node.on_frame(f);
+    }
+    b.node.on_frame(valve ? b.valve_status_at_rest(b.sc.controller.q_initial, 0, 1, 128) : b.valve_status());
+    b.node.end_cycle();
+    if (valve) {
+      EXPECT_EQ(b.node.mode(), exc::NodeMode::kSafe);
+      EXPECT_EQ(b.node.supervisor().first_fault(), static_cast<std::uint8_t>(exc::Fault::kValveCommandAge) + 1);
+    } else {
+      EXPECT_EQ(b.node.counters().late_answers, late + 3);
+      EXPECT_EQ(b.node.counters().incomplete_cycles, incomplete + 1);
+      EXPECT_NEAR(b.node.last_measurement().q[0], q0, 1e-3);  // predicted, not the held-back value
+      EXPECT_EQ(b.node.mode(), exc::NodeMode::kArmed);
+    }
+  }
+}
+
 TEST(ControllerNode, MeasurementIsTheDecodedSensorValue) {
   NodeHarness b;
   b.period();
