@@ -32,6 +32,9 @@ struct PortOptions {
   bool fd = true;                     // accept and send CAN FD frames
   bool error_frames = true;           // deliver error frames (kFrameError) and count them
   std::string node_name;              // who opens the port, for messages
+  // The socket's receive buffer in bytes; 0: the port's own (small, so that a stalled node drops
+  // rather than acts on frames seconds old). A recorder, which must lose nothing, asks for more.
+  int receive_buffer_bytes = 0;
 };
 
 // Throws BusError naming what is wrong, e.g.

@@ -151,8 +151,10 @@ SocketCanPort::SocketCanPort(const std::string& interface, const PortOptions& op
     throw fail("CAN_RAW_ERR_FILTER on '" + interface + "'", errno);
   }
 
-  const int rcvbuf = kReceiveBufferBytes;
-  if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) < 0) {
+  // Beyond net.core.rmem_max only with CAP_NET_ADMIN (SO_RCVBUFFORCE); else as far as it goes.
+  const int rcvbuf = options.receive_buffer_bytes > 0 ? options.receive_buffer_bytes : kReceiveBufferBytes;
+  if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) < 0 &&
+      ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf) < 0) {
     throw fail("SO_RCVBUF on '" + interface + "'", errno);
   }
   const int on = 1;

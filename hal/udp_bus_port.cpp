@@ -50,7 +50,8 @@ UdpBusPort::UdpBusPort(const std::string& hub_host, std::uint16_t hub_port, cons
 
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   if (fd_ < 0) throw fail("cannot open a UDP socket", errno);
-  set_buffer(fd_, SO_RCVBUFFORCE, SO_RCVBUF, kReceiveBufferBytes);
+  set_buffer(fd_, SO_RCVBUFFORCE, SO_RCVBUF,
+             options.receive_buffer_bytes > 0 ? options.receive_buffer_bytes : kReceiveBufferBytes);
   const int on = 1;
   // qemu-user (the ECU build's tests) emulates neither option (ENOPROTOOPT). Without
   // SO_RXQ_OVFL the hub's sequence gaps alone count the loss; without SO_TIMESTAMPNS a frame is

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   std::string bus_text = "auto", output, pcap, interface_name;
   double duration = 0, progress = 10;
   std::uint64_t count = 0;
+  int rcvbuf_bytes = 16 << 20;  // 16 s of this bus at 1 kHz: a recorder the scheduler stalls loses nothing
   app.add_option("-b,--bus", bus_text,
                  "CAN bus: socketcan:<interface>, udp[:<host>:<port>] (the userspace bus, hub default\n"
                  "127.0.0.1:29536) or auto (vcan0 when the kernel has it, else udp)")
@@ -54,6 +55,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--count", count, "Stop after this many frames (0: no limit)")
       ->check(CLI::NonNegativeNumber)  // "-1" would otherwise wrap to 2^64 - 1
+      ->capture_default_str();
+  app.add_option("--rcvbuf-bytes", rcvbuf_bytes,
+                 "The socket's receive buffer (as candump -r; beyond net.core.rmem_max as root only)")
+      ->check(CLI::Range(4096, 1 << 30))
       ->capture_default_str();
   app.add_option("--progress", progress, "A progress line on stderr every this many seconds (0: none)")
       ->check(exc::canlog::non_negative())
@@ -71,7 +76,7 @@ int main(int argc, char** argv) {
   std::string ifname;
   try {
     const exc::hal::BusSpec spec = exc::canlog::parse_bus(bus_text, "--bus");
-    port = exc::canlog::open_all_frames(spec, "canrecord", "--bus");
+    port = exc::canlog::open_all_frames(spec, "canrecord", "--bus", rcvbuf_bytes);
     ifname = interface_name.empty() ? exc::hal::log_interface_name(port->name()) : interface_name;
     if (!output.empty()) log = std::make_unique<exc::protocol::CandumpWriter>(output);
     if (!pcap.empty()) cap = std::make_unique<exc::protocol::PcapWriter>(pcap);

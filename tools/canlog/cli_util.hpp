@@ -97,9 +97,10 @@ inline hal::BusSpec parse_bus(const std::string& text, const std::string& option
 
 // Every frame, data and error frames, CAN FD accepted: what a recorder or player needs.
 inline std::unique_ptr<hal::CanPort> open_all_frames(const hal::BusSpec& spec, const std::string& node,
-                                                     const std::string& option) {
+                                                     const std::string& option, int receive_buffer_bytes = 0) {
   hal::PortOptions po;
   po.node_name = node;
+  po.receive_buffer_bytes = receive_buffer_bytes;
   try {
     return hal::open_port(spec, po);
   } catch (const std::exception& e) {
