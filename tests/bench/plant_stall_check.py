@@ -32,7 +32,7 @@ old = [a for a in ages if a > MAX_AGE]
 print(f"recorded {len(frames)} frames, {answers} answers; answers by age (periods behind the newest SYNC): "
       + ", ".join(f"{a}: {ages.count(a)}" for a in sorted(set(ages))[:8]) + (" ..." if len(set(ages)) > 8 else ""))
 check(answers > 4 * 500, f"the plant answered before and after its stop ({answers} answers)")
-check(not old, f"no answer is to a SYNC more than {MAX_AGE} periods old ({len(old)} are, the oldest {max(old, default=0)})")
+check(not old, f"no answer is to a SYNC more than {MAX_AGE} periods old ({len(old)} are; the oldest answer: {max(ages, default=0)})")
 outside = plant.get("syncs_outside_window")
 check(outside is not None and outside >= STOP_PERIODS // 2,
       f"the plant left {outside} SYNCs unanswered, received over its window before it could answer (the stop: {STOP_PERIODS})")
