@@ -816,7 +816,9 @@ def controller_case(v, run):
     print(f"  standby samples {len(samples)}, {samples[0][0] * 1e3:.2f}..{samples[-1][0] * 1e3:.2f} ms after the last command; "
           f"last without the latch at {a * 1e3 if a is not None else nan:.2f} ms, first with it at "
           f"{b * 1e3 if b is not None else nan:.2f} ms")
-    if not early and all(t["watchdog_tripped"] for dt, t, g in samples):
+    # No sample before the bound (whatever the later ones say): nothing shows there was no trip
+    # before it, so the attempt cannot be judged on this point.
+    if not early:
         raise Disturbed(f"no standby sample before the driver's timeout (the first at {samples[0][0] * 1e3:.2f} ms: the "
                         f"standby's SYNCs or the plant were late), so a trip before it cannot be excluded")
     v.check(bool(early) and all(not t["watchdog_tripped"] for dt, t in early),
