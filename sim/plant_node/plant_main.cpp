@@ -244,7 +244,6 @@ int main(int argc, char** argv) {
       // jitter (about 0.1 ms here) would otherwise be sampling jitter no CAN machine has. A SYNC
       // later than that is sampled on arrival and counted. A SYNC received longer than
       // kSyncWindowPeriods ago is not answered at all: after a long stall, only the new ones are.
-      exc::plant::SyncWindow& window = sync_window;
       const auto step_ns = static_cast<std::int64_t>(std::llround(kStep * 1e9));
       bool started = false;
       std::int64_t rt0 = 0, last_sync = exc::hal::monotonic_ns();
@@ -255,7 +254,7 @@ int main(int argc, char** argv) {
       auto handle = [&](const exc::protocol::Frame& fr) {
         if (const auto sync = node.on_frame(fr)) {
           if (*sync < first_sync) return;
-          if (!window.admits(fr.timestamp_ns, exc::hal::realtime_ns())) {
+          if (!sync_window.admits(fr.timestamp_ns, exc::hal::realtime_ns())) {
             next_sync = static_cast<std::uint64_t>(*sync) + 1 - first_sync;  // heard: the grid goes on
             last_sync = exc::hal::monotonic_ns();
             return;
@@ -280,7 +279,7 @@ int main(int argc, char** argv) {
           while (port->receive(f)) {
             if (const auto first = started ? std::nullopt : node.on_frame(f)) {  // the first SYNC: plant time 0
               last_sync = exc::hal::monotonic_ns();
-              if (!window.admits(f.timestamp_ns, exc::hal::realtime_ns())) continue;  // queued while it started
+              if (!sync_window.admits(f.timestamp_ns, exc::hal::realtime_ns())) continue;  // queued while it started
               started = true;
               since_first_sync.origin_ns = exc::hal::monotonic_ns();
               first_sync = *first;

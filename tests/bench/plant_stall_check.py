@@ -10,7 +10,7 @@ import buslog  # noqa: E402
 from verdict import check, finish  # noqa: E402
 
 ANSWERS = ("ENC_BOOM", "ENC_ARM", "ENC_BUCKET", "VALVE_STATUS")
-MAX_AGE = 32  # periods: the plant's window (16) and host stalls; a backlog's reach the echo's range
+MAX_AGE = 32  # periods: the plant's window (16) and host stalls; a backlog's answers span the echo's range
 STOP_PERIODS = 200
 
 out, dbc_path = sys.argv[1], sys.argv[2]

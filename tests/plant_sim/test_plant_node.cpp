@@ -260,8 +260,6 @@ TEST(PlantNode, ARandomDelayActsEachCommandLateButInOrderAndMissedOnesNeverArriv
   EXPECT_EQ(early, 0u) << "no command acts within 0.1 ms of its SYNC";
 }
 
-}  // namespace
-
 // The real-time plant's SYNC window: answered up to exactly its length after the SYNC arrived,
 // refused one nanosecond later, each refusal counted; an unknown receive time counts as now. The
 // plant's window stays inside the 128 periods after which a 7-bit SyncCycle repeats.
@@ -277,3 +275,5 @@ TEST(SyncWindow, AnswersASyncOnlyWithinItsWindowAfterItsArrival) {
   EXPECT_TRUE(w.admits(0, rx + 128 * kPeriodNs));
   EXPECT_EQ(w.outside(), 2u);
 }
+
+}  // namespace

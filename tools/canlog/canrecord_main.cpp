@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
   std::string bus_text = "auto", output, pcap, interface_name;
   double duration = 0, progress = 10;
   std::uint64_t count = 0;
-  int rcvbuf_bytes = 16 << 20;  // 16 s of this bus at 1 kHz: a recorder the scheduler stalls loses nothing
+  int rcvbuf_bytes = 16 << 20;  // seconds of this bus (the kernel counts each frame's whole buffer): a stalled recorder loses nothing
   app.add_option("-b,--bus", bus_text,
                  "CAN bus: socketcan:<interface>, udp[:<host>:<port>] (the userspace bus, hub default\n"
                  "127.0.0.1:29536) or auto (vcan0 when the kernel has it, else udp)")
