@@ -59,6 +59,18 @@ inline std::uint8_t counter_of(const Frame& f) noexcept { return f.data[7] & 0x0
 // value is a repetition; more, an old frame or lost ones).
 enum class Check : std::uint8_t { kOk, kLength, kChecksum, kCounter };
 Check check_protected(const Frame& f, std::int16_t last, std::uint8_t max_delta) noexcept;
+// check_protected with each refusal counted in `n` (its members refused, bad_checksum and
+// bad_counter, as both ends of the link keep them): true when the frame passed.
+template <typename Counts>
+bool accept_protected(const Frame& f, std::int16_t last, std::uint8_t max_delta, Counts& n) noexcept {
+  switch (check_protected(f, last, max_delta)) {
+    case Check::kOk: return true;
+    case Check::kLength: ++n.refused; return false;
+    case Check::kChecksum: ++n.bad_checksum; return false;
+    case Check::kCounter: ++n.bad_counter; return false;
+  }
+  return false;
+}
 
 // ISO 11783-7 valve state (command and status): blocked (the profile's neutral), extend,
 // retract, float; 14 error, 15 not available.

@@ -1,6 +1,6 @@
 #include "firmware/devices/cia406_master.hpp"
 
-#include <cstdio>
+#include "firmware/devices/text_out.hpp"
 
 namespace exc::devices {
 
@@ -236,20 +236,16 @@ void Cia406Master::send_step(std::int64_t t_us) noexcept {
 }
 
 void Cia406Master::describe(std::span<char> out) const noexcept {
-  if (out.empty()) return;
-  int k = std::snprintf(out.data(), out.size(), "node 0x%02X: %s, %s", cfg_.node_id, state_name(state_),
-                        failure_name(failure_));
-  const auto more = [&](auto... args) {
-    if (k >= 0 && static_cast<std::size_t>(k) < out.size()) k += std::snprintf(out.data() + k, out.size() - k, args...);
-  };
-  if (failure_ == Failure::kSdoAbort) more(" 0x%08X (%s)", abort_code_, co::abort_name(abort_code_));
-  if (failure_ == Failure::kLeftOperational) more(" (heartbeat says %s)", co::nmt_state_name(last_state_));
-  if (failure_ == Failure::kEmergency) more(" (error code 0x%04X)", emcy_code_);
+  TextOut text(out);
+  text.add("node 0x%02X: %s, %s", cfg_.node_id, state_name(state_), failure_name(failure_));
+  if (failure_ == Failure::kSdoAbort) text.add(" 0x%08X (%s)", abort_code_, co::abort_name(abort_code_));
+  if (failure_ == Failure::kLeftOperational) text.add(" (heartbeat says %s)", co::nmt_state_name(last_state_));
+  if (failure_ == Failure::kEmergency) text.add(" (error code 0x%04X)", emcy_code_);
   if (failed_step_ < kStartupSteps.size()) {
     const co::SdoEntry e = entry(kStartupSteps[failed_step_]);
-    more(" writing 0x%04X:%02X = %u", e.index, e.sub, e.value);
+    text.add(" writing 0x%04X:%02X = %u", e.index, e.sub, e.value);
   }
-  if (state_ == State::kFailed) more(" at %.6f s", static_cast<double>(failed_at_us_) * 1e-6);
+  if (state_ == State::kFailed) text.add(" at %.6f s", static_cast<double>(failed_at_us_) * 1e-6);
 }
 
 }  // namespace exc::devices

@@ -1,6 +1,6 @@
 #include "firmware/devices/j1939_valve_master.hpp"
 
-#include <cstdio>
+#include "firmware/devices/text_out.hpp"
 
 namespace exc::devices {
 
@@ -97,12 +97,7 @@ void J1939ValveMaster::on_claim(std::uint8_t source, std::uint64_t name, std::in
 }
 
 void J1939ValveMaster::on_status(const protocol::Frame& f, std::size_t s, std::int64_t t_us) noexcept {
-  switch (j::check_protected(f, last_counter_[s], cfg_.max_counter_delta)) {
-    case j::Check::kOk: break;
-    case j::Check::kLength: ++n_.refused; return;
-    case j::Check::kChecksum: ++n_.bad_checksum; return;
-    case j::Check::kCounter: ++n_.bad_counter; return;
-  }
+  if (!j::accept_protected(f, last_counter_[s], cfg_.max_counter_delta, n_)) return;
   last_counter_[s] = j::counter_of(f);
   if (state_ != State::kReady) return;  // before ready: the counter is learnt, nothing more
   status_[s] = j::read_valve_status(f);
@@ -154,14 +149,11 @@ void J1939ValveMaster::fail(Failure f, std::int64_t t_us) noexcept {
 }
 
 void J1939ValveMaster::describe(std::span<char> out) const noexcept {
-  if (out.empty()) return;
-  int k = std::snprintf(out.data(), out.size(), "valve driver 0x%02X (we are 0x%02X): %s, %s", cfg_.driver_address,
-                        cfg_.address, state_name(state_), failure_name(failure_));
-  const auto more = [&](auto... args) {
-    if (k >= 0 && static_cast<std::size_t>(k) < out.size()) k += std::snprintf(out.data() + k, out.size() - k, args...);
-  };
-  if (other_name_ != 0) more(" (NAME 0x%016llX)", static_cast<unsigned long long>(other_name_));
-  if (state_ == State::kFailed) more(" at %.6f s", static_cast<double>(failed_at_us_) * 1e-6);
+  TextOut text(out);
+  text.add("valve driver 0x%02X (we are 0x%02X): %s, %s", cfg_.driver_address, cfg_.address, state_name(state_),
+           failure_name(failure_));
+  if (other_name_ != 0) text.add(" (NAME 0x%016llX)", static_cast<unsigned long long>(other_name_));
+  if (state_ == State::kFailed) text.add(" at %.6f s", static_cast<double>(failed_at_us_) * 1e-6);
 }
 
 }  // namespace exc::devices

@@ -49,12 +49,7 @@ void J1939ValveDevice::on_frame(const protocol::Frame& f, std::int64_t t_us) noe
 }
 
 void J1939ValveDevice::on_command(const protocol::Frame& f, std::size_t s, std::int64_t t_us) noexcept {
-  switch (j::check_protected(f, last_counter_[s], cfg_.max_counter_delta)) {
-    case j::Check::kOk: break;
-    case j::Check::kLength: ++n_.refused; return;
-    case j::Check::kChecksum: ++n_.bad_checksum; return;
-    case j::Check::kCounter: ++n_.bad_counter; return;
-  }
+  if (!j::accept_protected(f, last_counter_[s], cfg_.max_counter_delta, n_)) return;
   const j::ValveCommand cmd = j::read_valve_command(f);
   const bool known = cmd.state == j::ValveState::kBlocked || cmd.state == j::ValveState::kExtend ||
                      cmd.state == j::ValveState::kRetract;

@@ -59,7 +59,8 @@ struct SinceFirstSync {
 int main(int argc, char** argv) {
   CLI::App app{
       "The simulated excavator on a CAN bus: MuJoCo multibody + valve/cylinder hydraulics, three joint-encoder\n"
-      "nodes and the three-channel valve driver. Answers every SYNC with ENC_* and VALVE_STATUS frames."};
+      "nodes and the three-channel valve driver. Answers every SYNC with ENC_* and VALVE_STATUS frames\n"
+      "(in real time none received more than 16 periods before it could answer: never a stale backlog)."};
   exc::ScenarioChoice choice;
   exc::BusChoice bus;
   std::string mode_name = "realtime", truth_path;

@@ -3,12 +3,14 @@
 // docs/devices.md, each with the period its failure is found in; the shipped DBC's check.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "firmware/devices/cia406_master.hpp"
+#include "firmware/devices/text_out.hpp"
 #include "plant_sim/devices/cia406_device.hpp"
 #include "protocol/candump_log.hpp"
 #include "protocol/canopen.hpp"
@@ -360,6 +362,23 @@ TEST(Cia406, TheExchangeDecodesWithTheShippedDbc) {
       ASSERT_TRUE(log.write(g, "vcan0"));
     }
   }
+}
+
+// The masters' describe() text: appended in pieces, cut at the buffer's end, always terminated;
+// nothing written past it, and nothing at all into an empty buffer.
+TEST(TextOut, CutsAtTheBufferEndAndStaysTerminated) {
+  std::array<char, 12> buf{};
+  buf.fill('#');
+  exc::devices::TextOut t(std::span(buf.data(), 8));
+  t.add("node %d", 7);
+  EXPECT_STREQ(buf.data(), "node 7");
+  t.add(": %s", "failed");
+  EXPECT_STREQ(buf.data(), "node 7:");  // 7 characters and the terminator
+  t.add(" more");
+  EXPECT_STREQ(buf.data(), "node 7:");
+  EXPECT_EQ(buf[8], '#');
+  exc::devices::TextOut none(std::span<char>{});
+  none.add("x");
 }
 
 }  // namespace
