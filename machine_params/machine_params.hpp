@@ -3,6 +3,7 @@
 // Plain data: the firmware and the plant both take what they need from here.
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 
 namespace exc {
@@ -115,6 +116,28 @@ struct PlantTruth {
   double payload_izz = 0;                       // kg m^2, about the payload's centre of mass
 };
 
+// How each joint's encoder talks to the controller (docs/devices.md): our frame map, or a bought
+// CANopen encoder with the CiA 406 profile (config/devices/cia406_encoders.dbc).
+enum class EncoderProfile : std::uint8_t { kNative, kCanopenCia406 };
+inline const char* encoder_profile_name(EncoderProfile p) noexcept {
+  return p == EncoderProfile::kCanopenCia406 ? "canopen_cia406" : "native";
+}
+
+// The machine file's [devices] table; without it every node is native.
+struct DeviceParams {
+  std::array<EncoderProfile, kJoints> encoder{};
+  std::array<bool, kJoints> canopen_joints() const noexcept {
+    std::array<bool, kJoints> c{};
+    for (std::size_t j = 0; j < c.size(); ++j) c[j] = encoder[j] == EncoderProfile::kCanopenCia406;
+    return c;
+  }
+  bool any_canopen() const noexcept {
+    for (EncoderProfile e : encoder)
+      if (e == EncoderProfile::kCanopenCia406) return true;
+    return false;
+  }
+};
+
 struct MachineParams {
   double gravity = 0;                    // m/s^2
   std::array<LinkParams, kJoints> links{};
@@ -126,6 +149,7 @@ struct MachineParams {
   SupervisorParams supervisor;
   ValveDriverParams valve_driver;
   OperatorLinkParams operator_link;
+  DeviceParams devices;
   PlantTruth plant_truth;
 };
 

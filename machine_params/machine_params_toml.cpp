@@ -211,6 +211,15 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
     o.finish();
   }
   safety_combination_problems(p, problems);
+  if (top.has("devices")) {
+    auto d = top.table("devices");
+    for (int i = 0; i < kJoints; ++i) {
+      const std::string key = std::string(kJointNames[i]) + "_encoder";
+      if (d.string_or(key, "native", {"native", "canopen_cia406"}) == "canopen_cia406")
+        p.devices.encoder[static_cast<std::size_t>(i)] = EncoderProfile::kCanopenCia406;
+    }
+    d.finish();
+  }
   {
     auto t = top.table("plant_truth");
     p.plant_truth.bulk_modulus_factor = t.number("bulk_modulus_factor", 0.1, 10.0);

@@ -1,6 +1,7 @@
 #include "plant_sim/plant_node.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace exc::plant {
 
@@ -8,6 +9,34 @@ PlantNode::PlantNode(Plant& plant, const protocol::Dbc& dbc, const PlantNodeConf
     : plant_(plant), cfg_(cfg), codec_(dbc), driver_(ValveDriverConfig{cfg.command_timeout}), timing_(cfg.timing) {
   p_supply_min_ = plant_.supply().pressure();
   plant_.set_valve_commands({0, 0, 0});
+  for (std::size_t j = 0; j < 3; ++j) {
+    if (cfg.canopen_encoder_node[j] == 0) continue;
+    canopen_[j].emplace(Cia406Device::Config{cfg.canopen_encoder_node[j], 50000, cfg.canopen_misbehave[j]});
+    canopen_[j]->power_on(time_us());
+  }
+}
+
+std::int64_t PlantNode::time_us() const noexcept { return std::llround(plant_.time() * 1e6); }
+
+bool PlantNode::on_canopen_frame(const protocol::Frame& f, std::optional<std::uint32_t>& answer_cycle) noexcept {
+  namespace co = protocol::canopen;
+  if (f.fd() || (f.flags & protocol::kFrameExtended)) return false;
+  if (f.id == co::kSyncId) {
+    ++counters_.canopen_syncs;
+    if (!native_sync_heard_) {
+      ++counters_.canopen_unpaired;
+      return true;
+    }
+    canopen_sync_ = f;
+    answer_cycle = sync_cycle_;
+    return true;
+  }
+  bool theirs = f.id == co::kNmtId;
+  for (const auto& d : canopen_) theirs = theirs || (d && f.id == co::sdo_rx_id(d->node_id()));
+  if (!theirs) return false;
+  for (auto& d : canopen_)
+    if (d) d->on_frame(f, time_us());
+  return true;
 }
 
 void PlantNode::sync_counters() noexcept {
@@ -19,6 +48,7 @@ void PlantNode::sync_counters() noexcept {
 
 std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexcept {
   if (f.error()) return std::nullopt;
+  if (std::optional<std::uint32_t> cycle; any_canopen() && on_canopen_frame(f, cycle)) return cycle;
   protocol::Decoded d;
   const protocol::Reject r = codec_.decode(f, d);
   if (r != protocol::Reject::kNone) {
@@ -35,6 +65,8 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
     ++counters_.syncs;
     sync_cycle_ = d.sync.cycle;
     driver_.on_sync(d.sync.cycle);
+    native_sync_heard_ = true;
+    if (any_canopen()) return std::nullopt;  // answered when CiA 301's SYNC follows
     return d.sync.cycle;
   }
   if (d.kind == protocol::MessageKind::kValveCmd) {
@@ -84,6 +116,10 @@ const PlantNode::Outgoing& PlantNode::answer() noexcept {
   out_.count = 0;
   const SensorReadout r = plant_.read_sensors();
   for (int j = 0; j < 3; ++j) {
+    if (auto& d = canopen_[static_cast<std::size_t>(j)]) {
+      d->set_position_counts(r.encoder_counts[static_cast<std::size_t>(j)]);
+      continue;
+    }
     protocol::EncoderMsg e;
     e.position_counts = r.encoder_counts[static_cast<std::size_t>(j)];
     e.sync_cycle = sync_cycle_;
@@ -101,6 +137,13 @@ const PlantNode::Outgoing& PlantNode::answer() noexcept {
     v.p_rod_counts[i] = static_cast<std::uint16_t>(r.p_rod_counts[i]);
   }
   if (codec_.encode(v, out_.frames[out_.count])) ++out_.count;
+  native_sync_heard_ = false;
+  for (auto& d : canopen_) {
+    if (!d) continue;
+    if (canopen_sync_.id == protocol::canopen::kSyncId) d->on_frame(canopen_sync_, time_us());
+    while (out_.count < out_.frames.size() && d->next_frame(out_.frames[out_.count])) ++out_.count;
+  }
+  canopen_sync_ = {};
   return out_;
 }
 
@@ -117,6 +160,8 @@ void PlantNode::step(const TipWrench& wrench) noexcept {
     plant_.set_valve_commands({0, 0, 0});
     sync_counters();
   }
+  for (auto& d : canopen_)
+    if (d) d->tick(time_us());
   plant_.set_tip_wrench(wrench);
   plant_.step();
   p_supply_min_ = std::min(p_supply_min_, plant_.supply().pressure());

@@ -4,6 +4,10 @@
 // no clock: the shell (real time, lockstep or in-process) decides when to step and when to
 // answer. The valve driver (valve_driver.hpp) acts only on fresh commands and latches neutral
 // when none has come for `command_timeout` of plant time, whatever the controller does.
+// A joint may have a CANopen encoder instead (the canopen_cia406 profile, docs/devices.md): it
+// then hears NMT, its SDO requests and CiA 301's SYNC, and answers the SYNC with its TPDO1. In
+// such a machine a period's answer waits for both SYNCs (the native one, then CiA 301's, sent
+// back to back by the controller), so that every encoder samples at the same instant.
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -11,6 +15,7 @@
 #include "protocol/can_frame.hpp"
 #include "protocol/frame_codec.hpp"
 #include "plant_sim/actuation_timing.hpp"
+#include "plant_sim/devices/cia406_device.hpp"
 #include "plant_sim/plant.hpp"
 #include "plant_sim/valve_driver.hpp"
 
@@ -25,6 +30,9 @@ struct PlantNodeConfig {
   double actuation_offset = 0.0;
   // A random delay on top of the offset and commands that never arrive (actuation_timing.hpp).
   ActuationTiming timing;
+  // Per joint: 0, a native encoder; else the node id of its CiA 406 encoder, and how it misbehaves.
+  std::array<std::uint8_t, 3> canopen_encoder_node{};
+  std::array<Cia406Device::Misbehaviour, 3> canopen_misbehave{};
 };
 
 // The machine's true state at one SYNC: what the bench compares the controller against.
@@ -50,6 +58,8 @@ struct PlantNodeCounters {
   std::uint64_t driver_resets = 0;    // latches cleared by a DriverReset
   std::array<std::uint64_t, protocol::kCommandCounts> command_counts{};  // the driver's, by CommandCount
   std::uint64_t ignored = 0;          // valid frames the plant does not consume
+  std::uint64_t canopen_syncs = 0;    // CiA 301 SYNCs heard (a machine with CANopen encoders)
+  std::uint64_t canopen_unpaired = 0; // CiA 301 SYNCs without a native SYNC before them (not answered)
   std::uint64_t late_commands = 0;    // commands that arrived after their actuation instant
   std::uint64_t missed_commands = 0;  // commands dropped by ActuationTiming (never reach the driver)
   // Plant time from the last SYNC to a command taking effect (the machine's view of the loop
@@ -62,7 +72,9 @@ struct PlantNodeCounters {
 class PlantNode {
  public:
   struct Outgoing {
-    std::array<protocol::Frame, 4> frames{};
+    // The native answers (three encoders, the valve status), then the CANopen encoders' frames
+    // waiting (a TPDO1, a heartbeat, an SDO answer, an emergency: at most four each).
+    std::array<protocol::Frame, 4 + 3 * 4> frames{};
     std::size_t count = 0;
   };
 
@@ -81,11 +93,20 @@ class PlantNode {
   const PlantNodeCounters& counters() const noexcept { return counters_; }
   bool watchdog_tripped() const noexcept { return driver_.latched(); }
   const ValveDriver& driver() const noexcept { return driver_; }
+  const std::optional<Cia406Device>& canopen_encoder(std::size_t j) const noexcept { return canopen_[j]; }
   Plant& plant() noexcept { return plant_; }
 
  private:
+  bool any_canopen() const noexcept { return canopen_[0] || canopen_[1] || canopen_[2]; }
+  // A CANopen frame for the encoders (NMT, their SDO requests, CiA 301's SYNC): handled, true.
+  bool on_canopen_frame(const protocol::Frame& f, std::optional<std::uint32_t>& answer_cycle) noexcept;
+  std::int64_t time_us() const noexcept;
+
   Plant& plant_;
   PlantNodeConfig cfg_;
+  std::array<std::optional<Cia406Device>, 3> canopen_;
+  bool native_sync_heard_ = false;  // this period's native SYNC, waiting for CiA 301's
+  protocol::Frame canopen_sync_{};
   protocol::FrameCodec codec_;
   ValveDriver driver_;
   double last_sync_time_ = 0;

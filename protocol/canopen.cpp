@@ -158,4 +158,15 @@ Cia406Encoder check_cia406_dbc(const Dbc& dbc, const std::string& prefix) {
   return {node, static_cast<std::uint32_t>(whole), pos->offset};
 }
 
+void move_native_sync_for_canopen(Dbc& native) {
+  MessageDef* sync = nullptr;
+  for (MessageDef& m : native.messages) {
+    if (m.name == "SYNC") sync = &m;
+    else if (!m.extended && m.id == kNativeSyncIdBesideCanopen)
+      throw std::invalid_argument(native.source + ": " + m.name + " has 0x07F, where a machine with CANopen encoders puts SYNC");
+  }
+  if (!sync) throw std::invalid_argument(native.source + ": no SYNC message");
+  sync->id = kNativeSyncIdBesideCanopen;
+}
+
 }  // namespace exc::protocol::canopen

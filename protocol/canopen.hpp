@@ -5,6 +5,7 @@
 // client, firmware/devices/) and the plant's device (the SDO server, plant_sim/devices/).
 // Frames are built and read here; nothing sends or receives. No allocation, no exceptions.
 // config/devices/cia406_encoders.dbc describes the same frames; check_cia406_dbc ties the two.
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -105,5 +106,16 @@ struct Cia406Encoder {
   double offset_rad = 0;  // the Position signal's offset: count 0 is this angle
 };
 Cia406Encoder check_cia406_dbc(const Dbc& dbc, const std::string& prefix);
+// The prefixes of the boom's, the arm's and the bucket's encoder in config/devices/cia406_encoders.dbc.
+inline constexpr std::array<const char*, 3> kCia406EncoderPrefixes{"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"};
+
+// A machine with CANopen encoders: CiA 301's 1-byte SYNC owns 0x080 (a CANopen device answers our
+// 6-byte one with an emergency), so the native frame map's SYNC moves to 0x07F. CiA 301 keeps
+// that identifier from every CANopen device (0x001..0x07F are restricted), and it wins
+// arbitration over 0x080, so the native nodes still hear their SYNC first.
+inline constexpr std::uint32_t kNativeSyncIdBesideCanopen = 0x07F;
+// Moves the native DBC's SYNC there, in memory; the controller and the plant both do it for such
+// a machine. Throws std::invalid_argument when the DBC has no SYNC or 0x07F is taken.
+void move_native_sync_for_canopen(Dbc& native);
 
 }  // namespace exc::protocol::canopen

@@ -90,12 +90,13 @@ void run_realtime(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
     // Answers that came after the last period's window are taken now, before the SYNC: their
     // values are the newest there are, but they do not count as this period's answers.
     while (port.receive(f)) node.on_frame(f);
-    if (port.send(node.begin_cycle(index)) != hal::SendResult::kOk) ++r.tx_failures;
+    for (const protocol::Frame& s : node.begin_cycle(index))
+      if (port.send(s) != hal::SendResult::kOk) ++r.tx_failures;
     const std::int64_t t1 = hal::monotonic_ns();
     // The answers are read as soon as they are all in, or at the end of the sample window.
     const std::int64_t window_end = w.deadline_ns + offset_ns;
     while (port.receive(f)) node.on_frame(f);
-    for (std::int64_t now = hal::monotonic_ns(); !node.inputs_complete() && now < window_end;
+    for (std::int64_t now = hal::monotonic_ns(); !node.answers_in() && now < window_end;
          now = hal::monotonic_ns()) {
       if (port.wait_readable(std::chrono::nanoseconds(window_end - now)))
         while (port.receive(f)) node.on_frame(f);
@@ -142,7 +143,7 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
     return false;
   };
   if (cfg.wait_for_arm && !wait_for_arm(0)) return;
-  std::array<protocol::Frame, ControllerNode::kMaxOut + 1> batch{};  // a period's frames + the next SYNC
+  std::array<protocol::Frame, ControllerNode::kMaxOut + 2> batch{};  // a period's frames + the next SYNCs
   bool sync_sent = false;  // this period's SYNC went out with the last period's frames
   const std::uint32_t runs = std::max<std::uint32_t>(1, cfg.runs);
   for (std::uint32_t run = 0; !stop.load(std::memory_order_relaxed) && (cfg.cycles == 0 || r.cycles < cfg.cycles * runs);) {
@@ -152,8 +153,10 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
       if (!wait_for_arm(run)) return;
     }
     const std::int64_t t0 = hal::monotonic_ns();
-    if (!sync_sent && port.send(node.begin_cycle()) != hal::SendResult::kOk) ++r.tx_failures;
-    if (!wait_until([&] { return node.inputs_complete(); })) {
+    if (!sync_sent)
+      for (const protocol::Frame& s : node.begin_cycle())
+        if (port.send(s) != hal::SendResult::kOk) ++r.tx_failures;
+    if (!wait_until([&] { return node.answers_in(); })) {
       if (!stop) r.error = "no complete sensor answer within the lockstep timeout at cycle " + std::to_string(r.cycles);
       return;
     }
@@ -167,7 +170,8 @@ void run_lockstep(ControllerNode& node, hal::CanPort& port, const LoopConfig& cf
     ++r.cycles;
     const bool run_goes_on = cfg.cycles == 0 || r.cycles % cfg.cycles != 0;
     sync_sent = run_goes_on && !stop.load(std::memory_order_relaxed);
-    if (sync_sent) batch[n++] = node.begin_cycle();
+    if (sync_sent)
+      for (const protocol::Frame& s : node.begin_cycle()) batch[n++] = s;
     r.tx_failures += port.send_batch(std::span(batch.data(), n));
     r.exec_time.add(s_of(hal::monotonic_ns() - t0));
   }

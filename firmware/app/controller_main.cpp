@@ -25,6 +25,7 @@
 #include "firmware/app/controller_loop.hpp"
 #include "firmware/node/controller_node.hpp"
 #include "protocol/dbc.hpp"
+#include "protocol/frame_maps.hpp"
 #include "protocol/node_filters.hpp"
 #include "tools/common/record_file.hpp"
 #include "hal/recording_port.hpp"
@@ -56,6 +57,29 @@ nlohmann::ordered_json supervisor_json(const exc::ControllerNode& node) {
           {"longest_gap_periods", k.longest_gap},
           {"e2e_window_peak", k.e2e_window_peak},
           {"overrun_window_peak", k.overrun_window_peak}};
+}
+
+// The CANopen encoders at exit (none on a native machine): each one's state, in words, and its counts.
+nlohmann::ordered_json encoders_json(const exc::ControllerNode& node) {
+  const exc::devices::CanopenEncoders& e = node.canopen_encoders();
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (std::size_t j = 0; j < exc::devices::CanopenEncoders::kJoints; ++j) {
+    if (!e.used(j)) continue;
+    char text[200];
+    e.describe(j, text);
+    const auto& n = e.master(j).counters();
+    out.push_back({{"joint", exc::kJointNames[j]},
+                   {"profile", "canopen_cia406"},
+                   {"state", exc::devices::Cia406Master::state_name(e.master(j).state())},
+                   {"failed", e.failed(j)},
+                   {"describe", text},
+                   {"positions", n.positions},
+                   {"late", n.late},
+                   {"doubled", n.doubled},
+                   {"refused", n.refused},
+                   {"heartbeats", n.heartbeats}});
+  }
+  return out;
 }
 
 // The loop's figures as one JSON object (for the bench and the benchmark scripts).
@@ -98,6 +122,7 @@ nlohmann::ordered_json summary_json(const exc::ControllerNode& node, const exc::
   j["driver_stale_periods"] = node.supervisor().counters().driver_stale_periods;
   j["longest_operator_gap_periods"] = node.supervisor().counters().longest_operator_gap;
   j["supervisor"] = supervisor_json(node);
+  j["canopen_encoders"] = encoders_json(node);
   return j;
 }
 
@@ -152,6 +177,11 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
               static_cast<unsigned>(node.stored_jobs()), static_cast<unsigned>(node.active_job()));
   std::printf("  approach moves to a contour's start: %llu, given up (disarmed) %llu\n",
               static_cast<unsigned long long>(c.approaches), static_cast<unsigned long long>(c.approach_failures));
+  for (const auto& e : encoders_json(node))
+    std::printf("  CANopen encoder, %s: %s; positions %llu, late %llu, doubled %llu, refused %llu\n",
+                e["joint"].get<std::string>().c_str(), e["describe"].get<std::string>().c_str(),
+                e["positions"].get<unsigned long long>(), e["late"].get<unsigned long long>(),
+                e["doubled"].get<unsigned long long>(), e["refused"].get<unsigned long long>());
   if (r.telemetry_dropped)
     std::printf("  telemetry: %llu periods beyond the reserved capacity not recorded\n",
                 static_cast<unsigned long long>(r.telemetry_dropped));
@@ -203,6 +233,7 @@ int main(int argc, char** argv) {
       ->excludes(app.get_option("--scenario"))
       ->excludes(app.get_option("--case"));
   exc::add_bus_options(app, bus);
+  exc::add_device_options(app, bus);
   app.add_option("--mode", mode_name,
                  "realtime: 1 kHz wall-clock periods; lockstep: paced by the SYNC handshake (waits for the\n"
                  "arm request, then for every answer), deterministic")
@@ -280,18 +311,29 @@ int main(int argc, char** argv) {
       source = "scenario " + sc.name;
       duration = sc.duration;
     }
-    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
+    const exc::protocol::FrameMaps maps =
+        exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints());
+    const exc::protocol::Dbc& dbc = maps.native;
     if (check_config) {
-      const exc::ControllerNode checked(machine, dbc, config, 1e-3);  // throws where they disagree
+      const exc::ControllerNode checked(machine, dbc, config, 1e-3, maps.encoder_dbc());  // throws where they disagree
       print_config(config, source, choice.machine_path, bus.dbc_path);
+      const std::array<std::uint8_t, 3> nodes = maps.canopen_node_ids();
+      std::printf("  encoders:");
+      for (std::size_t j = 0; j < nodes.size(); ++j) {
+        std::printf(" %s %s", exc::kJointNames[j], exc::encoder_profile_name(machine.devices.encoder[j]));
+        if (nodes[j]) std::printf(" node 0x%02X", nodes[j]);
+        std::printf("%s", j + 1 < nodes.size() ? "," : "");
+      }
+      if (maps.encoders) std::printf(" (from %s; the native SYNC moved to 0x07F)", maps.encoders->source.c_str());
+      std::printf("\n");
       return 0;
     }
     const exc::hal::BusSpec spec = exc::parse_bus_option(bus.bus);
     if (bus.bus == "auto" && !quiet) std::cout << "excavator_controller: " << exc::hal::describe_auto_choice() << "\n";
-    const auto port = exc::open_bus_port(spec, exc::protocol::controller_rx_ids(dbc), "controller");
+    const auto port = exc::open_bus_port(spec, maps.controller_rx(), "controller");
 
     constexpr double kPeriod = 1e-3;
-    exc::ControllerNode node(machine, dbc, config, kPeriod);  // E2E settings: the machine file's [supervisor]
+    exc::ControllerNode node(machine, dbc, config, kPeriod, maps.encoder_dbc());  // E2E settings: the machine file's [supervisor]
 
     exc::LoopConfig lc;
     lc.mode = mode_name == "lockstep" ? exc::TimingMode::kLockstep : exc::TimingMode::kRealTime;

@@ -1,10 +1,12 @@
 #include "firmware/node/controller_node.hpp"
 
 #include "hal/error_frames.hpp"
+#include "protocol/canopen.hpp"
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -55,10 +57,40 @@ SupervisorConfig supervisor_config(const MachineParams& machine, const Excavator
   return c;
 }
 
+constexpr std::array<const char*, 3> kEncoderMessages{"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"};
+
+// The machine file's encoder profiles, with what their DBC says: a CANopen encoder's resolution
+// and zero must be those of the native encoders the machine file describes.
+devices::CanopenEncoders::Joints canopen_joints(const MachineParams& machine, const protocol::Dbc& dbc,
+                                                const protocol::Dbc* encoder_dbc) {
+  devices::CanopenEncoders::Joints joints{};
+  if (!machine.devices.any_canopen()) return joints;
+  if (!encoder_dbc)
+    throw std::invalid_argument("the machine file gives a joint a canopen_cia406 encoder: the controller needs that "
+                                "profile's DBC (config/devices/cia406_encoders.dbc)");
+  const protocol::MessageDef* sync = dbc.find("SYNC");
+  if (sync && !sync->extended && sync->id == protocol::canopen::kSyncId)
+    throw std::invalid_argument(dbc.source + ": SYNC is at 0x080, CiA 301's SYNC; a machine with CANopen encoders moves "
+                                "it (protocol::canopen::move_native_sync_for_canopen)");
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    if (machine.devices.encoder[j] != EncoderProfile::kCanopenCia406) continue;
+    const protocol::canopen::Cia406Encoder e = protocol::canopen::check_cia406_dbc(*encoder_dbc, protocol::canopen::kCia406EncoderPrefixes[j]);
+    const double resolution = 2.0 * std::numbers::pi / static_cast<double>(e.counts_per_rev);
+    if (std::abs(resolution - machine.sensors.encoder_resolution()) > 1e-12 * resolution ||
+        std::abs(e.offset_rad + std::numbers::pi) > 1e-9)
+      throw std::invalid_argument(encoder_dbc->source + ": " + protocol::canopen::kCia406EncoderPrefixes[j] + "_TPDO1.Position gives " +
+                                  std::to_string(e.counts_per_rev) + " counts from " + std::to_string(e.offset_rad) +
+                                  " rad; the machine file's sensors.encoder_bits gives 2^" +
+                                  std::to_string(machine.sensors.encoder_bits) + " from -pi");
+    joints[j] = {true, e};
+  }
+  return joints;
+}
+
 }  // namespace
 
 ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config,
-                               double period)
+                               double period, const protocol::Dbc* encoder_dbc)
     : machine_(machine),
       config_(config),
       period_(period),
@@ -77,8 +109,9 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
       job_in_(static_cast<std::uint32_t>(std::lround(kJobTransferTimeout / period))),
       job_check_(model_, machine_.limits) {
   if (!(period > 0.0) || !std::isfinite(period)) throw std::invalid_argument("controller period must be positive");
-  for (const char* enc : {"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"})
+  for (const char* enc : kEncoderMessages)
     check_scaling(dbc, enc, "Position", machine.sensors.encoder_resolution(), "sensors.encoder_bits");
+  canopen_ = devices::CanopenEncoders(canopen_joints(machine, dbc, encoder_dbc));
   for (const char* sig : {"PressureCap1", "PressureRod1", "PressureCap2", "PressureRod2", "PressureCap3", "PressureRod3"})
     check_scaling(dbc, "VALVE_STATUS", sig, machine.sensors.pressure_resolution(),
                   "sensors.pressure_range_MPa / pressure_bits");
@@ -153,14 +186,47 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
   return true;
 }
 
-const protocol::Frame& ControllerNode::begin_cycle(std::uint32_t index) noexcept {
+std::span<const protocol::Frame> ControllerNode::begin_cycle(std::uint32_t index) noexcept {
   fresh_ = 0;
   answered_ = 0;
   cycle_ = index;
   protocol::SyncMsg s;
   s.cycle = cycle_;
-  if (!codec_.encode(s, sync_frame_)) ++counters_.encode_failures;
-  return sync_frame_;
+  if (!codec_.encode(s, sync_frames_[0])) ++counters_.encode_failures;
+  sync_count_ = 1;
+  if (canopen_.any()) sync_frames_[sync_count_++] = canopen_.sync(sync_time_us());
+  return {sync_frames_.data(), sync_count_};
+}
+
+bool ControllerNode::answers_in() const noexcept {
+  std::uint8_t expected = kAllInputs;
+  for (std::size_t j = 0; j < devices::CanopenEncoders::kJoints; ++j)
+    if (canopen_.used(j) && canopen_.master(j).state() != devices::Cia406Master::State::kOperational)
+      expected &= static_cast<std::uint8_t>(~(1u << j));
+  return (fresh_ & expected) == expected;
+}
+
+std::int64_t ControllerNode::sync_time_us() const noexcept {
+  return std::llround(static_cast<double>(cycle_) * period_ * 1e6);
+}
+
+// The node has no clock: a TPDO1 heard in this period, before end_cycle, is taken at the SYNC's
+// time, so that the window is the period (as for the native answers). Marked fresh as it comes,
+// for inputs_complete(); end_cycle takes the position only if no second one followed.
+void ControllerNode::take_canopen_positions() noexcept {
+  canopen_.end_period(sync_time_us());
+  for (std::size_t j = 0; j < devices::CanopenEncoders::kJoints; ++j) {
+    if (!canopen_.used(j)) continue;
+    const auto bit = static_cast<std::uint8_t>(1u << j);
+    if (canopen_.failed(j)) heard_.device_failed |= bit;  // latched by the master: a fault in every period
+    double q = 0;
+    if (canopen_.position(j, q)) {
+      meas_.q[static_cast<Eigen::Index>(j)] = q;
+      fresh_ |= bit;
+    } else {
+      fresh_ &= static_cast<std::uint8_t>(~bit);
+    }
+  }
 }
 
 void ControllerNode::count_reject(protocol::Reject r) noexcept {
@@ -177,6 +243,13 @@ void ControllerNode::on_frame(const protocol::Frame& f) noexcept {
     counters_.error_passive_frames += e.error_passive;
     heard_.bus_off = heard_.bus_off || e.bus_off;
     heard_.error_passive = heard_.error_passive || e.error_passive;
+    return;
+  }
+  if (canopen_.any() && canopen_.on_frame(f, sync_time_us())) {
+    for (std::size_t j = 0; j < devices::CanopenEncoders::kJoints; ++j) {
+      double q = 0;
+      if (canopen_.position(j, q)) fresh_ |= static_cast<std::uint8_t>(1u << j);
+    }
     return;
   }
   protocol::Decoded& d = decoded_;
@@ -328,6 +401,7 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
   out_.count = 0;
   meas_.t = static_cast<double>(cycle_) * period_;
   meas_.cycle = cycle_;
+  if (canopen_.any()) take_canopen_positions();
   const bool complete = fresh_ == kAllInputs;
   if (!complete) ++counters_.incomplete_cycles;
 
@@ -342,6 +416,7 @@ const ControllerNode::Outgoing& ControllerNode::end_cycle(const LoopTiming& timi
     hold_neutral();
   }
   encode_outputs(control, timing);
+  while (out_.count < kMaxOut && canopen_.next_frame(out_.frames[out_.count])) ++out_.count;
   ++cycle_;
   return out_;
 }

@@ -2,7 +2,8 @@
 // The controller as a bus node (docs/architecture.md, the 1 kHz period): frames in, frames out,
 // no I/O, no clock, no heap after construction. A loop shell (real time, lockstep, in-process,
 // replay) drives it in two phases per period:
-//   begin_cycle()  -> the SYNC frame; the sensor nodes sample on it and answer
+//   begin_cycle()  -> the SYNC frame (and with CANopen encoders CiA 301's SYNC after it); the
+//                     sensor nodes sample on it and answer
 //   on_frame(f)    -> every frame received (answers, operator requests, anything else), decoded
 //                     into this period's typed inputs
 //   end_cycle(...) -> read -> update -> write: the supervisor's input checks (and a pending arm),
@@ -16,8 +17,10 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
 
 #include "protocol/can_frame.hpp"
+#include "firmware/devices/canopen_encoders.hpp"
 #include "firmware/contouring/contouring_controller.hpp"
 #include "firmware/contouring/contouring_presets.hpp"
 #include "firmware/node/controller_config.hpp"
@@ -101,7 +104,9 @@ struct PeriodRecord {
 
 class ControllerNode {
  public:
-  static constexpr std::size_t kMaxOut = 5;  // VALVE_CMD, CTRL_STATUS, CTRL_REJECTS, JOB_ACK, CTRL_TELEMETRY
+  // VALVE_CMD, CTRL_STATUS, CTRL_REJECTS, JOB_ACK, CTRL_TELEMETRY, and an NMT or SDO frame for
+  // each CANopen encoder.
+  static constexpr std::size_t kMaxOut = 5 + devices::CanopenEncoders::kJoints;
   // Jobs (docs/bus.md): a transfer not finished this long after its header is refused as
   // incomplete; a received contour is checked this many samples a period, so that a path's
   // 2001 samples spread over 100 periods (ContourChecker: one IK and one 3x3 inverse each).
@@ -120,17 +125,27 @@ class ControllerNode {
 
   // Throws std::invalid_argument if the DBC's encoder or pressure scaling disagrees with the
   // machine file's sensors, or the configured controller cannot run (start-up only).
-  // The E2E settings (max delta counter) and the supervisor's come from the machine file.
-  ControllerNode(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config, double period);
+  // The E2E settings (max delta counter) and the supervisor's come from the machine file, and so
+  // do the encoders' device profiles: a machine with CANopen encoders needs their DBC
+  // (config/devices/cia406_encoders.dbc) as encoder_dbc, and its native DBC's SYNC moved off
+  // CiA 301's (protocol::canopen::move_native_sync_for_canopen).
+  ControllerNode(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config, double period,
+                 const protocol::Dbc* encoder_dbc = nullptr);
   ControllerNode(const ControllerNode&) = delete;
   ControllerNode& operator=(const ControllerNode&) = delete;
 
   // Period `index` on the controller's grid (real time: deadlines since start, so a skipped
   // period shows as a jump and the reference keeps wall-clock time); without it, the next one.
-  const protocol::Frame& begin_cycle(std::uint32_t index) noexcept;
-  const protocol::Frame& begin_cycle() noexcept { return begin_cycle(cycle_); }
+  // The frames to send at the period's start, in order: the SYNC, then with CANopen encoders
+  // CiA 301's SYNC.
+  std::span<const protocol::Frame> begin_cycle(std::uint32_t index) noexcept;
+  std::span<const protocol::Frame> begin_cycle() noexcept { return begin_cycle(cycle_); }
   void on_frame(const protocol::Frame& f) noexcept;
   bool inputs_complete() const noexcept { return fresh_ == kAllInputs; }
+  // Every answer this period can bring has come: inputs_complete(), except that a CANopen encoder
+  // not operational (being brought up, or failed) sends no position. What the loop shells wait
+  // for; the supervisor judges the inputs themselves.
+  bool answers_in() const noexcept;
   const Outgoing& end_cycle(const LoopTiming& timing = {}) noexcept;
   // Between periods, for a lockstep shell that waits for the arm (no SYNC runs, no time passes):
   // one period's job work (a finished transfer, a step of the check) and one waiting JOB_ACK.
@@ -158,6 +173,8 @@ class ControllerNode {
   std::uint8_t active_job() const noexcept { return active_slot_; }  // 0: none
   bool approaching() const noexcept { return approaching_; }  // armed, on the approach move
   PassState pass_state() const noexcept;
+  // The CANopen encoders (none on a native machine): their states, failures and counts.
+  const devices::CanopenEncoders& canopen_encoders() const noexcept { return canopen_; }
 
  private:
   static constexpr std::uint32_t kRejectsEveryPeriods = 100;  // CTRL_REJECTS' cycle time
@@ -249,7 +266,11 @@ class ControllerNode {
   PeriodRecord last_period_;
   NodeCounters counters_;
   ArmRefusal last_refusal_ = ArmRefusal::kNone;
-  protocol::Frame sync_frame_;
+  std::array<protocol::Frame, 2> sync_frames_{};
+  std::size_t sync_count_ = 1;
+  devices::CanopenEncoders canopen_;
+  std::int64_t sync_time_us() const noexcept;  // this period's SYNC on the node's grid
+  void take_canopen_positions() noexcept;
   Outgoing out_;
 
   JobAssembler job_in_;

@@ -28,6 +28,7 @@ const char* fault_name(Fault f) noexcept {
     case Fault::kOperatorHeartbeat: return "operator_heartbeat";
     case Fault::kEmergencyStop: return "emergency_stop";
     case Fault::kControllerStall: return "controller_stall";
+    case Fault::kEncoderDevice: return "encoder_device";
     case Fault::kCount: break;
   }
   return "?";
@@ -135,6 +136,7 @@ FaultSet Supervisor::check_inputs(const SupervisorInputs& in, std::uint32_t cycl
   if (over > static_cast<std::uint32_t>(cfg_.overrun_max_periods)) found |= fault_bit(Fault::kLoopOverruns);
   if (in.bus_off) found |= fault_bit(Fault::kBusOff);
   if (in.error_passive) found |= fault_bit(Fault::kErrorPassive);
+  if (in.device_failed) found |= fault_bit(Fault::kEncoderDevice);
 
   if (mode_ == SupervisorMode::kInit) {
     // An emergency stop counts in every mode. Nothing else is monitored before every input has

@@ -25,7 +25,8 @@
 //   periods in the last `overrun_window_periods` periods; a stall of `stall_max_periods` or more
 //   skipped periods in a row; the operator's heartbeat silent for more than
 //   `heartbeat_timeout_periods` once heard; an operator emergency stop (in any mode, in the
-//   period it arrives);
+//   period it arrives); an encoder device that has failed by its profile's own checks (a CANopen
+//   encoder's heartbeat, state, emergency or PDO length: docs/devices.md);
 //   control, checked while armed: a joint outside its stroke range less a margin, the tip outside
 //   the workspace box, a joint speed above its limit (from the encoders' differences, not from the
 //   controller's observer: a safety check must not share the control path), a non-finite value or a singular
@@ -58,6 +59,7 @@ enum class Fault : std::uint8_t {
   kOperatorHeartbeat,
   kEmergencyStop,
   kControllerStall,
+  kEncoderDevice,
   kCount
 };
 inline constexpr std::size_t kFaultCount = static_cast<std::size_t>(Fault::kCount);
@@ -108,6 +110,7 @@ struct SupervisorInputs {
   bool bus_off = false;           // an error frame reported bus-off this period
   bool error_passive = false;     // an error frame reported error-passive this period
   std::uint64_t missed_periods = 0;  // loop periods skipped since the last one
+  std::uint8_t device_failed = 0;    // bits 0..2: that joint's encoder device has failed (latched by the device's master)
 };
 
 // What the cycle computed this period (armed only).

@@ -63,6 +63,7 @@ class Cia406Device {
   std::uint32_t counts_per_rev() const noexcept { return counts_per_rev_; }
   std::uint32_t sync_window_us() const noexcept { return sync_window_us_; }
   std::uint16_t heartbeat_ms() const noexcept { return heartbeat_ms_; }
+  std::uint8_t node_id() const noexcept { return cfg_.node_id; }
   bool tpdo_valid() const noexcept { return (tpdo_cob_ & 0x80000000u) == 0; }
   std::uint64_t syncs() const noexcept { return syncs_; }
   std::uint64_t emcy_sent() const noexcept { return emcy_; }

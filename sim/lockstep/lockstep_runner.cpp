@@ -16,6 +16,7 @@
 #include "firmware/blackbox/blackbox_ring.hpp"
 #include "firmware/node/controller_node.hpp"
 #include "protocol/dbc.hpp"
+#include "protocol/frame_maps.hpp"
 #include "sim/faults/fault_injecting_port.hpp"
 #include "sim/faults/fault_rules.hpp"
 #include "protocol/frame_codec.hpp"
@@ -35,7 +36,8 @@ constexpr std::size_t kLockstepBlackBoxCapacity = 1024;
 
 RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
-  const protocol::Dbc dbc = protocol::load_dbc(opt.dbc_path);
+  const protocol::FrameMaps maps = protocol::load_frame_maps(opt.dbc_path, opt.encoder_dbc_path, machine.devices.canopen_joints());
+  const protocol::Dbc& dbc = maps.native;
   plant::PlantConfig pc;
   pc.mjcf.timestep = opt.plant_step;
   pc.seed = sc.seed;
@@ -46,15 +48,16 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
   node_cfg.command_timeout = machine.valve_driver.command_timeout_periods * opt.period;  // the machine file's
   node_cfg.timing = sc.timing;
   node_cfg.timing.seed = plant::timing_seed(sc.seed);
+  node_cfg.canopen_encoder_node = maps.canopen_node_ids();
   plant::PlantNode plant_node(plant, dbc, node_cfg);
   SyncedPlant synced(plant_node, sc, std::lround(opt.period / opt.plant_step));
-  ControllerNode controller(machine, dbc, sc.controller, opt.period);
+  ControllerNode controller(machine, dbc, sc.controller, opt.period, maps.encoder_dbc());
 
   // The same frames as on a bus, carried in memory: controller, plant and operator nodes (and a
   // fault injector).
   hal::MemoryBus bus;
-  hal::CanPort& cport_bus = bus.add_port("controller", protocol::controller_rx_ids(dbc));
-  hal::CanPort& pport_bus = bus.add_port("plant", protocol::plant_rx_ids(dbc));
+  hal::CanPort& cport_bus = bus.add_port("controller", maps.controller_rx());
+  hal::CanPort& pport_bus = bus.add_port("plant", maps.plant_rx());
   hal::CanPort& oport = bus.add_port("operator");
   hal::CanPort& iport = bus.add_port("injector");
   // The fault injector on the plant's port, on the plant's clock, as in excavator_plant.
@@ -96,7 +99,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     oport.send(of);
   };
   operator_sends(protocol::OperatorRequest::kNone);
-  operator_sends(protocol::OperatorRequest::kArm);  // armed from the first period
+  if (opt.arm_at_start) operator_sends(protocol::OperatorRequest::kArm);  // armed from its first ready period
   const auto cycle_at = [&](double s) { return s >= 0 ? std::llround(s / opt.period) : -1; };
   const long heartbeat_cycles = std::max(1L, std::lround(machine.operator_link.heartbeat_period / opt.period));
   const long silent_from = cycle_at(opt.operator_silent_from_s), estop_at = cycle_at(opt.estop_at_s);
@@ -155,7 +158,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     }
     for (const JobFrame& jf : job_frames)
       if (jf.cycle == kl) oport.send(jf.frame);
-    cport.send(controller.begin_cycle(static_cast<std::uint32_t>(k)));
+    for (const protocol::Frame& s : controller.begin_cycle(static_cast<std::uint32_t>(k))) cport.send(s);
     while (pport.receive(f)) {
       if (const auto sync = plant_node.on_frame(f)) {
         plant_now_ns = static_cast<std::int64_t>(*sync) * period_ns;

@@ -50,6 +50,8 @@ struct RunOptions {
   std::function<void(const Sample&)> on_sample;  // every controller sample, or none
   std::function<void(const ControllerTelemetry&)> on_telemetry;  // every period's telemetry record, or none
   std::string dbc_path = EXC_SOURCE_DIR "/config/excavator.dbc";  // the frame map
+  // The canopen_cia406 profile's DBC, read when the machine file gives a joint a CANopen encoder.
+  std::string encoder_dbc_path = EXC_SOURCE_DIR "/config/devices/cia406_encoders.dbc";
   plant::PlantNodeConfig plant_node;
   // Fault injection, light: the plant's whole answer to a SYNC (three encoders and the valve
   // status) is lost with this probability (seeded by the scenario's seed, reproducible).
@@ -77,6 +79,7 @@ struct RunOptions {
   // heartbeat every machine-file heartbeat period; silent from this time on (s; < 0: never);
   // an emergency stop at this time (s; < 0: none); a heartbeat then an arm at each of these times.
   double operator_silent_from_s = -1.0;
+  bool arm_at_start = true;  // false: the heartbeat only before the first SYNC (the arms of operator_arm_at_s)
   double estop_at_s = -1.0;
   std::vector<double> operator_arm_at_s;
   std::uint8_t operator_arm_contour = 0;  // ContourSelect of those arms (0: the active job)

@@ -28,6 +28,7 @@
 #include "tools/common/bus_cli.hpp"
 #include "tools/common/cli_checks.hpp"
 #include "protocol/dbc.hpp"
+#include "protocol/frame_maps.hpp"
 #include "sim/faults/fault_cli.hpp"
 #include "sim/faults/fault_injecting_port.hpp"
 #include "protocol/node_filters.hpp"
@@ -68,6 +69,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   exc::add_scenario_options(app, choice);
   exc::add_bus_options(app, bus);
+  exc::add_device_options(app, bus);
   app.add_option("--mode", mode_name, "lockstep (one period per SYNC) or realtime (wall clock)")
       ->check(CLI::IsMember({"realtime", "lockstep"}))
       ->capture_default_str();
@@ -104,14 +106,16 @@ int main(int argc, char** argv) {
   try {
     const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
-    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(bus.dbc_path);
+    const exc::protocol::FrameMaps maps =
+        exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints());
+    const exc::protocol::Dbc& dbc = maps.native;
     const std::vector<exc::faults::FaultRule> fault_rules = exc::faults::parse_fault_options(fault_choice, dbc);
     try {
       exc::faults::require_rules_apply(fault_rules, exc::faults::plant_tx_ids(dbc), exc::protocol::plant_rx_ids(dbc), "plant");
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(std::string("--inject: ") + e.what());
     }
-    const auto bus_port = exc::open_bus_port(exc::parse_bus_option(bus.bus), exc::protocol::plant_rx_ids(dbc), "plant");
+    const auto bus_port = exc::open_bus_port(exc::parse_bus_option(bus.bus), maps.plant_rx(), "plant");
     // Faults between the plant and the bus, on the plant's clock: lockstep, the last SYNC's cycle x
     // period (as in the in-process runner, so both see the same faults); real time, since the first SYNC.
     const bool lockstep = mode_name == "lockstep";
@@ -139,6 +143,7 @@ int main(int argc, char** argv) {
     nc.timing = sc.timing;
     nc.timing.seed = exc::plant::timing_seed(sc.seed);
     nc.actuation_offset = actuation_offset_us * 1e-6;
+    nc.canopen_encoder_node = maps.canopen_node_ids();
     exc::plant::PlantNode node(plant, dbc, nc);
     exc::SyncedPlant synced(node, sc, std::lround(kPeriod / kStep));
     const auto n_cycles = static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));
@@ -358,6 +363,9 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(tx_failures), static_cast<unsigned long long>(ps.rx_drops));
     std::printf("  wake-ups: %ld voluntary context switches (%.2f per SYNC answered)\n", usage.ru_nvcsw,
                 answered ? static_cast<double>(usage.ru_nvcsw) / static_cast<double>(answered) : 0.0);
+    if (machine.devices.any_canopen())
+      std::printf("  CANopen encoders: CiA 301 SYNCs heard %llu, without a native SYNC before them (not answered) %llu\n",
+                  static_cast<unsigned long long>(c.canopen_syncs), static_cast<unsigned long long>(c.canopen_unpaired));
     if (faulty) {
       const auto& fc = faulty->counters();
       std::printf("  faults (seed %llu; released or inserted frames the bus refused %llu, frames for the plant lost\n"
@@ -382,6 +390,7 @@ int main(int argc, char** argv) {
       j["sync_to_actuation_max_s"] = c.sync_to_actuation_max;
       j["missed_commands"] = c.missed_commands;
       j["late_commands"] = c.late_commands;
+      if (machine.devices.any_canopen()) j["canopen_syncs"] = {{"heard", c.canopen_syncs}, {"unpaired", c.canopen_unpaired}};
       if (watch_operator)
         j["operator_pace"] = {{"heard", pace.frames()}, {"refused", op_refused}, {"holds", pace.holds()},
                               {"longest_hold_s", pace.longest_hold_s()}, {"given_up", pace.given_up()}};

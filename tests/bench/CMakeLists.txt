@@ -4,6 +4,11 @@ foreach(c 1 2)
   exc_add_udp_test(bench_lockstep_bus_equals_inprocess_case${c}
                    bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin ${c} @UDP_PORT@)
 endforeach()
+# The same with CiA 406 encoders on every joint (docs/devices.md): both processes read [devices].
+foreach(c 1 2)
+  exc_add_udp_test(bench_lockstep_cia406_bus_equals_inprocess_case${c}
+                   bash ${CMAKE_CURRENT_SOURCE_DIR}/cia406_bus_equals_inprocess.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin ${c} @UDP_PORT@)
+endforeach()
 # A path contour with soil, in both task frames (the option must reach the controller process).
 exc_add_udp_test(bench_lockstep_bus_equals_inprocess_trench_pass
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin

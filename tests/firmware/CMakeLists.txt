@@ -34,6 +34,8 @@ target_link_libraries(test_no_allocation PRIVATE exc_firmware exc_machine_params
 # node/: the controller as a bus node (frames in, frames out); the controller-kind table against the DBC.
 exc_test(test_controller_node node/test_controller_node.cpp)
 target_link_libraries(test_controller_node PRIVATE exc_node_telemetry exc_scenario exc_machine_params)
+exc_test(test_canopen_encoder_node node/test_canopen_encoder_node.cpp)
+target_link_libraries(test_canopen_encoder_node PRIVATE exc_node_telemetry exc_scenario exc_machine_params exc_plant_devices)
 exc_test(test_controller_kind node/test_controller_kind.cpp)
 target_link_libraries(test_controller_kind PRIVATE exc_firmware exc_protocol)
 

@@ -30,7 +30,7 @@ bool same(const MachineParams& a, const MachineParams& b) {
          std::memcmp(a.cylinders.data(), b.cylinders.data(), sizeof a.cylinders) == 0 &&
          std::memcmp(&a.valve, &b.valve, sizeof a.valve) == 0 && std::memcmp(&a.supply, &b.supply, sizeof a.supply) == 0 &&
          a.sensors.encoder_bits == b.sensors.encoder_bits && a.sensors.pressure_bits == b.sensors.pressure_bits &&
-         std::memcmp(&a.limits, &b.limits, sizeof a.limits) == 0;
+         std::memcmp(&a.limits, &b.limits, sizeof a.limits) == 0 && a.devices.encoder == b.devices.encoder;
 }
 
 void check_model(const MachineParams& p) {

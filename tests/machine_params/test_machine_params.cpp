@@ -90,6 +90,28 @@ TEST(MachineParams, OutOfRangeKeyIsNamed) {
                            "links.arm.com_mm[1]"));
 }
 
+// [devices]: each joint's encoder profile; native where the file says nothing (the table is
+// optional), and a profile the controller does not know is refused by name.
+TEST(MachineParams, DevicesNameEachJointsEncoderProfile) {
+  const exc::MachineParams native = exc::parse_machine_params(default_text(), "machine.toml");
+  for (auto e : native.devices.encoder) EXPECT_EQ(e, exc::EncoderProfile::kNative);
+  EXPECT_FALSE(native.devices.any_canopen());
+  const exc::MachineParams mixed = exc::parse_machine_params(
+      replace(default_text(), "arm_encoder = \"native\"", "arm_encoder = \"canopen_cia406\""), "machine.toml");
+  EXPECT_EQ(mixed.devices.encoder[0], exc::EncoderProfile::kNative);
+  EXPECT_EQ(mixed.devices.encoder[1], exc::EncoderProfile::kCanopenCia406);
+  EXPECT_TRUE(mixed.devices.any_canopen());
+  std::string without = default_text();
+  const auto at = without.find("[devices]");
+  ASSERT_NE(at, std::string::npos);
+  without.erase(at, without.find("\n\n", at) - at);
+  EXPECT_FALSE(exc::parse_machine_params(without, "machine.toml").devices.any_canopen());
+  EXPECT_TRUE(any_contains(problems_of(replace(default_text(), "boom_encoder = \"native\"", "boom_encoder = \"cia406\"")),
+                           "devices.boom_encoder"));
+  EXPECT_TRUE(any_contains(problems_of(replace(default_text(), "boom_encoder = \"native\"", "boom_sensor = \"native\"")),
+                           "devices.boom_sensor"));
+}
+
 TEST(MachineParams, WrongTypeIsNamed) {
   EXPECT_TRUE(any_contains(problems_of(replace(default_text(), "bore_mm = 32.0", "bore_mm = \"32\"")),
                            "cylinders.bucket.bore_mm: expected a number, got a string"));

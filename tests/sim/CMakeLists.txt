@@ -95,3 +95,5 @@ add_test(NAME delay_margin_table_is_the_runs
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/sweep/delay_margin.py --doc ${PROJECT_SOURCE_DIR}/docs/robustness.md
                  --check --sim $<TARGET_FILE:excavator_sim> -j 2)
 set_tests_properties(delay_margin_table_is_the_runs PROPERTIES TIMEOUT 300 PROCESSORS 2)
+exc_test(test_canopen_bench test_canopen_bench.cpp)
+target_link_libraries(test_canopen_bench PRIVATE exc_lockstep)

@@ -10,6 +10,7 @@
 
 #include "firmware/app/node_telemetry.hpp"
 #include "firmware/node/controller_node.hpp"
+#include "protocol/canopen.hpp"
 #include "protocol/dbc.hpp"
 #include "protocol/frame_codec.hpp"
 #include "machine_params/machine_params_toml.hpp"
@@ -38,7 +39,13 @@ struct NodeHarness {
     if (edit_machine) edit_machine(m);
     return m;
   }();
-  exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+  // A machine with CANopen encoders (edit_machine's [devices]) moves the native SYNC off theirs.
+  exc::protocol::Dbc dbc = [this] {
+    exc::protocol::Dbc d = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+    if (machine.devices.any_canopen()) exc::protocol::canopen::move_native_sync_for_canopen(d);
+    return d;
+  }();
+  exc::protocol::Dbc encoder_dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/devices/cia406_encoders.dbc");
   exc::Scenario sc = [this] {
     exc::Scenario s = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/" + scenario_file + ".toml", machine);
     if (guard) s.controller.barrier_fault = true;
@@ -51,7 +58,7 @@ struct NodeHarness {
     if (guard) c.barrier_fault = true;
     return c;
   }();
-  exc::ControllerNode node{machine, dbc, config, 1e-3};
+  exc::ControllerNode node{machine, dbc, config, 1e-3, &encoder_dbc};
   exc::protocol::FrameCodec sensors{dbc};   // the encoder and valve-driver nodes
   exc::protocol::FrameCodec operator_{dbc};  // the operator panel
   exc::protocol::FrameCodec reader{dbc};     // decodes what the controller sends

@@ -15,6 +15,7 @@ namespace exc {
 struct BusChoice {
   std::string bus = "auto";
   std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
+  std::string encoder_dbc_path = std::string(EXC_SOURCE_DIR) + "/config/devices/cia406_encoders.dbc";
 };
 
 inline void add_bus_options(CLI::App& app, BusChoice& c) {
@@ -23,6 +24,16 @@ inline void add_bus_options(CLI::App& app, BusChoice& c) {
                  "hub default 127.0.0.1:29536) or auto (vcan0 when the kernel has it, else udp)")
       ->capture_default_str();
   app.add_option("--dbc", c.dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
+}
+
+// The machine's nodes (controller, plant): the device profiles' DBCs, read where the machine file
+// names a profile.
+inline void add_device_options(CLI::App& app, BusChoice& c) {
+  app.add_option("--encoder-dbc", c.encoder_dbc_path,
+                 "Frame map of the CANopen CiA 406 encoders (docs/devices.md), read when the machine file's\n"
+                 "[devices] gives a joint canopen_cia406")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
 }
 
 inline hal::BusSpec parse_bus_option(const std::string& text) {

@@ -134,7 +134,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
       }
       const auto index = static_cast<std::uint32_t>(physical(*sync_def, "Cycle", f));
       period = index;
-      const protocol::Frame& produced = node.begin_cycle(index);
+      const protocol::Frame& produced = node.begin_cycle(index).front();  // a native machine: its one SYNC
       ++r.periods;
       ++r.outputs;
       if (!canlog::same_frame(produced, f)) mismatch(&cur, &produced);

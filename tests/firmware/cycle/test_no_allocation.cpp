@@ -113,7 +113,7 @@ TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
     node.on_frame(f);
     std::uint64_t k = 0;
     auto period = [&] {
-      sport.send(node.begin_cycle());
+      for (const auto& s : node.begin_cycle()) sport.send(s);
       while (sport.receive(f)) {
       }
       for (int j = 0; j < 3; ++j) {

@@ -111,11 +111,11 @@ TEST(ControllerNode, IncompletePeriodPredictsTheMissingJoint) {
 TEST(ControllerNode, SyncNumbersTheDeadlineTheShellGives) {
   NodeHarness b;
   exc::protocol::Decoded d;
-  ASSERT_EQ(b.reader.decode(b.node.begin_cycle(7), d), Reject::kNone);
+  ASSERT_EQ(b.reader.decode(b.node.begin_cycle(7).front(), d), Reject::kNone);
   EXPECT_EQ(d.sync.cycle, 7u);
   b.node.end_cycle();
   EXPECT_EQ(exc::node_telemetry(b.node).t, 7e-3);
-  ASSERT_EQ(b.reader.decode(b.node.begin_cycle(), d), Reject::kNone);
+  ASSERT_EQ(b.reader.decode(b.node.begin_cycle().front(), d), Reject::kNone);
   EXPECT_EQ(d.sync.cycle, 8u);
 }
 
@@ -123,7 +123,7 @@ TEST(ControllerNode, SyncCarriesTheCycleAndStatusTheMode) {
   NodeHarness b;
   for (std::uint32_t k = 0; k < 3; ++k) {
     exc::protocol::Decoded d;
-    ASSERT_EQ(b.reader.decode(b.node.begin_cycle(), d), Reject::kNone);
+    ASSERT_EQ(b.reader.decode(b.node.begin_cycle().front(), d), Reject::kNone);
     ASSERT_EQ(d.kind, exc::protocol::MessageKind::kSync);
     EXPECT_EQ(d.sync.cycle, k);
     const auto& out = b.node.end_cycle();

@@ -1,0 +1,60 @@
+#pragma once
+// The machine's CANopen encoders (the canopen_cia406 profile, docs/devices.md) as the controller
+// node drives them: CiA 301's SYNC producer, and a Cia406Master for each joint that has one. Per
+// period on the node's grid (t_us: the period's SYNC time):
+//   sync(t)          the first call starts every encoder (NMT reset, then the bring-up); every
+//                    call opens the encoders' SYNC window and gives CiA 301's SYNC (1 byte, its
+//                    counter 1..240)
+//   on_frame(f, t)   true when the frame is one of these encoders' (then nothing else may decode it)
+//   end_period(t)    the timeouts; position(j) is then this period's angle when the encoder is
+//                    operational and one TPDO1 answered this SYNC
+//   next_frame(out)  the NMT and SDO frames waiting, at most one an encoder
+// A joint without a CANopen encoder is never touched. No I/O, no clock, no heap; each call
+// costs at most the three encoders' O(1).
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "firmware/devices/cia406_master.hpp"
+#include "protocol/canopen.hpp"
+
+namespace exc::devices {
+
+class CanopenEncoders {
+ public:
+  static constexpr std::size_t kJoints = 3;
+  static constexpr std::uint8_t kSyncCounterOverflow = 240;  // CiA 301 0x1019: the counter runs 1..240
+  // Per joint: whether it has a CANopen encoder, and what the profile's DBC says of it.
+  struct Joint {
+    bool used = false;
+    protocol::canopen::Cia406Encoder encoder;
+  };
+  using Joints = std::array<Joint, kJoints>;
+
+  CanopenEncoders() noexcept : CanopenEncoders(Joints{}) {}
+  explicit CanopenEncoders(const Joints& joints) noexcept;
+
+  bool any() const noexcept { return any_; }
+  bool used(std::size_t j) const noexcept { return joints_[j].used; }
+  protocol::Frame sync(std::int64_t t_us) noexcept;
+  bool on_frame(const protocol::Frame& f, std::int64_t t_us) noexcept;
+  void end_period(std::int64_t t_us) noexcept;
+  bool next_frame(protocol::Frame& out) noexcept;
+  bool position(std::size_t j, double& q_rad) const noexcept;
+  // Whether joint j's encoder has failed (latched until the next start), and in words.
+  bool failed(std::size_t j) const noexcept;
+  void describe(std::size_t j, std::span<char> out) const noexcept;
+  const Cia406Master& master(std::size_t j) const noexcept { return masters_[j]; }
+
+ private:
+  static Cia406Master::Config config(const Joint& j) noexcept;
+
+  Joints joints_;
+  std::array<Cia406Master, kJoints> masters_;
+  bool any_ = false, started_ = false;
+  std::uint8_t counter_ = 0;
+  std::size_t next_ = 0;  // the encoder next_frame asks first: no encoder waits behind another
+};
+
+}  // namespace exc::devices

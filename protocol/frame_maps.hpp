@@ -1,0 +1,56 @@
+#pragma once
+// A machine's frame maps, as every node and shell of it loads them (start-up: allocates,
+// throws): the native DBC, and where the machine file gives a joint a CANopen encoder (the
+// canopen_cia406 profile, docs/devices.md) that profile's DBC too, with the native SYNC moved off
+// CiA 301's (protocol::canopen::move_native_sync_for_canopen). The receive filters cover both.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "protocol/canopen.hpp"
+#include "protocol/dbc.hpp"
+#include "protocol/node_filters.hpp"
+
+namespace exc::protocol {
+
+struct FrameMaps {
+  Dbc native;
+  std::optional<Dbc> encoders;
+  std::array<bool, 3> canopen{};  // per joint: a CANopen encoder
+
+  const Dbc* encoder_dbc() const noexcept { return encoders ? &*encoders : nullptr; }
+  std::vector<std::uint32_t> controller_rx() const {
+    std::vector<std::uint32_t> ids = controller_rx_ids(native);
+    if (encoders)
+      for (std::uint32_t id : protocol::controller_rx_ids(*encoders)) ids.push_back(id);
+    return ids;
+  }
+  std::vector<std::uint32_t> plant_rx() const {
+    std::vector<std::uint32_t> ids = plant_rx_ids(native);
+    if (encoders)
+      for (std::uint32_t id : protocol::plant_rx_ids(*encoders)) ids.push_back(id);
+    return ids;
+  }
+  // Per joint: the node id of its CANopen encoder (0: native), from the profile's DBC.
+  std::array<std::uint8_t, 3> canopen_node_ids() const {
+    std::array<std::uint8_t, 3> ids{};
+    for (std::size_t j = 0; j < ids.size(); ++j)
+      if (canopen[j]) ids[j] = canopen::check_cia406_dbc(*encoders, canopen::kCia406EncoderPrefixes[j]).node_id;
+    return ids;
+  }
+};
+
+// canopen: per joint, whether the machine file gives it a CANopen encoder (then encoder_path is read).
+inline FrameMaps load_frame_maps(const std::string& native_path, const std::string& encoder_path,
+                                 const std::array<bool, 3>& canopen) {
+  FrameMaps m{load_dbc(native_path), std::nullopt, canopen};
+  if (canopen[0] || canopen[1] || canopen[2]) {
+    m.encoders = load_dbc(encoder_path);
+    canopen::move_native_sync_for_canopen(m.native);
+  }
+  return m;
+}
+
+}  // namespace exc::protocol
