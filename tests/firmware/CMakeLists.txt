@@ -29,7 +29,7 @@ endif()
 
 # cycle/: the control cycle, and the controller node on the bus, allocate nothing.
 exc_test(test_no_allocation cycle/test_no_allocation.cpp)
-target_link_libraries(test_no_allocation PRIVATE exc_firmware exc_machine_params exc_controller_node exc_scenario exc_hal)
+target_link_libraries(test_no_allocation PRIVATE exc_firmware exc_machine_params exc_controller_node exc_scenario exc_hal exc_plant_devices)
 
 # node/: the controller as a bus node (frames in, frames out); the controller-kind table against the DBC.
 exc_test(test_controller_node node/test_controller_node.cpp)

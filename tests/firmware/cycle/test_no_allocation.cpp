@@ -19,6 +19,8 @@
 #include "machine_params/sensor_scaling.hpp"
 #include "hal/memory_bus.hpp"
 #include "protocol/node_filters.hpp"
+#include "plant_sim/devices/cia406_device.hpp"
+#include "protocol/canopen.hpp"
 #include "sim/scenario/scenario.hpp"
 
 namespace {
@@ -157,6 +159,79 @@ TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
     EXPECT_EQ(node.counters().rejected_total, 10u) << file;
     EXPECT_EQ(node.counters().incomplete_cycles, 0u) << file;
   }
+}
+
+// CiA 406 encoders on every joint (docs/devices.md): from the first period on, through the
+// encoders' bring-up (NMT, eleven SDO downloads each), the arm kept until they are operational and
+// 3000 armed periods of Case 1, the node allocates nothing (nor do the plant's encoders beside it).
+TEST(NoAllocation, TheControllerNodeWithCanopenEncodersAllocatesNothing) {
+  exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
+  p.devices.encoder.fill(exc::EncoderProfile::kCanopenCia406);
+  exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
+  exc::protocol::canopen::move_native_sync_for_canopen(dbc);
+  const exc::protocol::Dbc encoders = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/devices/cia406_encoders.dbc");
+  const exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml", p);
+  exc::ControllerNode node(p, dbc, sc.controller, 1e-3, &encoders);
+  const exc::ExcavatorModel model(p);
+  std::vector<exc::Vec3> pose(3200);
+  for (std::size_t k = 0; k < pose.size(); ++k) pose[k] = sc.reference_joint_pose(model, static_cast<double>(k) * 1e-3);
+  std::vector<exc::plant::Cia406Device> dev;
+  dev.reserve(3);
+  for (std::uint8_t id : {std::uint8_t{0x21}, std::uint8_t{0x22}, std::uint8_t{0x23}}) dev.emplace_back(exc::plant::Cia406Device::Config{id, 50000, {}});
+  for (auto& d : dev) d.power_on(0);
+  exc::protocol::FrameCodec sensors(dbc), panel(dbc);
+  exc::protocol::Frame f;
+  exc::protocol::OperatorCmdMsg arm;  // a heartbeat, then the arm (an edge), kept until ready
+  ASSERT_TRUE(panel.encode(arm, f));
+  node.on_frame(f);
+  arm.request = 1;
+  ASSERT_TRUE(panel.encode(arm, f));
+  node.on_frame(f);
+  std::array<exc::protocol::Frame, exc::ControllerNode::kMaxOut> pending{};
+  std::size_t n_pending = 0, armed_periods = 0;
+  g_allocations = 0;
+  g_counting = true;
+  for (std::uint32_t k = 0; k < 3100; ++k) {
+    const auto t = static_cast<std::int64_t>(k) * 1000;
+    const exc::Vec3& q = pose[k];
+    for (auto& d : dev) {
+      d.tick(t);
+      for (std::size_t i = 0; i < n_pending; ++i) d.on_frame(pending[i], t);
+    }
+    for (auto& d : dev)
+      while (d.next_frame(f)) node.on_frame(f);
+    const auto syncs = node.begin_cycle();
+    for (std::size_t j = 0; j < 3; ++j) dev[j].set_position_counts(exc::encoder_rad_to_counts(q[static_cast<Eigen::Index>(j)], p.sensors));
+    for (const auto& s : syncs)
+      for (auto& d : dev) d.on_frame(s, t);
+    for (auto& d : dev)
+      while (d.next_frame(f)) node.on_frame(f);
+    exc::protocol::ValveStatusMsg v;
+    v.sync_cycle = node.cycle();
+    v.last_cmd_cycle = node.cycle() - 1;
+    for (std::size_t i = 0; i < 3; ++i) {
+      v.p_cap_counts[i] = 20000;
+      v.p_rod_counts[i] = 12000;
+    }
+    sensors.encode(v, f);
+    node.on_frame(f);
+    if (k % 50 == 0) {
+      exc::protocol::OperatorCmdMsg hb;
+      panel.encode(hb, f);
+      node.on_frame(f);
+    }
+    const auto& out = node.end_cycle();
+    n_pending = 0;
+    for (std::size_t i = 0; i < out.count; ++i)
+      if (out.frames[i].id == exc::protocol::canopen::kNmtId || (out.frames[i].id & 0x780u) == 0x600u)
+        pending[n_pending++] = out.frames[i];
+    armed_periods += node.mode() == exc::NodeMode::kArmed;
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(node.mode(), exc::NodeMode::kArmed) << "first fault " << int(node.supervisor().first_fault());
+  EXPECT_EQ(armed_periods, 3100u - 72u);
+  EXPECT_EQ(node.counters().rejected_total, 0u);
 }
 
 }  // namespace
