@@ -68,17 +68,18 @@ devices::CanopenEncoders::Joints canopen_joints(const MachineParams& machine, co
   if (!encoder_dbc)
     throw std::invalid_argument("the machine file gives a joint a canopen_cia406 encoder: the controller needs that "
                                 "profile's DBC (config/devices/cia406_encoders.dbc)");
+  namespace co = protocol::canopen;
   const protocol::MessageDef* sync = dbc.find("SYNC");
-  if (sync && !sync->extended && sync->id == protocol::canopen::kSyncId)
+  if (sync && !sync->extended && sync->id == co::kSyncId)
     throw std::invalid_argument(dbc.source + ": SYNC is at 0x080, CiA 301's SYNC; a machine with CANopen encoders moves "
                                 "it (protocol::canopen::move_native_sync_for_canopen)");
   for (std::size_t j = 0; j < joints.size(); ++j) {
     if (machine.devices.encoder[j] != EncoderProfile::kCanopenCia406) continue;
-    const protocol::canopen::Cia406Encoder e = protocol::canopen::check_cia406_dbc(*encoder_dbc, protocol::canopen::kCia406EncoderPrefixes[j]);
+    const co::Cia406Encoder e = co::check_cia406_dbc(*encoder_dbc, co::kCia406EncoderPrefixes[j]);
     const double resolution = 2.0 * std::numbers::pi / static_cast<double>(e.counts_per_rev);
     if (std::abs(resolution - machine.sensors.encoder_resolution()) > 1e-12 * resolution ||
         std::abs(e.offset_rad + std::numbers::pi) > 1e-9)
-      throw std::invalid_argument(encoder_dbc->source + ": " + protocol::canopen::kCia406EncoderPrefixes[j] + "_TPDO1.Position gives " +
+      throw std::invalid_argument(encoder_dbc->source + ": " + co::kCia406EncoderPrefixes[j] + "_TPDO1.Position gives " +
                                   std::to_string(e.counts_per_rev) + " counts from " + std::to_string(e.offset_rad) +
                                   " rad; the machine file's sensors.encoder_bits gives 2^" +
                                   std::to_string(machine.sensors.encoder_bits) + " from -pi");
@@ -211,8 +212,8 @@ std::int64_t ControllerNode::sync_time_us() const noexcept {
 }
 
 // The node has no clock: a TPDO1 heard in this period, before end_cycle, is taken at the SYNC's
-// time, so that the window is the period (as for the native answers). Marked fresh as it comes,
-// for inputs_complete(); end_cycle takes the position only if no second one followed.
+// time, so that the window is the period (as for the native answers). on_frame marks it fresh as
+// it comes (for answers_in()); end_cycle takes the position only if no second one followed.
 void ControllerNode::take_canopen_positions() noexcept {
   canopen_.end_period(sync_time_us());
   for (std::size_t j = 0; j < devices::CanopenEncoders::kJoints; ++j) {
