@@ -13,6 +13,8 @@ expected_files=(
   etc/excavator/tuning.toml
   etc/default/excavator-controller
   usr/share/excavator/excavator.dbc
+  usr/share/excavator/devices/cia406_encoders.dbc
+  usr/share/excavator/devices/j1939_valves.dbc
   usr/share/excavator/scenarios/case1_horizontal.toml
   usr/share/excavator/scenarios/case2_slope45.toml
   usr/share/excavator/scenarios/hold_pose.toml
