@@ -295,7 +295,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::MachineParams machine = exc::load_chosen_machine(choice);
     // The controller's configuration and the run's length: from the tuning (contours come as
     // jobs), or from a scenario (its contour is job 1).
     exc::ControllerConfig config;

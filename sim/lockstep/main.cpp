@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::MachineParams machine = exc::load_chosen_machine(choice);
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
 
     std::ofstream csv;

@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   EXC_CLI_PARSE(app, argc, argv);
   if (!exc::require_scenario(choice)) return 2;
   try {
-    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::MachineParams machine = exc::load_chosen_machine(choice);
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
     const exc::protocol::FrameMaps maps =
         exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints());

@@ -1,6 +1,6 @@
 #pragma once
 // The scenario options every program shares (--scenario | --case, --controller, --machine,
-// --duration, --seed) and how they resolve to one validated Scenario. Start-up code.
+// --encoders, --duration, --seed) and how they resolve to one validated Scenario. Start-up code.
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
@@ -21,6 +21,7 @@ struct ScenarioChoice {
   std::string controller;
   std::string task_frame;  // empty: the scenario's
   std::string observer;    // empty: the scenario's
+  std::string encoders;    // empty: the machine file's [devices]
   double duration = 0.0;
   long long seed = -1;
 };
@@ -53,10 +54,22 @@ inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
   app.add_option("-m,--machine", c.machine_path, "Machine parameter file (TOML)")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
+  app.add_option("--encoders", c.encoders,
+                 "Every joint's encoder profile, overriding the machine file's [devices]: native | canopen_cia406\n"
+                 "(CANopen CiA 406 encoders, docs/devices.md)")
+      ->check(CLI::IsMember({"native", "canopen_cia406"}));
   app.add_option("-d,--duration", c.duration, "Seconds to run (overrides the scenario's duration_s)")
       ->check(cli::finite_range(0.001, 3600.0));
   app.add_option("--seed", c.seed, "Sensor-noise seed (overrides the scenario's seed)")
       ->check(CLI::Range(0LL, 1LL << 62));  // as scenario.seed
+}
+
+// The machine file, with --encoders applied.
+inline MachineParams load_chosen_machine(const ScenarioChoice& c) {
+  MachineParams m = load_machine_params(c.machine_path);
+  if (!c.encoders.empty())
+    m.devices.encoder.fill(c.encoders == "canopen_cia406" ? EncoderProfile::kCanopenCia406 : EncoderProfile::kNative);
+  return m;
 }
 
 inline bool scenario_given(const ScenarioChoice& c) { return !c.scenario_path.empty() || c.case_number != 0; }

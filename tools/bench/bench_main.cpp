@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
   }
   std::signal(SIGPIPE, SIG_IGN);
   try {
-    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::MachineParams machine = exc::load_chosen_machine(choice);
     exc::Scenario sc = exc::resolve_scenario(choice, machine);
     const std::string scenario_path = choice.case_number ? exc::case_path(choice.case_number) : choice.scenario_path;
     std::vector<SequenceRun> runs{{sc, scenario_path, "", ""}};
@@ -349,6 +349,7 @@ int main(int argc, char** argv) {
       std::cerr << "excavator_bench: live view at " << line.substr(at, line.find(' ', at) - at) << std::endl;
     }
     std::vector<std::string> common{"--bus", bus_text, "--mode", mode, "--dbc", bus.dbc_path, "--machine", choice.machine_path};
+    if (!choice.encoders.empty()) common.insert(common.end(), {"--encoders", choice.encoders});
     // A contour scenario: the controller gets its tuning only, as on a machine, and the contour
     // comes as job 1 over the bus below. A joint reference (hold, joint_move) is no job: the
     // controller reads the scenario then.

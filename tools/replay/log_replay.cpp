@@ -25,7 +25,7 @@ double physical(const protocol::MessageDef& m, const char* signal, const protoco
 }  // namespace
 
 ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config,
-                        const std::string& log_path, const ReplayOptions& options) {
+                        const std::string& log_path, const ReplayOptions& options, const protocol::Dbc* encoder_dbc) {
   const protocol::MessageDef* sync_def = dbc.find("SYNC");
   const protocol::MessageDef* status_def = dbc.find("CTRL_STATUS");
   const protocol::MessageDef* valve_def = dbc.find("VALVE_CMD");
@@ -33,8 +33,10 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
   if (!sync_def || !status_def || !valve_def || !telemetry_def)
     throw std::runtime_error(dbc.source + ": no SYNC, CTRL_STATUS, VALVE_CMD or CTRL_TELEMETRY");
   std::vector<std::uint32_t> controller_ids;
-  for (const auto& m : dbc.messages)
-    if (m.sender == "CONTROLLER") controller_ids.push_back(m.id);
+  for (const protocol::Dbc* map : {&dbc, encoder_dbc})
+    if (map)
+      for (const auto& m : map->messages)
+        if (m.sender == "CONTROLLER") controller_ids.push_back(m.id);
   const auto is_controller_frame = [&](const protocol::Frame& f) {
     if (f.error() || (f.flags & protocol::kFrameExtended)) return false;
     for (std::uint32_t id : controller_ids)
@@ -42,7 +44,7 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
     return false;
   };
 
-  ControllerNode node(machine, dbc, config, 1e-3);
+  ControllerNode node(machine, dbc, config, 1e-3, encoder_dbc);
   protocol::CandumpReader reader(log_path, options.read);
   std::unique_ptr<protocol::CandumpWriter> writer;
   if (!options.output_path.empty()) writer = std::make_unique<protocol::CandumpWriter>(options.output_path);
@@ -134,11 +136,23 @@ ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, 
       }
       const auto index = static_cast<std::uint32_t>(physical(*sync_def, "Cycle", f));
       period = index;
-      const protocol::Frame& produced = node.begin_cycle(index).front();  // a native machine: its one SYNC
+      const auto produced = node.begin_cycle(index);
       ++r.periods;
       ++r.outputs;
-      if (!canlog::same_frame(produced, f)) mismatch(&cur, &produced);
-      write(produced, cur.rec);
+      if (!canlog::same_frame(produced[0], f)) mismatch(&cur, &produced[0]);
+      write(produced[0], cur.rec);
+      for (std::size_t i = 1; i < produced.size(); ++i) {  // CiA 301's SYNC, right after ours
+        Pending p;
+        const bool logged = next(p);
+        ++r.outputs;
+        if (logged && canlog::same_frame(produced[i], p.rec.frame)) {
+          write(produced[i], p.rec);
+          continue;
+        }
+        mismatch(logged ? &p : nullptr, &produced[i]);
+        write(produced[i], cur.rec);
+        if (logged) ahead = p, have_ahead = true;
+      }
       in_period = true;
       continue;
     }

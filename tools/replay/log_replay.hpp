@@ -55,7 +55,10 @@ struct ReplayResult {
 // Throws protocol::LogFileError for an unreadable or malformed log, std::runtime_error for an
 // output file that cannot be written.
 // `config`: what the controller was started with (a scenario's controller, or a tuning).
+// A machine with CANopen encoders: `dbc` with its SYNC moved, `encoder_dbc` that profile's
+// (protocol/frame_maps.hpp); the NMT and SDO frames and CiA 301's SYNC are then outputs too.
 ReplayResult replay_log(const MachineParams& machine, const protocol::Dbc& dbc, const ControllerConfig& config,
-                        const std::string& log_path, const ReplayOptions& options = {});
+                        const std::string& log_path, const ReplayOptions& options = {},
+                        const protocol::Dbc* encoder_dbc = nullptr);
 
 }  // namespace exc

@@ -9,6 +9,7 @@
 
 #include "tools/common/cli_checks.hpp"
 #include "protocol/dbc.hpp"
+#include "protocol/frame_maps.hpp"
 #include "tools/canlog/log_decode.hpp"
 #include "tools/replay/log_replay.hpp"
 #include "machine_params/machine_params_toml.hpp"
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
   exc::ScenarioChoice choice;
   std::string log_path, output_path;
   std::string dbc_path = std::string(EXC_SOURCE_DIR) + "/config/excavator.dbc";
+  std::string encoder_dbc_path = std::string(EXC_SOURCE_DIR) + "/config/devices/cia406_encoders.dbc";
   bool skip_bad = false, quiet = false, json = false;
   app.add_option("log", log_path, "The black-box log")->required();
   exc::add_scenario_options(app, choice);
@@ -37,6 +39,11 @@ int main(int argc, char** argv) {
       ->excludes(app.get_option("--scenario"))
       ->excludes(app.get_option("--case"));
   app.add_option("--dbc", dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
+  app.add_option("--encoder-dbc", encoder_dbc_path,
+                 "Frame map of the CANopen CiA 406 encoders (docs/devices.md), read when the machine file's\n"
+                 "[devices] (or --encoders) gives a joint canopen_cia406")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
   app.add_option("-o,--output", output_path,
                  "Write the log with the replayed outputs in place of the logged ones (re-recording goldens)");
   std::uint64_t run_periods = 0;
@@ -53,7 +60,7 @@ int main(int argc, char** argv) {
   if (tuning_path.empty() && !exc::require_scenario(choice)) return 2;
 
   try {
-    const exc::MachineParams machine = exc::load_machine_params(choice.machine_path);
+    const exc::MachineParams machine = exc::load_chosen_machine(choice);
     exc::ControllerConfig config;
     if (tuning_path.empty()) {
       config = exc::resolve_scenario(choice, machine).controller;
@@ -61,13 +68,15 @@ int main(int argc, char** argv) {
       config = exc::load_tuning(tuning_path, choice.controller);
       exc::apply_overrides(choice, tuning_path, config);
     }
-    const exc::protocol::Dbc dbc = exc::protocol::load_dbc(dbc_path);
+    const exc::protocol::FrameMaps maps =
+        exc::protocol::load_frame_maps(dbc_path, encoder_dbc_path, machine.devices.canopen_joints());
+    const exc::protocol::Dbc& dbc = maps.native;
     exc::ReplayOptions opt;
     opt.read.skip_bad_lines = skip_bad;
     opt.output_path = output_path;
     opt.run_periods = run_periods;
     const auto t0 = std::chrono::steady_clock::now();
-    const exc::ReplayResult r = exc::replay_log(machine, dbc, config, log_path, opt);
+    const exc::ReplayResult r = exc::replay_log(machine, dbc, config, log_path, opt, maps.encoder_dbc());
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (json) {
       const nlohmann::ordered_json j = {{"records", r.records},
