@@ -24,13 +24,13 @@ struct FrameMaps {
   std::vector<std::uint32_t> controller_rx() const {
     std::vector<std::uint32_t> ids = controller_rx_ids(native);
     if (encoders)
-      for (std::uint32_t id : protocol::controller_rx_ids(*encoders)) ids.push_back(id);
+      for (std::uint32_t id : controller_rx_ids(*encoders)) ids.push_back(id);
     return ids;
   }
   std::vector<std::uint32_t> plant_rx() const {
     std::vector<std::uint32_t> ids = plant_rx_ids(native);
     if (encoders)
-      for (std::uint32_t id : protocol::plant_rx_ids(*encoders)) ids.push_back(id);
+      for (std::uint32_t id : plant_rx_ids(*encoders)) ids.push_back(id);
     return ids;
   }
   // Per joint: the node id of its CANopen encoder (0: native), from the profile's DBC.
