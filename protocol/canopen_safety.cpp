@@ -1,5 +1,7 @@
 #include "protocol/canopen_safety.hpp"
 
+#include "protocol/frame_codec.hpp"
+
 #include <algorithm>
 
 namespace exc::protocol::canopen {
@@ -23,12 +25,7 @@ Frame classic(std::uint32_t id, std::span<const std::uint8_t> data, bool invert)
 }  // namespace
 
 std::uint16_t crc16_ccitt(std::span<const std::uint8_t> data, std::uint16_t crc) noexcept {
-  for (const std::uint8_t byte : data) {
-    crc = static_cast<std::uint16_t>(crc ^ (byte << 8));
-    for (int bit = 0; bit < 8; ++bit)
-      crc = static_cast<std::uint16_t>((crc & 0x8000u) ? (crc << 1) ^ 0x1021u : crc << 1);
-  }
-  return crc;
+  return crc16_ccitt_from(crc, data.data(), data.size());
 }
 
 std::uint16_t srdo_signature(const SrdoConfig& c) noexcept {

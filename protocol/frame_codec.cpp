@@ -479,6 +479,10 @@ std::uint16_t crc16_ccitt_false(const std::uint8_t* data, std::size_t len) noexc
   return crc;
 }
 
+std::uint16_t crc16_ccitt_from(std::uint16_t init, const std::uint8_t* data, std::size_t len) noexcept {
+  return crc16_run(init, data, len);
+}
+
 // E2E_P01Protect, data ID mode "both": Crc_CalculateCRC8 chained over data ID low byte, high
 // byte and the payload without its CRC byte. The library's start value 0xFF with "not first
 // call" and its final XOR 0xFF, undone by P01's own XOR, leave a register that starts at 0x00

@@ -320,6 +320,10 @@ std::uint8_t crc8_sae_j1850(const std::uint8_t* data, std::size_t len) noexcept;
 // CRC-16 CCITT-FALSE (AUTOSAR Crc_CalculateCRC16): poly 0x1021, init 0xFFFF, no reflection,
 // no xor-out ("123456789" -> 0x29B1).
 std::uint16_t crc16_ccitt_false(const std::uint8_t* data, std::size_t len) noexcept;
+// The same CRC-16 register (poly 0x1021, MSB first, no xor-out) from any start value, so that a
+// run can be chained; CANopen Safety's SRDO signature starts at 0. Cost: about one table lookup
+// per byte.
+std::uint16_t crc16_ccitt_from(std::uint16_t init, const std::uint8_t* data, std::size_t len) noexcept;
 // AUTOSAR E2E profile 01 CRC (data ID mode both, CRC in byte 0): CRC-8 0x1D with start value 0x00
 // and no final XOR (what E2E_P01Protect's chained Crc_CalculateCRC8 calls amount to) over data_id
 // low byte, data_id high byte, then payload bytes 1..len-1.
