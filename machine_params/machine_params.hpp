@@ -117,10 +117,12 @@ struct PlantTruth {
 };
 
 // How each joint's encoder talks to the controller (docs/devices.md): our frame map, or a bought
-// CANopen encoder with the CiA 406 profile (config/devices/cia406_encoders.dbc).
-enum class EncoderProfile : std::uint8_t { kNative, kCanopenCia406 };
+// CANopen encoder with the CiA 406 profile (config/devices/cia406_encoders.dbc), optionally with
+// CANopen Safety's SRDO beside its TPDO1 (the safety option).
+enum class EncoderProfile : std::uint8_t { kNative, kCanopenCia406, kCanopenCia406Srdo };
+inline constexpr std::array<const char*, 3> kEncoderProfileNames{"native", "canopen_cia406", "canopen_cia406_srdo"};
 inline const char* encoder_profile_name(EncoderProfile p) noexcept {
-  return p == EncoderProfile::kCanopenCia406 ? "canopen_cia406" : "native";
+  return kEncoderProfileNames[static_cast<std::size_t>(p)];
 }
 
 // The machine file's [devices] table; without it every node is native.
@@ -128,12 +130,17 @@ struct DeviceParams {
   std::array<EncoderProfile, kJoints> encoder{};
   std::array<bool, kJoints> canopen_joints() const noexcept {
     std::array<bool, kJoints> c{};
-    for (std::size_t j = 0; j < c.size(); ++j) c[j] = encoder[j] == EncoderProfile::kCanopenCia406;
+    for (std::size_t j = 0; j < c.size(); ++j) c[j] = encoder[j] != EncoderProfile::kNative;
+    return c;
+  }
+  std::array<bool, kJoints> srdo_joints() const noexcept {
+    std::array<bool, kJoints> c{};
+    for (std::size_t j = 0; j < c.size(); ++j) c[j] = encoder[j] == EncoderProfile::kCanopenCia406Srdo;
     return c;
   }
   bool any_canopen() const noexcept {
     for (EncoderProfile e : encoder)
-      if (e == EncoderProfile::kCanopenCia406) return true;
+      if (e != EncoderProfile::kNative) return true;
     return false;
   }
 };

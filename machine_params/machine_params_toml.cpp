@@ -215,8 +215,10 @@ MachineParams parse_machine_params(std::string_view toml_text, std::string_view 
     auto d = top.table("devices");
     for (int i = 0; i < kJoints; ++i) {
       const std::string key = std::string(kJointNames[i]) + "_encoder";
-      if (d.string_or(key, "native", {"native", "canopen_cia406"}) == "canopen_cia406")
-        p.devices.encoder[static_cast<std::size_t>(i)] = EncoderProfile::kCanopenCia406;
+      const std::vector<std::string> names(kEncoderProfileNames.begin(), kEncoderProfileNames.end());
+      const std::string profile = d.string_or(key, "native", names);
+      for (std::size_t k = 0; k < names.size(); ++k)
+        if (profile == names[k]) p.devices.encoder[static_cast<std::size_t>(i)] = static_cast<EncoderProfile>(k);
     }
     d.finish();
   }

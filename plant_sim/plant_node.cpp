@@ -11,7 +11,9 @@ PlantNode::PlantNode(Plant& plant, const protocol::Dbc& dbc, const PlantNodeConf
   plant_.set_valve_commands({0, 0, 0});
   for (std::size_t j = 0; j < 3; ++j) {
     if (cfg.canopen_encoder_node[j] == 0) continue;
-    canopen_[j].emplace(Cia406Device::Config{cfg.canopen_encoder_node[j], 50000, cfg.canopen_misbehave[j]});
+    const std::uint16_t srdo_ms = cfg.canopen_srdo_refresh_ms[j];
+    canopen_[j].emplace(Cia406Device::Config{cfg.canopen_encoder_node[j], 50000, cfg.canopen_misbehave[j], srdo_ms != 0,
+                                             srdo_ms ? srdo_ms : std::uint16_t{10}});
     canopen_[j]->power_on(time_us());
   }
 }

@@ -33,6 +33,8 @@ struct PlantNodeConfig {
   // Per joint: 0, a native encoder; else the node id of its CiA 406 encoder, and how it misbehaves.
   std::array<std::uint8_t, 3> canopen_encoder_node{};
   std::array<Cia406Device::Misbehaviour, 3> canopen_misbehave{};
+  // Per joint: that encoder's SRDO refresh time in ms, the safety option (0: no SRDO).
+  std::array<std::uint16_t, 3> canopen_srdo_refresh_ms{};
 };
 
 // The machine's true state at one SYNC: what the bench compares the controller against.
@@ -73,8 +75,9 @@ class PlantNode {
  public:
   struct Outgoing {
     // The native answers (three encoders, the valve status), then the CANopen encoders' frames
-    // waiting (a TPDO1, a heartbeat, an SDO answer, an emergency: at most four each).
-    std::array<protocol::Frame, 4 + 3 * 4> frames{};
+    // waiting (a TPDO1, a heartbeat, an SDO answer, an emergency, an SRDO's two frames: at most
+    // six each).
+    std::array<protocol::Frame, 4 + 3 * 6> frames{};
     std::size_t count = 0;
   };
 

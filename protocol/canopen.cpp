@@ -1,5 +1,7 @@
 #include "protocol/canopen.hpp"
 
+#include "protocol/canopen_safety.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -189,6 +191,33 @@ Cia406Encoder check_cia406_dbc(const Dbc& dbc, const std::string& prefix) {
     refuse(dbc, tpdo->name + ".Position: factor " + std::to_string(pos->factor) +
                     " is not 2 pi over a whole number of counts per revolution");
   return {node, static_cast<std::uint32_t>(whole), pos->offset};
+}
+
+Cia406Srdo check_cia406_srdo_dbc(const Dbc& dbc, const std::string& prefix, std::uint8_t node_id) {
+  if (!valid_srdo_node_id(node_id))
+    refuse(dbc, prefix + ": node id " + std::to_string(node_id) + " has no SRDO identifiers (1..64)");
+  const MessageDef& n = message(dbc, prefix + "_SRDO", srdo_normal_id(node_id), kSrdoPositionBytes);
+  const MessageDef& i = message(dbc, prefix + "_SRDO_INV", srdo_inverted_id(node_id), kSrdoPositionBytes);
+  const auto word_at_0 = [&](const MessageDef& m, const char* name) {
+    const SignalDef* s = m.find(name);
+    if (!s) refuse(dbc, m.name + ": signal " + name + " missing");
+    if (s->start_bit != 0 || s->length != 32 || !s->little_endian || s->is_signed || s->type != SignalType::kInteger ||
+        s->multiplexed())
+      refuse(dbc, m.name + "." + name + ": must be 0|32@1+ (the SRDO mapping's 32-bit entry)");
+  };
+  word_at_0(n, "Position");
+  word_at_0(i, "PositionInverted");
+  if (const MessageDef* tpdo = dbc.find(prefix + "_TPDO1")) {
+    const SignalDef* a = n.find("Position");
+    const SignalDef* b = tpdo->find("Position");
+    if (b && (a->factor != b->factor || a->offset != b->offset))
+      refuse(dbc, n.name + ".Position: scaled otherwise than " + tpdo->name + ".Position (the same position value)");
+  }
+  const double refresh = n.cycle_time_ms;
+  if (!(refresh >= 1 && refresh <= 65535) || std::round(refresh) != refresh || i.cycle_time_ms != refresh)
+    refuse(dbc, n.name + ": GenMsgCycleTime " + std::to_string(n.cycle_time_ms) + " and " + i.name + "'s " +
+                    std::to_string(i.cycle_time_ms) + ": an SRDO's refresh time is one whole 1..65535 ms for both");
+  return {n.id, i.id, static_cast<std::uint16_t>(refresh)};
 }
 
 void move_native_sync_for_canopen(Dbc& native) {

@@ -116,6 +116,22 @@ struct Cia406Encoder {
   double offset_rad = 0;  // the Position signal's offset: count 0 is this angle
 };
 Cia406Encoder check_cia406_dbc(const Dbc& dbc, const std::string& prefix);
+// The safety option's SRDO of one encoder, from the same DBC: <prefix>_SRDO and <prefix>_SRDO_INV
+// on that node's first SRDO identifiers (0xFF + 2n, 0x100 + 2n), 4 bytes classic each, Position
+// as TPDO1's and PositionInverted an Intel unsigned 32-bit signal at bit 0, both of one cycle time
+// (GenMsgCycleTime, 1..65535 ms: the refresh time). Throws std::invalid_argument naming the message.
+struct Cia406Srdo {
+  std::uint32_t normal_id = 0, inverted_id = 0;
+  std::uint16_t refresh_ms = 0;
+};
+Cia406Srdo check_cia406_srdo_dbc(const Dbc& dbc, const std::string& prefix, std::uint8_t node_id);
+// Whether a message of that DBC is one of the safety option's (<prefix>_SRDO, <prefix>_SRDO_INV).
+inline bool is_srdo_message(const std::string& name) {
+  const auto ends = [&](const std::string& tail) {
+    return name.size() > tail.size() && name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+  };
+  return ends("_SRDO") || ends("_SRDO_INV");
+}
 // The prefixes of the boom's, the arm's and the bucket's encoder in config/devices/cia406_encoders.dbc.
 inline constexpr std::array<const char*, 3> kCia406EncoderPrefixes{"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"};
 

@@ -42,6 +42,19 @@ std::uint16_t srdo_signature(const SrdoConfig& c) noexcept {
   return crc;
 }
 
+SrdoConfig cia406_srdo_config(std::uint8_t node, std::uint16_t refresh_ms) noexcept {
+  SrdoConfig c;
+  c.direction = SrdoDirection::kTransmit;
+  c.sct_ms = refresh_ms;
+  c.srvt_ms = 0;
+  c.cob_normal = srdo_normal_id(node);
+  c.cob_inverted = srdo_inverted_id(node);
+  c.mapped = 2;
+  c.mapping[0] = kSrdoPositionEntry;
+  c.mapping[1] = kSrdoInvertedPositionEntry;
+  return c;
+}
+
 Frame srdo_normal_frame(std::uint32_t id, std::span<const std::uint8_t> data) noexcept { return classic(id, data, false); }
 Frame srdo_inverted_frame(std::uint32_t id, std::span<const std::uint8_t> data) noexcept { return classic(id, data, true); }
 

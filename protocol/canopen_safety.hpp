@@ -43,6 +43,16 @@ std::uint16_t crc16_ccitt(std::span<const std::uint8_t> data, std::uint16_t crc)
 // the mapped count, then per entry its sub-index and value (the order CANopenNode checks).
 std::uint16_t srdo_signature(const SrdoConfig& c) noexcept;
 
+// The canopen_cia406 profile's safety option: the encoder's SRDO 1 maps the position value
+// (0x6004, 32 bits) and its complement (0x2004, the encoder's inverted position, a manufacturer's
+// object), sent every refresh time on the node's default identifiers.
+inline constexpr std::uint32_t kSrdoPositionEntry = 0x60040020;
+inline constexpr std::uint32_t kSrdoInvertedPositionEntry = 0x20040020;
+inline constexpr std::uint8_t kSrdoPositionBytes = 4;
+// That SRDO's parameters as the encoder holds them (direction transmit, the refresh time in sub
+// 2, sub 3 reserved: 0): what its signature 0x13FF:01 is computed over.
+SrdoConfig cia406_srdo_config(std::uint8_t node, std::uint16_t refresh_ms) noexcept;
+
 // The pair's frames: classic, data.size() (1..8) bytes; the inverted one carries each byte's
 // complement.
 Frame srdo_normal_frame(std::uint32_t id, std::span<const std::uint8_t> data) noexcept;

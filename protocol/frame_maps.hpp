@@ -3,6 +3,8 @@
 // throws): the native DBC, and where the machine file gives a joint a CANopen encoder (the
 // canopen_cia406 profile, docs/devices.md) that profile's DBC too, with the native SYNC moved off
 // CiA 301's (protocol::canopen::move_native_sync_for_canopen). The receive filters cover both.
+// A joint whose encoder has the safety option (canopen_cia406_srdo) adds its SRDO's two messages
+// from that DBC.
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -21,6 +23,7 @@ struct FrameMaps {
   Dbc native;
   std::optional<Dbc> encoders;
   std::array<bool, 3> canopen{};  // per joint: a CANopen encoder
+  std::array<bool, 3> srdo{};     // per joint: that encoder also sends SRDO 1 (the safety option)
 
   const Dbc* encoder_dbc() const noexcept { return encoders ? &*encoders : nullptr; }
   std::vector<std::uint32_t> controller_rx() const {
@@ -40,7 +43,8 @@ struct FrameMaps {
   }
   // The machine's frame map as one DBC, for the tools that decode or count its bus (candiff, the
   // view, busload): the native messages (SYNC moved) but the ENC_<JOINT> of a joint with a CANopen
-  // encoder, then the profile's NMT, SYNC and the messages of those joints only. Throws
+  // encoder, then the profile's NMT, SYNC and the messages of those joints only (their SRDOs only
+  // with the safety option). Throws
   // std::invalid_argument naming a message whose identifier the native map already has.
   Dbc machine_map() const {
     Dbc d = native;
@@ -63,6 +67,7 @@ struct FrameMaps {
     for (const MessageDef& m : encoders->messages) {
       const int j = joint_of(m.name, true);
       if (j >= 0 && !canopen[static_cast<std::size_t>(j)]) continue;
+      if (j >= 0 && !srdo[static_cast<std::size_t>(j)] && canopen::is_srdo_message(m.name)) continue;
       if (const MessageDef* other = d.find_id(m.id, m.extended))
         throw std::invalid_argument(encoders->source + ": " + m.name + " has the identifier of " + other->name +
                                     " in " + native.source);
@@ -77,12 +82,24 @@ struct FrameMaps {
       if (canopen[j]) ids[j] = canopen::check_cia406_dbc(*encoders, canopen::kCia406EncoderPrefixes[j]).node_id;
     return ids;
   }
+  // Per joint: its encoder's SRDO refresh time in ms (0: no SRDO), from the profile's DBC.
+  std::array<std::uint16_t, 3> srdo_refresh_ms() const {
+    std::array<std::uint16_t, 3> ms{};
+    const std::array<std::uint8_t, 3> nodes = canopen_node_ids();
+    for (std::size_t j = 0; j < ms.size(); ++j)
+      if (srdo[j])
+        ms[j] = canopen::check_cia406_srdo_dbc(*encoders, canopen::kCia406EncoderPrefixes[j], nodes[j]).refresh_ms;
+    return ms;
+  }
 };
 
-// canopen: per joint, whether the machine file gives it a CANopen encoder (then encoder_path is read).
+// canopen: per joint, whether the machine file gives it a CANopen encoder (then encoder_path is
+// read); srdo: whether that encoder has the safety option (a joint without a CANopen encoder has none).
 inline FrameMaps load_frame_maps(const std::string& native_path, const std::string& encoder_path,
-                                 const std::array<bool, 3>& canopen) {
-  FrameMaps m{load_dbc(native_path), std::nullopt, canopen};
+                                 const std::array<bool, 3>& canopen, const std::array<bool, 3>& srdo = {}) {
+  FrameMaps m{load_dbc(native_path), std::nullopt, canopen, srdo};
+  for (std::size_t j = 0; j < srdo.size(); ++j)
+    if (srdo[j] && !canopen[j]) throw std::invalid_argument("an SRDO on a joint without a CANopen encoder");
   if (canopen[0] || canopen[1] || canopen[2]) {
     m.encoders = load_dbc(encoder_path);
     canopen::move_native_sync_for_canopen(m.native);

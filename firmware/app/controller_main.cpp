@@ -68,8 +68,9 @@ nlohmann::ordered_json encoders_json(const exc::ControllerNode& node) {
     char text[200];
     e.describe(j, text);
     const auto& n = e.master(j).counters();
+    const bool srdo = e.master(j).has_srdo();
     out.push_back({{"joint", exc::kJointNames[j]},
-                   {"profile", "canopen_cia406"},
+                   {"profile", srdo ? "canopen_cia406_srdo" : "canopen_cia406"},
                    {"state", exc::devices::Cia406Master::state_name(e.master(j).state())},
                    {"failed", e.failed(j)},
                    {"describe", text},
@@ -78,6 +79,13 @@ nlohmann::ordered_json encoders_json(const exc::ControllerNode& node) {
                    {"doubled", n.doubled},
                    {"refused", n.refused},
                    {"heartbeats", n.heartbeats}});
+    if (srdo) {
+      const auto& s = e.master(j).srdo().counters();
+      out.back()["srdo"] = {{"state", exc::devices::SrdoConsumer::state_name(e.master(j).srdo().state())},
+                            {"pairs", s.pairs},
+                            {"refused", s.refused},
+                            {"out_of_order", s.out_of_order}};
+    }
   }
   return out;
 }
@@ -179,11 +187,16 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
               static_cast<unsigned>(node.stored_jobs()), static_cast<unsigned>(node.active_job()));
   std::printf("  approach moves to a contour's start: %llu, given up (disarmed) %llu\n",
               static_cast<unsigned long long>(c.approaches), static_cast<unsigned long long>(c.approach_failures));
-  for (const auto& e : encoders_json(node))
+  for (const auto& e : encoders_json(node)) {
     std::printf("  CANopen encoder, %s: %s; positions %llu, late %llu, doubled %llu, refused %llu\n",
                 e["joint"].get<std::string>().c_str(), e["describe"].get<std::string>().c_str(),
                 e["positions"].get<unsigned long long>(), e["late"].get<unsigned long long>(),
                 e["doubled"].get<unsigned long long>(), e["refused"].get<unsigned long long>());
+    if (e.contains("srdo"))
+      std::printf("    its SRDO: %s; valid pairs %llu, refused %llu, out of order %llu\n",
+                  e["srdo"]["state"].get<std::string>().c_str(), e["srdo"]["pairs"].get<unsigned long long>(),
+                  e["srdo"]["refused"].get<unsigned long long>(), e["srdo"]["out_of_order"].get<unsigned long long>());
+  }
   if (node.canopen_encoders().any())
     std::printf("  CANopen encoders brought up again by an arm request: %llu; incomplete periods while one was "
                 "not operational (its bring-up): %llu\n",
@@ -319,7 +332,8 @@ int main(int argc, char** argv) {
       duration = sc.duration;
     }
     const exc::protocol::FrameMaps maps =
-        exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints());
+        exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints(),
+                                       machine.devices.srdo_joints());
     const exc::protocol::Dbc& dbc = maps.native;
     if (check_config) {
       const exc::ControllerNode checked(machine, dbc, config, 1e-3, maps.encoder_dbc());  // throws where they disagree

@@ -10,6 +10,8 @@ Cia406Master::Config CanopenEncoders::config(const Joint& j) noexcept {
   Cia406Master::Config c;
   c.node_id = j.encoder.node_id;
   c.counts_per_rev = j.encoder.counts_per_rev;
+  c.srdo = j.srdo;
+  c.srdo_tolerance_counts = j.srdo_tolerance_counts;
   return c;
 }
 

@@ -30,6 +30,8 @@ class CanopenEncoders {
   struct Joint {
     bool used = false;
     protocol::canopen::Cia406Encoder encoder;
+    protocol::canopen::Cia406Srdo srdo{};  // the safety option's SRDO (refresh_ms 0: none)
+    std::uint32_t srdo_tolerance_counts = 0;  // |SRDO - TPDO1| allowed
   };
   using Joints = std::array<Joint, kJoints>;
 

@@ -59,10 +59,19 @@ SupervisorConfig supervisor_config(const MachineParams& machine, const Excavator
 
 constexpr std::array<const char*, 3> kEncoderMessages{"ENC_BOOM", "ENC_ARM", "ENC_BUCKET"};
 
+// An SRDO position is compared with the TPDO1 last taken when its normal frame came: the two
+// samples are at most a period and the SYNC window apart. At the joint's speed limit (beyond it
+// the supervisor trips anyway) that is the difference allowed, doubled, in whole counts.
+std::uint32_t srdo_tolerance_counts(double speed_limit, double period, std::uint32_t counts_per_rev) {
+  const double apart_s = period + devices::Cia406Master::Config{}.sync_window_us * 1e-6;
+  const double counts_per_rad = static_cast<double>(counts_per_rev) / (2.0 * std::numbers::pi);
+  return static_cast<std::uint32_t>(std::ceil(2.0 * speed_limit * apart_s * counts_per_rad));
+}
+
 // The machine file's encoder profiles, with what their DBC says: a CANopen encoder's resolution
 // and zero must be those of the native encoders the machine file describes.
 devices::CanopenEncoders::Joints canopen_joints(const MachineParams& machine, const protocol::Dbc& dbc,
-                                                const protocol::Dbc* encoder_dbc) {
+                                                const protocol::Dbc* encoder_dbc, double period) {
   devices::CanopenEncoders::Joints joints{};
   if (!machine.devices.any_canopen()) return joints;
   if (!encoder_dbc)
@@ -74,7 +83,7 @@ devices::CanopenEncoders::Joints canopen_joints(const MachineParams& machine, co
     throw std::invalid_argument(dbc.source + ": SYNC is at 0x080, CiA 301's SYNC; a machine with CANopen encoders moves "
                                 "it (protocol::canopen::move_native_sync_for_canopen)");
   for (std::size_t j = 0; j < joints.size(); ++j) {
-    if (machine.devices.encoder[j] != EncoderProfile::kCanopenCia406) continue;
+    if (machine.devices.encoder[j] == EncoderProfile::kNative) continue;
     const co::Cia406Encoder e = co::check_cia406_dbc(*encoder_dbc, co::kCia406EncoderPrefixes[j]);
     const double resolution = 2.0 * std::numbers::pi / static_cast<double>(e.counts_per_rev);
     if (std::abs(resolution - machine.sensors.encoder_resolution()) > 1e-12 * resolution ||
@@ -83,7 +92,11 @@ devices::CanopenEncoders::Joints canopen_joints(const MachineParams& machine, co
                                   std::to_string(e.counts_per_rev) + " counts from " + std::to_string(e.offset_rad) +
                                   " rad; the machine file's sensors.encoder_bits gives 2^" +
                                   std::to_string(machine.sensors.encoder_bits) + " from -pi");
-    joints[j] = {true, e};
+    joints[j] = {true, e, {}};
+    if (machine.devices.encoder[j] != EncoderProfile::kCanopenCia406Srdo) continue;
+    joints[j].srdo = co::check_cia406_srdo_dbc(*encoder_dbc, co::kCia406EncoderPrefixes[j], e.node_id);
+    joints[j].srdo_tolerance_counts =
+        srdo_tolerance_counts(machine.limits.joint_speed_limit[j], period, e.counts_per_rev);
   }
   return joints;
 }
@@ -112,7 +125,7 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
   if (!(period > 0.0) || !std::isfinite(period)) throw std::invalid_argument("controller period must be positive");
   for (const char* enc : kEncoderMessages)
     check_scaling(dbc, enc, "Position", machine.sensors.encoder_resolution(), "sensors.encoder_bits");
-  canopen_ = devices::CanopenEncoders(canopen_joints(machine, dbc, encoder_dbc));
+  canopen_ = devices::CanopenEncoders(canopen_joints(machine, dbc, encoder_dbc, period));
   for (const char* sig : {"PressureCap1", "PressureRod1", "PressureCap2", "PressureRod2", "PressureCap3", "PressureRod3"})
     check_scaling(dbc, "VALVE_STATUS", sig, machine.sensors.pressure_resolution(),
                   "sensors.pressure_range_MPa / pressure_bits");
@@ -222,8 +235,10 @@ std::int64_t ControllerNode::sync_time_us() const noexcept {
 // it comes (for answers_in()); end_cycle takes the position only if no second one followed.
 void ControllerNode::take_canopen_positions() noexcept {
   canopen_.end_period(sync_time_us());
+  counters_.srdo_pairs = 0;
   for (std::size_t j = 0; j < devices::CanopenEncoders::kJoints; ++j) {
     if (!canopen_.used(j)) continue;
+    counters_.srdo_pairs += canopen_.master(j).srdo().counters().pairs;
     const auto bit = static_cast<std::uint8_t>(1u << j);
     if (canopen_.failed(j)) heard_.device_failed |= bit;  // latched by the master: a fault in every period
     double q = 0;

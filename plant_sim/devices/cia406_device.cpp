@@ -1,5 +1,9 @@
 #include "plant_sim/devices/cia406_device.hpp"
 
+#include <initializer_list>
+
+#include "protocol/canopen_safety.hpp"
+
 namespace exc::plant {
 
 namespace co = protocol::canopen;
@@ -11,7 +15,36 @@ constexpr std::uint32_t kVendorId = 0x0000E4C5;    // not a registered vendor: t
 constexpr std::uint8_t kErrorRegisterCommunication = 0x10;
 }  // namespace
 
-Cia406Device::Cia406Device(const Config& c) noexcept : cfg_(c) { reset_communication(); }
+namespace {
+SrdoProducer::Config producer_config(const Cia406Device::Config& c) noexcept {
+  return {c.node_id, co::srdo_normal_id(c.node_id), co::srdo_inverted_id(c.node_id), co::kSrdoPositionBytes,
+          static_cast<std::int64_t>(c.srdo_refresh_ms) * 1000, c.misbehave.srdo};
+}
+}  // namespace
+
+Cia406Device::Cia406Device(const Config& c) noexcept
+    : cfg_(c),
+      srdo_config_(co::cia406_srdo_config(c.node_id, c.srdo_refresh_ms)),
+      srdo_signature_(co::srdo_signature(srdo_config_)),
+      srdo_(producer_config(c)) {
+  reset_communication();
+}
+
+void Cia406Device::set_position_counts(std::uint32_t counts) noexcept {
+  position_ = counts;
+  const std::uint32_t v = position_ % counts_per_rev_;
+  const std::array<std::uint8_t, 4> le{static_cast<std::uint8_t>(v), static_cast<std::uint8_t>(v >> 8),
+                                       static_cast<std::uint8_t>(v >> 16), static_cast<std::uint8_t>(v >> 24)};
+  srdo_.set_data(le);
+}
+
+void Cia406Device::enter(co::NmtState s, std::int64_t t_us) noexcept {
+  const bool was = state_ == co::NmtState::kOperational;
+  state_ = s;
+  const bool is = s == co::NmtState::kOperational;
+  if (is && !was && cfg_.srdo && !cfg_.misbehave.srdo_not_valid) srdo_.start(t_us);
+  if (!is) srdo_.stop();
+}
 
 void Cia406Device::reset_communication() noexcept {
   heartbeat_ms_ = 0;
@@ -32,7 +65,7 @@ void Cia406Device::power_on(std::int64_t t_us) noexcept {
 
 void Cia406Device::boot(std::int64_t t_us) noexcept {
   booted_ = true;
-  state_ = co::NmtState::kPreOperational;
+  enter(co::NmtState::kPreOperational, t_us);
   push(co::heartbeat_frame(cfg_.node_id, co::NmtState::kBootUp));
   next_heartbeat_us_ = t_us + heartbeat_ms_ * 1000;
 }
@@ -42,6 +75,7 @@ void Cia406Device::tick(std::int64_t t_us) noexcept {
   if (cfg_.misbehave.restart_us >= 0 && t_us >= cfg_.misbehave.restart_us && booted_) {
     cfg_.misbehave.restart_us = -1;  // once
     reset_communication();
+    srdo_.stop();
     booted_ = false;
     boot_at_us_ = t_us + cfg_.boot_time_us;
   }
@@ -55,6 +89,8 @@ void Cia406Device::tick(std::int64_t t_us) noexcept {
     next_heartbeat_us_ += heartbeat_ms_ * 1000;
     if (next_heartbeat_us_ <= t_us) next_heartbeat_us_ = t_us + heartbeat_ms_ * 1000;
   }
+  srdo_.tick(t_us);
+  for (protocol::Frame f; srdo_.next_frame(f);) push(f);
 }
 
 void Cia406Device::on_frame(const protocol::Frame& f, std::int64_t t_us) noexcept {
@@ -68,16 +104,17 @@ void Cia406Device::on_nmt(const protocol::Frame& f, std::int64_t t_us) noexcept 
   if (f.len != 2 || (f.data[1] != 0 && f.data[1] != cfg_.node_id)) return;
   switch (static_cast<co::NmtCommand>(f.data[0])) {
     case co::NmtCommand::kStart:
-      if (!cfg_.misbehave.stay_pre_operational) state_ = co::NmtState::kOperational;
+      if (!cfg_.misbehave.stay_pre_operational) enter(co::NmtState::kOperational, t_us);
       break;
-    case co::NmtCommand::kStop: state_ = co::NmtState::kStopped; break;
-    case co::NmtCommand::kEnterPreOperational: state_ = co::NmtState::kPreOperational; break;
+    case co::NmtCommand::kStop: enter(co::NmtState::kStopped, t_us); break;
+    case co::NmtCommand::kEnterPreOperational: enter(co::NmtState::kPreOperational, t_us); break;
     case co::NmtCommand::kResetNode:  // the application's objects too: here, the scaling
       operating_ = 0;
       counts_per_rev_ = total_range_ = 1u << 13;
       [[fallthrough]];
     case co::NmtCommand::kResetCommunication:
       reset_communication();
+      srdo_.stop();
       booted_ = false;
       boot_at_us_ = t_us + cfg_.boot_time_us;
       break;
@@ -130,6 +167,10 @@ std::uint32_t Cia406Device::write(std::uint16_t index, std::uint8_t sub, unsigne
   };
   std::uint32_t e = 0;
   const std::uint32_t masked = bytes == 4 ? v : v & ((1u << (8 * bytes)) - 1);
+  if (cfg_.srdo && index >= 0x1301 && index <= 0x13FF) {  // the safety tool's, not the ECU's
+    std::uint32_t unused = 0;
+    return read_safety(index, sub, unused) == ac::kNoObject ? ac::kNoObject : ac::kReadOnly;
+  }
   switch (index) {
     case 0x1000:
     case 0x1018:
@@ -207,6 +248,25 @@ std::uint32_t Cia406Device::read(std::uint16_t index, std::uint8_t sub, std::uin
     case 0x6001: return at(0, counts_per_rev_);
     case 0x6002: return at(0, total_range_);
     case 0x6004: return at(0, position_ % counts_per_rev_);
+    default: return cfg_.srdo ? read_safety(index, sub, v) : ac::kNoObject;
+  }
+}
+
+std::uint32_t Cia406Device::read_safety(std::uint16_t index, std::uint8_t sub, std::uint32_t& v) const noexcept {
+  const co::SrdoConfig& c = srdo_config_;
+  const auto pick = [&](std::initializer_list<std::uint32_t> subs) -> std::uint32_t {
+    if (sub >= subs.size()) return ac::kNoSubIndex;
+    v = *(subs.begin() + sub);
+    return 0;
+  };
+  switch (index) {
+    case 0x1301:
+      return pick({6, static_cast<std::uint32_t>(c.direction), c.sct_ms, c.srvt_ms, co::kSrdoTransmissionType,
+                   c.cob_normal, c.cob_inverted});
+    case 0x1381: return pick({c.mapped, c.mapping[0], c.mapping[1]});
+    case 0x13FE:
+      return pick({cfg_.misbehave.srdo_not_valid ? 0u : static_cast<std::uint32_t>(co::kSrdoConfigurationValid)});
+    case 0x13FF: return pick({1, srdo_signature_});
     default: return ac::kNoObject;
   }
 }

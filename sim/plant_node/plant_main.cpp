@@ -107,7 +107,8 @@ int main(int argc, char** argv) {
     const exc::MachineParams machine = exc::load_chosen_machine(choice);
     const exc::Scenario sc = exc::resolve_scenario(choice, machine);
     const exc::protocol::FrameMaps maps =
-        exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints());
+        exc::protocol::load_frame_maps(bus.dbc_path, bus.encoder_dbc_path, machine.devices.canopen_joints(),
+                                       machine.devices.srdo_joints());
     const exc::protocol::Dbc& dbc = maps.native;
     const std::vector<exc::faults::FaultRule> fault_rules = exc::faults::parse_fault_options(fault_choice, dbc);
     try {
@@ -144,6 +145,7 @@ int main(int argc, char** argv) {
     nc.timing.seed = exc::plant::timing_seed(sc.seed);
     nc.actuation_offset = actuation_offset_us * 1e-6;
     nc.canopen_encoder_node = maps.canopen_node_ids();
+    nc.canopen_srdo_refresh_ms = maps.srdo_refresh_ms();
     exc::plant::PlantNode node(plant, dbc, nc);
     exc::SyncedPlant synced(node, sc, std::lround(kPeriod / kStep));
     const auto n_cycles = static_cast<std::uint64_t>(std::llround(sc.duration / kPeriod));

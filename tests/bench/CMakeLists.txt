@@ -9,10 +9,17 @@ foreach(c 1 2)
   exc_add_udp_test(bench_lockstep_cia406_bus_equals_inprocess_case${c}
                    bash ${CMAKE_CURRENT_SOURCE_DIR}/cia406_bus_equals_inprocess.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin ${c} @UDP_PORT@)
 endforeach()
+# And with their safety option, the SRDO beside TPDO1 (Case 1).
+exc_add_udp_test(bench_lockstep_cia406_srdo_bus_equals_inprocess_case1
+                 bash ${CMAKE_CURRENT_SOURCE_DIR}/cia406_bus_equals_inprocess.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin 1 @UDP_PORT@
+                 canopen_cia406_srdo)
 # Its recording (the controller's black box) as canmatrix reads it with the shipped DBCs.
 exc_add_udp_test(bench_lockstep_cia406_log_decodes_in_canmatrix
                  /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cia406_bench_log_check.py ${CMAKE_BINARY_DIR}/bin
                  ${PROJECT_SOURCE_DIR} @UDP_PORT@)
+exc_add_udp_test(bench_lockstep_cia406_srdo_log_decodes_in_canmatrix
+                 /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cia406_bench_log_check.py ${CMAKE_BINARY_DIR}/bin
+                 ${PROJECT_SOURCE_DIR} @UDP_PORT@ canopen_cia406_srdo)
 # A path contour with soil, in both task frames (the option must reach the controller process).
 exc_add_udp_test(bench_lockstep_bus_equals_inprocess_trench_pass
                  bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_equals_inprocess.sh ${CMAKE_BINARY_DIR}/bin

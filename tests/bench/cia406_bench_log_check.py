@@ -11,8 +11,16 @@ moved to 0x07F, as every program moves it for such a machine, and config/devices
     order each answered "download done", NMT start, then operational heartbeats only;
   - from its first operational heartbeat on, one TPDO1 a period, its position inside the joint's
     stroke range; no native ENC_* frame anywhere.
-usage: cia406_bench_log_check.py <bin dir> <source dir> <hub port>
+With the profile canopen_cia406_srdo (the safety option), also:
+  - after the downloads, the uploads of 0x13FE:00 (0xA5: valid) and 0x13FF:01 (the signature,
+    computed here with Python's binascii.crc_hqx over the SRDO's parameters);
+  - each encoder's SRDO pairs every 10 ms, the normal frame then the inverted one, each inverted
+    raw value the complement of its normal one, each position that of the encoder's TPDO1 before
+    it (the plant samples both at the SYNC);
+without it, no SRDO frame at all.
+usage: cia406_bench_log_check.py <bin dir> <source dir> <hub port> [profile]
 """
+import binascii
 import os
 import re
 import subprocess
@@ -38,11 +46,19 @@ def downloads(node):
             (0x1007, 0, 500), (0x1017, 0, 10)]
 
 
-def record(bin_dir, src, port, tmp):
+def signature(node, refresh_ms=10):
+    """SRDO 1's configuration signature (0x13FF:01): CRC-16/XMODEM over its parameters, little-endian."""
+    le = lambda v, n: v.to_bytes(n, "little")  # noqa: E731
+    b = le(1, 1) + le(refresh_ms, 2) + le(0, 1) + le(0xFF + 2 * node, 4) + le(0x100 + 2 * node, 4) + le(2, 1)
+    b += le(1, 1) + le(0x60040020, 4) + le(2, 1) + le(0x20040020, 4)
+    return binascii.crc_hqx(b, 0)
+
+
+def record(bin_dir, src, port, tmp, profile):
     machine = open(f"{src}/config/machine.toml").read()
     for joint in ("boom", "arm", "bucket"):
-        machine = machine.replace(f'{joint}_encoder = "native"', f'{joint}_encoder = "canopen_cia406"', 1)
-    check(machine.count('_encoder = "canopen_cia406"') == 3, "the machine file names CiA 406 encoders on every joint")
+        machine = machine.replace(f'{joint}_encoder = "native"', f'{joint}_encoder = "{profile}"', 1)
+    check(machine.count(f'_encoder = "{profile}"') == 3, f"the machine file names {profile} encoders on every joint")
     with open(f"{tmp}/machine.toml", "w") as out:
         out.write(machine)
     log = f"{tmp}/blackbox.log"
@@ -61,10 +77,35 @@ def record(bin_dir, src, port, tmp):
     return frames
 
 
+def check_srdo(named, node, prefix, srdo):
+    """The encoder's SRDO pairs in the recording: none without the option."""
+    ours = [(n, d) for n, d in named if n in (f"{prefix}_SRDO", f"{prefix}_SRDO_INV", f"{prefix}_TPDO1")]
+    pairs, bad, last_tpdo = 0, [], None
+    for k, (n, d) in enumerate(ours):
+        if n == f"{prefix}_TPDO1":
+            last_tpdo = float(d["Position"].phys_value)
+        elif n == f"{prefix}_SRDO":
+            inv = ours[k + 1] if k + 1 < len(ours) else ("", {})
+            raw = int(d["Position"].raw_value)
+            if inv[0] != f"{prefix}_SRDO_INV" or int(inv[1]["PositionInverted"].raw_value) != raw ^ 0xFFFFFFFF:
+                bad.append(f"pair {pairs}: {inv[0]}")
+            elif last_tpdo is None or float(d["Position"].phys_value) != last_tpdo:
+                bad.append(f"pair {pairs}: {float(d['Position'].phys_value)} against TPDO1 {last_tpdo}")
+            pairs += 1
+    if not srdo:
+        check(pairs == 0, f"node 0x{node:02X}: no SRDO without the safety option ({pairs})")
+        return
+    # 0.3 s: NMT start at 64 ms, the first pair node id x 0.5 ms later, then every 10 ms.
+    check(pairs >= 20 and not bad, f"node 0x{node:02X}: {pairs} SRDO pairs, each inverted and at TPDO1's position "
+          f"({bad[:2]})")
+
+
 def main():
     bin_dir, src, port = sys.argv[1:4]
+    profile = sys.argv[4] if len(sys.argv) > 4 else "canopen_cia406"
+    srdo = profile == "canopen_cia406_srdo"
     tmp = tempfile.mkdtemp()
-    frames = record(bin_dir, src, port, tmp)
+    frames = record(bin_dir, src, port, tmp, profile)
     check(len(frames) > 1000, f"{len(frames)} frames in the black box")
     native = canmatrix.formats.loadp_flat(f"{src}/config/excavator.dbc")
     native.frame_by_name("SYNC").arbitration_id = canmatrix.ArbitrationId(0x07F)
@@ -98,9 +139,12 @@ def main():
         check(nmt == ["reset_communication", "start"], f"node 0x{node:02X} NMT: {nmt}")
         got = [(int(d["Index"].raw_value), int(d["SubIndex"].raw_value), int(d["Data"].raw_value))
                for n, d in named if n == f"{prefix}_SDO_RX"]
-        check(got == downloads(node), f"node 0x{node:02X}: the {len(got)} downloads are the start-up in order")
-        answers = [str(d["Command"].named_value) for n, d in named if n == f"{prefix}_SDO_TX"]
-        check(answers == ["download_done"] * 11, f"node 0x{node:02X}: each answered ({sorted(set(answers))})")
+        uploads = [(0x13FE, 0, 0), (0x13FF, 1, 0)] if srdo else []
+        check(got == downloads(node) + uploads, f"node 0x{node:02X}: the {len(got)} transfers are the start-up in order")
+        answers = [(str(d["Command"].named_value), int(d["Data"].raw_value)) for n, d in named if n == f"{prefix}_SDO_TX"]
+        want = [("download_done", 0)] * 11 + ([("upload_4", 0xA5), ("upload_4", signature(node))] if srdo else [])
+        check(answers == want, f"node 0x{node:02X}: each answered, the uploads 0xA5 and 0x{signature(node):04X} "
+              f"({answers[11:]})")
         states = [str(d["NmtState"].named_value) for n, d in named if n == f"{prefix}_HEARTBEAT"]
         first_op = states.index("operational") if "operational" in states else len(states)
         check(states[:1] == ["boot_up"] and first_op < len(states) and set(states[first_op:]) == {"operational"},
@@ -121,6 +165,7 @@ def main():
               f"({sorted(set(full))})")
         check(positions and all(-3.1416 < p < 3.1416 for p in positions) and max(positions) - min(positions) < 0.5,
               f"node 0x{node:02X}: {len(positions)} positions, {min(positions):.4f}..{max(positions):.4f} rad")
+        check_srdo(named, node, prefix, srdo)
     print(f"canmatrix read {len(frames)} frames of the bench run with both DBCs")
     return finish()
 

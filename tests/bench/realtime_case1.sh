@@ -63,12 +63,16 @@ print("attempt %s: %d periods armed, missed periods %d, incomplete %d, late answ
       % (sys.argv[2], s["cycles"], c["missed_periods"], c["incomplete_periods"], c["late_answers"],
          c["wake_latency_max_s"] * 1e3, p["longest_stall_s"] * 1e3, p["sync_to_actuation_max_s"] * 1e3,
          p["sync_to_actuation_mean_s"] * 1e6, sup["first_fault"], sup["fault_cycle"], p["watchdog_trips"], p["driver_resets"], v, s["max_abs_eps_n"] * 1e3))
-# CANopen encoders (--encoders canopen_cia406): each operational at the end, with its counts.
+# CANopen encoders (--encoders canopen_cia406, or canopen_cia406_srdo): each operational at the
+# end, with its counts (and its SRDO's).
 HEARTBEAT_CONSUMER_S = 0.025  # Cia406Master::Config::heartbeat_timeout_us
-encoders = [e for e in c.get("canopen_encoders", []) if e["profile"] == "canopen_cia406"]
+encoders = [e for e in c.get("canopen_encoders", []) if e["profile"].startswith("canopen_cia406")]
 for e in encoders:
     print("encoder %s: %s; %d positions, %d late, %d doubled, %d refused, %d heartbeats"
           % (e["joint"], e["describe"], e["positions"], e["late"], e["doubled"], e["refused"], e["heartbeats"]))
+    if "srdo" in e:
+        print("  its SRDO: %s; %d valid pairs, %d refused, %d out of order"
+              % (e["srdo"]["state"], e["srdo"]["pairs"], e["srdo"]["refused"], e["srdo"]["out_of_order"]))
 encoders_ok = all(e["state"] == "operational" and not e["failed"] for e in encoders)
 if encoders:
     print("incomplete periods %d, of them while an encoder was not operational (its bring-up) %d"

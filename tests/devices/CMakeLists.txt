@@ -3,6 +3,10 @@ exc_test(test_cia406 test_cia406.cpp)
 target_link_libraries(test_cia406 PRIVATE exc_devices exc_plant_devices)
 target_compile_definitions(test_cia406 PRIVATE EXC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+exc_test(test_cia406_srdo test_cia406_srdo.cpp)
+target_link_libraries(test_cia406_srdo PRIVATE exc_devices exc_plant_devices)
+target_compile_definitions(test_cia406_srdo PRIVATE EXC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 exc_test(test_srdo test_srdo.cpp)
 target_link_libraries(test_srdo PRIVATE exc_devices exc_plant_devices)
 target_compile_definitions(test_srdo PRIVATE EXC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -31,5 +35,5 @@ endforeach()
 # function code 2 of node 0x41, type unknown, and calls the frame malformed.
 add_test(NAME devices_srdo_log_decodes_in_canmatrix
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_device_log.py srdo $<TARGET_FILE:test_srdo>
-                 ${PROJECT_SOURCE_DIR}/config/devices/cia406_srdo.dbc)
+                 ${PROJECT_SOURCE_DIR}/config/devices/cia406_encoders.dbc)
 set_tests_properties(devices_srdo_log_decodes_in_canmatrix PROPERTIES TIMEOUT 60 FAIL_REGULAR_EXPRESSION "FAIL")

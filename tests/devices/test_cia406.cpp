@@ -14,6 +14,7 @@
 #include "firmware/devices/text_out.hpp"
 #include "plant_sim/devices/cia406_device.hpp"
 #include "protocol/candump_log.hpp"
+#include "tests/support/cia406_bench.hpp"
 #include "tests/support/exchange_log.hpp"
 #include "protocol/canopen.hpp"
 #include "protocol/frame_maps.hpp"
@@ -29,77 +30,8 @@ using exc::protocol::Frame;
 using State = Cia406Master::State;
 using Failure = Cia406Master::Failure;
 
-constexpr std::uint8_t kNode = 0x21;
-constexpr std::int64_t kPeriodUs = 1000;
-
-// Master and device on one bus: every frame either sends reaches the other at once.
-struct Bench {
-  Cia406Master master;
-  Cia406Device device;
-  std::int64_t t_us = 0;
-  std::vector<Frame> wire;  // every frame, in bus order
-  std::uint32_t counts = 0;
-  bool deliver_tpdo = true;
-  std::int64_t tpdo_delay_us = 0;  // TPDO1s arrive this late
-  std::uint8_t sync_bytes = 0;     // CiA 301's SYNC (0); 1: one with a counter; 6: our frame map's
-
-  explicit Bench(Cia406Device::Misbehaviour bad = {}, Cia406Master::Config mc = {}, std::int64_t boot_us = 50000)
-      : master([&] {
-          mc.node_id = kNode;
-          return mc;
-        }()),
-        device({kNode, boot_us, bad}) {
-    device.power_on(0);
-    master.start(0);
-  }
-  void exchange() {
-    for (bool any = true; any;) {
-      any = false;
-      Frame f;
-      while (master.next_frame(f)) {
-        wire.push_back(f);
-        device.on_frame(f, t_us);
-        any = true;
-      }
-      while (device.next_frame(f)) {
-        wire.push_back(f);
-        if (f.id == co::tpdo1_id(kNode) && (!deliver_tpdo || tpdo_delay_us)) {
-          if (deliver_tpdo) master.on_frame(f, t_us + tpdo_delay_us);
-        } else {
-          master.on_frame(f, t_us);
-        }
-        any = true;
-      }
-    }
-  }
-  // One period: the timeouts, the SYNC (the encoder samples `counts`), the answers.
-  void period() {
-    t_us += kPeriodUs;
-    master.tick(t_us);
-    device.tick(t_us);
-    exchange();
-    device.set_position_counts(counts);
-    Frame sync = co::sync_frame(static_cast<std::uint8_t>(sync_bytes ? t_us / kPeriodUs % 240 + 1 : 0));
-    sync.len = sync_bytes;
-    wire.push_back(sync);
-    master.on_sync(t_us);
-    device.on_frame(sync, t_us);
-    exchange();
-  }
-  // Periods until the master's state is `s` (or `limit` periods): the periods it took.
-  int until(State s, int limit = 5000) {
-    for (int k = 1; k <= limit; ++k) {
-      period();
-      if (master.state() == s) return k;
-    }
-    return -1;
-  }
-  std::string describe() const {
-    char buf[200];
-    master.describe(buf);
-    return buf;
-  }
-};
+using exc::test::Bench;
+using exc::test::kNode;
 
 TEST(Cia406, BringsTheEncoderUpAndReadsItEveryPeriod) {
   Bench b;
@@ -334,14 +266,7 @@ TEST(Cia406, TheDeviceRefusesWhatItsDictionaryDoesNot) {
   d.tick(0);
   Frame f;
   ASSERT_TRUE(d.next_frame(f));  // boot-up
-  const auto answer = [&](const co::SdoEntry& e) {
-    d.on_frame(co::sdo_download_frame(kNode, e), 0);
-    Frame a;
-    EXPECT_TRUE(d.next_frame(a));
-    co::SdoFields r;
-    EXPECT_TRUE(co::read_sdo(a, r));
-    return r.command == co::kSdoAbort ? r.data : 0u;
-  };
+  const auto answer = [&](const co::SdoEntry& e) { return exc::test::sdo_download(d, e, 0); };
   EXPECT_EQ(answer({0x6004, 0, 4, 1}), co::abort_code::kReadOnly);
   EXPECT_EQ(answer({0x2000, 0, 4, 1}), co::abort_code::kNoObject);
   EXPECT_EQ(answer({0x6001, 1, 4, 1}), co::abort_code::kNoSubIndex);
@@ -405,6 +330,21 @@ TEST(FrameMaps, TheMachineMapHasEachCanopenJointsFramesInPlaceOfItsNativeOnes) {
   EXPECT_NE(d.find("ENC_BOOM_TPDO1"), nullptr);
   EXPECT_NE(d.find("ENC_BUCKET_HEARTBEAT"), nullptr);
   EXPECT_EQ(d.find("ENC_ARM_TPDO1"), nullptr);
+  EXPECT_EQ(d.find("ENC_BOOM_SRDO"), nullptr) << "an SRDO without the safety option";
+  EXPECT_EQ(d.find("ENC_BUCKET_SRDO_INV"), nullptr);
+  EXPECT_EQ(maps.srdo_refresh_ms(), (std::array<std::uint16_t, 3>{0, 0, 0}));
+  // With the safety option on the bucket: its SRDO pair too, and no other joint's.
+  const exc::protocol::FrameMaps safety = exc::protocol::load_frame_maps(native, encoders, {true, false, true}, {false, false, true});
+  const exc::protocol::Dbc ds = safety.machine_map();
+  EXPECT_EQ(ds.messages.size(), d.messages.size() + 2);
+  EXPECT_NE(ds.find("ENC_BUCKET_SRDO"), nullptr);
+  EXPECT_NE(ds.find("ENC_BUCKET_SRDO_INV"), nullptr);
+  EXPECT_EQ(ds.find("ENC_BOOM_SRDO"), nullptr);
+  EXPECT_EQ(safety.srdo_refresh_ms(), (std::array<std::uint16_t, 3>{0, 0, 10}));
+  const auto crx = safety.controller_rx();
+  EXPECT_NE(std::find(crx.begin(), crx.end(), 0x145u), crx.end()) << "the controller hears the SRDO";
+  EXPECT_THROW(exc::protocol::load_frame_maps(native, encoders, {true, false, false}, {false, false, true}),
+               std::invalid_argument);  // an SRDO needs a CANopen encoder
   ASSERT_NE(d.find_id(co::kNativeSyncIdBesideCanopen), nullptr);
   EXPECT_EQ(d.find_id(co::kNativeSyncIdBesideCanopen)->size, 6u);
   ASSERT_NE(d.find_id(co::kSyncId), nullptr);

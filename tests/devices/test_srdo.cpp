@@ -241,7 +241,7 @@ TEST(Srdo, TheExchangeDecodesWithTheShippedDbc) {
   Bench b;
   b.counts = 65536 + 1234;
   while (b.t_us < 1000000) b.step();
-  const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/devices/cia406_srdo.dbc");
+  const exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/devices/cia406_encoders.dbc");
   ASSERT_EQ(b.wire.size(), 2 * b.producer.pairs());
   for (std::size_t i = 0; i < b.wire.size(); ++i) {
     const Frame& f = b.wire[i];

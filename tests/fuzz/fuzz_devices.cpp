@@ -2,14 +2,16 @@
 // J1939ValveMaster) and the plant's devices (Cia406Device, J1939ValveDevice) fed frames the input
 // makes, among the frames of a normal bring-up, and CANopen Safety's SrdoConsumer and
 // SrdoProducer. The input is a program: byte 0 chooses the profile (mod 3: canopen_cia406,
-// j1939_valve, an SRDO), then each op, of 1 byte plus its operands:
+// j1939_valve, an SRDO; canopen_cia406 then takes a byte whose bit 0 turns the safety option on
+// for both sides), then each op, of 1 byte plus its operands:
 //   0..3  a frame to the ECU's side: an identifier of the profile (or any 11/29-bit one), any
 //         length 0..15, flags toggled, payload from the input
 //   4..5  the same to the device
 //   6     time passes (1..256 ms in 1 ms periods, the two exchanging their frames each period)
 //   7     a SYNC (CANopen) or a period's commands (J1939), with spools from the input
 // Invariants, after every op: a failed ECU side stays failed (nothing but start() leaves it);
-// CANopen: a position only when operational; J1939: no command frame without our address, and
+// CANopen: a position only when operational, no encoder operational with its SRDO failed, no
+// SRDO pair without the option; J1939: no command frame without our address, and
 // every command blocked unless ready; the driver's spools in [-1, 1], and 0 for a section that
 // is latched or when the driver lost its address. SRDO (ops: 0..5 a frame to the consumer, 6
 // time passes with the producer's pairs, 7 a restart): a failed consumer stays failed until
@@ -106,12 +108,18 @@ void run(Reader& r, Master& m, Device& d, std::span<const std::uint32_t> ids, Ow
 }
 
 void cia406(Reader& r) {
+  const bool srdo = r.u8() & 1;  // the safety option on both sides
   exc::devices::Cia406Master::Config mc;
   mc.node_id = 0x21;
+  if (srdo) {
+    mc.srdo = {co::srdo_normal_id(0x21), co::srdo_inverted_id(0x21), 10};
+    mc.srdo_tolerance_counts = 66;
+  }
   exc::devices::Cia406Master m(mc);
-  exc::plant::Cia406Device d({0x21, 5000, {}});
-  const std::uint32_t ids[] = {co::heartbeat_id(0x21), co::sdo_tx_id(0x21), co::tpdo1_id(0x21), co::emcy_id(0x21),
-                               co::kNmtId,            co::kSyncId,          co::sdo_rx_id(0x21)};
+  exc::plant::Cia406Device d({0x21, 5000, {}, srdo, 10});
+  const std::uint32_t ids[] = {co::heartbeat_id(0x21), co::sdo_tx_id(0x21),      co::tpdo1_id(0x21),
+                               co::emcy_id(0x21),      co::kNmtId,               co::kSyncId,
+                               co::sdo_rx_id(0x21),    co::srdo_normal_id(0x21), co::srdo_inverted_id(0x21)};
   const auto sync = [&](std::int64_t t) {
     d.set_position_counts(static_cast<std::uint32_t>(r.u8()) << 9 | r.u8());
     m.on_sync(t);
@@ -121,6 +129,10 @@ void cia406(Reader& r) {
     std::uint32_t counts = 0;
     if (m.position(counts) && m.state() != exc::devices::Cia406Master::State::kOperational)
       broken("a CANopen position while not operational");
+    if (m.state() == exc::devices::Cia406Master::State::kOperational &&
+        m.srdo().state() == exc::devices::SrdoConsumer::State::kFailed)
+      broken("a failed SRDO left its encoder operational");
+    if (!srdo && m.srdo().counters().pairs != 0) broken("SRDO pairs taken without the safety option");
   };
   run(r, m, d, ids, sync, check);
 }

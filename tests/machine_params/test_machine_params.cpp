@@ -101,6 +101,13 @@ TEST(MachineParams, DevicesNameEachJointsEncoderProfile) {
   EXPECT_EQ(mixed.devices.encoder[0], exc::EncoderProfile::kNative);
   EXPECT_EQ(mixed.devices.encoder[1], exc::EncoderProfile::kCanopenCia406);
   EXPECT_TRUE(mixed.devices.any_canopen());
+  EXPECT_EQ(mixed.devices.srdo_joints(), (std::array<bool, 3>{false, false, false}));
+  const exc::MachineParams safety = exc::parse_machine_params(
+      replace(default_text(), "bucket_encoder = \"native\"", "bucket_encoder = \"canopen_cia406_srdo\""), "machine.toml");
+  EXPECT_EQ(safety.devices.encoder[2], exc::EncoderProfile::kCanopenCia406Srdo);
+  EXPECT_EQ(safety.devices.canopen_joints(), (std::array<bool, 3>{false, false, true}));
+  EXPECT_EQ(safety.devices.srdo_joints(), (std::array<bool, 3>{false, false, true}));
+  EXPECT_STREQ(exc::encoder_profile_name(safety.devices.encoder[2]), "canopen_cia406_srdo");
   std::string without = default_text();
   const auto at = without.find("[devices]");
   ASSERT_NE(at, std::string::npos);

@@ -2,7 +2,8 @@
 // docs/devices.md) through the MuJoCo + hydraulics plant, in lockstep, against the native frame
 // map's run. The profile's encoders have the native ones' resolution (2^17 counts) and sample at
 // the same SYNC instant, so once both runs arm in the same period every sample must be the same
-// bit for bit; what the profile changes is the bring-up (72 periods) before the arm.
+// bit for bit; what the profile changes is the bring-up (72 periods) before the arm. The safety
+// option (canopen_cia406_srdo) adds each encoder's SRDO, checked beside TPDO1, and changes nothing.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -21,9 +22,10 @@ struct Run {
   exc::NodeCounters counters;
 };
 
-Run run(const std::string& scenario, bool canopen, double native_arm_at_s) {
+Run run(const std::string& scenario, exc::EncoderProfile profile, double native_arm_at_s) {
   exc::MachineParams machine = exc::load_machine_params(exc::default_machine_params_path());
-  if (canopen) machine.devices.encoder.fill(exc::EncoderProfile::kCanopenCia406);
+  machine.devices.encoder.fill(profile);
+  const bool canopen = profile != exc::EncoderProfile::kNative;
   const exc::Scenario sc = exc::load_scenario(EXC_SOURCE_DIR "/scenarios/" + scenario + ".toml", machine);
   exc::RunOptions opt;
   if (!canopen) {
@@ -39,17 +41,18 @@ Run run(const std::string& scenario, bool canopen, double native_arm_at_s) {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-void expect_same_run(const std::string& scenario) {
+void expect_same_run(const std::string& scenario, exc::EncoderProfile profile = exc::EncoderProfile::kCanopenCia406,
+                     double expected_arm_s = 0.072) {
   SCOPED_TRACE(scenario);
-  const Run co = run(scenario, true, 0);
+  const Run co = run(scenario, profile, 0);
   // The CANopen run arms in the period its encoders become operational; the native one is armed
   // by the operator in that period.
   std::size_t first = 0;
   while (first < co.samples.size() && co.samples[first].mode != 2) ++first;
   ASSERT_LT(first, co.samples.size()) << "the CANopen run never armed";
   const double arm_at = co.samples[first].m.t;
-  EXPECT_NEAR(arm_at, 0.072, 1e-12);
-  const Run nat = run(scenario, false, arm_at);
+  EXPECT_NEAR(arm_at, expected_arm_s, 1e-12);
+  const Run nat = run(scenario, exc::EncoderProfile::kNative, arm_at);
   ASSERT_EQ(co.samples.size(), nat.samples.size());
   std::size_t differing = 0;
   for (std::size_t k = first; k < co.samples.size(); ++k) {
@@ -69,13 +72,30 @@ void expect_same_run(const std::string& scenario) {
   EXPECT_FALSE(co.summary.safe);
   EXPECT_EQ(co.counters.rejected_total, 0u);
   EXPECT_EQ(co.counters.late_answers, 0u);
-  std::printf("%s with CiA 406 encoders: armed at %.3f s; max |eps| %.4f / %.4f mm / %.6f rad, the same bits as the "
+  if (profile == exc::EncoderProfile::kCanopenCia406Srdo) {
+    // Three encoders, each a pair every 10 ms from 16.5-17.5 ms after its NMT start, to the end.
+    const double t_end = co.samples.back().m.t;
+    EXPECT_GE(co.counters.srdo_pairs, 3u * static_cast<std::uint64_t>((t_end - expected_arm_s - 0.02) / 0.01));
+    EXPECT_LE(co.counters.srdo_pairs, 3u * static_cast<std::uint64_t>(t_end / 0.01));
+    std::printf("%s: %llu valid SRDO pairs, none failed\n", scenario.c_str(),
+                static_cast<unsigned long long>(co.counters.srdo_pairs));
+  } else {
+    EXPECT_EQ(co.counters.srdo_pairs, 0u);
+  }
+  std::printf("%s with %s encoders: armed at %.3f s; max |eps| %.4f / %.4f mm / %.6f rad, the same bits as the "
               "native run armed then\n",
-              scenario.c_str(), arm_at, co.summary.max_abs_eps[0] * 1e3, co.summary.max_abs_eps[1] * 1e3,
+              scenario.c_str(), exc::encoder_profile_name(profile), arm_at, co.summary.max_abs_eps[0] * 1e3,
+              co.summary.max_abs_eps[1] * 1e3,
               co.summary.max_abs_eps[2]);
 }
 
 TEST(CanopenBench, Case1WithCia406EncodersIsTheNativeRunArmedAtTheSamePeriod) { expect_same_run("case1_horizontal"); }
 TEST(CanopenBench, Case2WithCia406EncodersIsTheNativeRunArmedAtTheSamePeriod) { expect_same_run("case2_slope45"); }
+// The safety option checks the position twice and changes none of it: the same bits once armed,
+// in the same period (the two uploads of the signature and the valid flag take two periods of the
+// wait for the encoders' first operational heartbeat).
+TEST(CanopenBench, Case1WithSrdoEncodersIsTheNativeRunArmedAtTheSamePeriod) {
+  expect_same_run("case1_horizontal", exc::EncoderProfile::kCanopenCia406Srdo);
+}
 
 }  // namespace

@@ -31,7 +31,7 @@ inline void add_bus_options(CLI::App& app, BusChoice& c) {
 inline void add_device_options(CLI::App& app, BusChoice& c) {
   app.add_option("--encoder-dbc", c.encoder_dbc_path,
                  "Frame map of the CANopen CiA 406 encoders (docs/devices.md), read when the machine file's\n"
-                 "[devices] (or --encoders) gives a joint canopen_cia406")
+                 "[devices] (or --encoders) gives a joint canopen_cia406 or canopen_cia406_srdo")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
 }

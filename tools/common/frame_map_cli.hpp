@@ -17,13 +17,14 @@ inline CLI::Option* add_encoders_option(CLI::App& app, std::string& encoders) {
   return app
       .add_option("--encoders", encoders,
                   "Every joint's encoder profile, overriding the machine file's [devices]: native | canopen_cia406\n"
-                  "(CANopen CiA 406 encoders, docs/devices.md)")
-      ->check(CLI::IsMember({"native", "canopen_cia406"}));
+                  "(CANopen CiA 406 encoders, docs/devices.md) | canopen_cia406_srdo (those with CANopen Safety's\n"
+                  "SRDO beside TPDO1)")
+      ->check(CLI::IsMember(std::vector<std::string>(kEncoderProfileNames.begin(), kEncoderProfileNames.end())));
 }
 
 inline void apply_encoders_option(MachineParams& m, const std::string& encoders) {
-  if (!encoders.empty())
-    m.devices.encoder.fill(encoders == "canopen_cia406" ? EncoderProfile::kCanopenCia406 : EncoderProfile::kNative);
+  for (std::size_t k = 0; k < kEncoderProfileNames.size() && !encoders.empty(); ++k)
+    if (encoders == kEncoderProfileNames[k]) m.devices.encoder.fill(static_cast<EncoderProfile>(k));
 }
 
 struct FrameMapChoice {
@@ -54,7 +55,8 @@ inline protocol::FrameMaps load_chosen_frame_maps(const FrameMapChoice& c) {
   if (c.machine_path.empty()) return {protocol::load_dbc(c.dbc_path), std::nullopt, {}};
   MachineParams m = load_machine_params(c.machine_path);
   apply_encoders_option(m, c.encoders);
-  return protocol::load_frame_maps(c.dbc_path, c.encoder_dbc_path, m.devices.canopen_joints());
+  return protocol::load_frame_maps(c.dbc_path, c.encoder_dbc_path, m.devices.canopen_joints(),
+                                   m.devices.srdo_joints());
 }
 
 // The DBC the tool decodes with: the machine's map as one.

@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
   app.add_option("--dbc", dbc_path, "Frame map (DBC)")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("--encoder-dbc", encoder_dbc_path,
                  "Frame map of the CANopen CiA 406 encoders (docs/devices.md), read when the machine file's\n"
-                 "[devices] (or --encoders) gives a joint canopen_cia406")
+                 "[devices] (or --encoders) gives a joint canopen_cia406 or canopen_cia406_srdo")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
   app.add_option("-o,--output", output_path,
@@ -69,7 +69,8 @@ int main(int argc, char** argv) {
       exc::apply_overrides(choice, tuning_path, config);
     }
     const exc::protocol::FrameMaps maps =
-        exc::protocol::load_frame_maps(dbc_path, encoder_dbc_path, machine.devices.canopen_joints());
+        exc::protocol::load_frame_maps(dbc_path, encoder_dbc_path, machine.devices.canopen_joints(),
+                                       machine.devices.srdo_joints());
     const exc::protocol::Dbc& dbc = maps.native;
     exc::ReplayOptions opt;
     opt.read.skip_bad_lines = skip_bad;

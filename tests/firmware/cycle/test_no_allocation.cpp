@@ -161,12 +161,13 @@ TEST(NoAllocation, TheControllerNodeOnTheBusAllocatesNothing) {
   }
 }
 
-// CiA 406 encoders on every joint (docs/devices.md): from the first period on, through the
-// encoders' bring-up (NMT, eleven SDO downloads each), the arm kept until they are operational and
-// 3000 armed periods of Case 1, the node allocates nothing (nor do the plant's encoders beside it).
+// CiA 406 encoders on every joint (docs/devices.md), with the safety option's SRDO: from the first
+// period on, through the encoders' bring-up (NMT, eleven SDO downloads and two uploads each), the
+// arm kept until they are operational and 3000 armed periods of Case 1 with an SRDO pair from each
+// every 10 ms, the node allocates nothing (nor do the plant's encoders beside it).
 TEST(NoAllocation, TheControllerNodeWithCanopenEncodersAllocatesNothing) {
   exc::MachineParams p = exc::load_machine_params(exc::default_machine_params_path());
-  p.devices.encoder.fill(exc::EncoderProfile::kCanopenCia406);
+  p.devices.encoder.fill(exc::EncoderProfile::kCanopenCia406Srdo);
   exc::protocol::Dbc dbc = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/excavator.dbc");
   exc::protocol::canopen::move_native_sync_for_canopen(dbc);
   const exc::protocol::Dbc encoders = exc::protocol::load_dbc(EXC_SOURCE_DIR "/config/devices/cia406_encoders.dbc");
@@ -177,7 +178,7 @@ TEST(NoAllocation, TheControllerNodeWithCanopenEncodersAllocatesNothing) {
   for (std::size_t k = 0; k < pose.size(); ++k) pose[k] = sc.reference_joint_pose(model, static_cast<double>(k) * 1e-3);
   std::vector<exc::plant::Cia406Device> dev;
   dev.reserve(3);
-  for (std::uint8_t id : {std::uint8_t{0x21}, std::uint8_t{0x22}, std::uint8_t{0x23}}) dev.emplace_back(exc::plant::Cia406Device::Config{id, 50000, {}});
+  for (std::uint8_t id : {std::uint8_t{0x21}, std::uint8_t{0x22}, std::uint8_t{0x23}}) dev.emplace_back(exc::plant::Cia406Device::Config{id, 50000, {}, true, 10});
   for (auto& d : dev) d.power_on(0);
   exc::protocol::FrameCodec sensors(dbc), panel(dbc);
   exc::protocol::Frame f;
@@ -232,6 +233,7 @@ TEST(NoAllocation, TheControllerNodeWithCanopenEncodersAllocatesNothing) {
   EXPECT_EQ(node.mode(), exc::NodeMode::kArmed) << "first fault " << int(node.supervisor().first_fault());
   EXPECT_EQ(armed_periods, 3100u - 72u);
   EXPECT_EQ(node.counters().rejected_total, 0u);
+  EXPECT_GE(node.counters().srdo_pairs, 3u * 300u);  // pairs from 81-82 ms to 3.1 s: the SRDO path ran
 }
 
 }  // namespace

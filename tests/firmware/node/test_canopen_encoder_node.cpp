@@ -26,14 +26,18 @@ constexpr std::array<std::uint8_t, 3> kNodeIds{0x21, 0x22, 0x23};  // config/dev
 
 struct CanopenMachine {
   // canopen[j]: joint j has a CANopen encoder (the others are native); bad[j]: its misbehaviour.
-  explicit CanopenMachine(std::array<bool, 3> canopen = {true, false, true}, std::array<Cia406Device::Misbehaviour, 3> bad = {})
-      : b("case1_horizontal", false, false, [canopen](exc::MachineParams& m) {
+  // profile: theirs (canopen_cia406, or with the SRDO: canopen_cia406_srdo); srdo_ms: the SRDO
+  // refresh time the encoders' safety tool set (the DBC's is 10 ms).
+  explicit CanopenMachine(std::array<bool, 3> canopen = {true, false, true}, std::array<Cia406Device::Misbehaviour, 3> bad = {},
+                          exc::EncoderProfile profile = exc::EncoderProfile::kCanopenCia406, std::uint16_t srdo_ms = 10)
+      : b("case1_horizontal", false, false, [canopen, profile](exc::MachineParams& m) {
           for (std::size_t j = 0; j < 3; ++j)
-            if (canopen[j]) m.devices.encoder[j] = exc::EncoderProfile::kCanopenCia406;
+            if (canopen[j]) m.devices.encoder[j] = profile;
         }) {
     for (std::size_t j = 0; j < 3; ++j) {
       if (!canopen[j]) continue;
-      dev[j].emplace(Cia406Device::Config{kNodeIds[j], 50000, bad[j]});
+      dev[j].emplace(Cia406Device::Config{kNodeIds[j], 50000, bad[j], profile == exc::EncoderProfile::kCanopenCia406Srdo,
+                                          srdo_ms});
       dev[j]->power_on(0);
     }
     q = b.sc.controller.q_initial;
@@ -175,7 +179,7 @@ TEST(CanopenEncoderNode, AnEncoderThatFailsAtStartUpKeepsTheNodeNeutralAndSaysWh
   const Case cases[] = {
       {"never boots", silent, "node 0x23: failed, no boot-up after the reset at 1.000000 s"},
       {"aborts a download", abort,
-       "node 0x23: failed, SDO download aborted 0x06090030 (invalid value for parameter) writing 0x6001:00 = 131072 at 0.052000 s"},
+       "node 0x23: failed, SDO transfer aborted 0x06090030 (invalid value for parameter) writing 0x6001:00 = 131072 at 0.052000 s"},
       // NMT start sent in period 61: 200 ms for the operational heartbeat.
       {"stays pre-operational", pre_op, "node 0x23: failed, did not become operational after NMT start at 0.261000 s"},
       // Its TPDO1s come from period 62; the node looks at them once it is operational (period 72).
@@ -295,6 +299,68 @@ TEST(CanopenEncoderNode, AnArmRequestBringsAFailedEncoderUpAgainAndALaterOneArms
     EXPECT_EQ(m.describe(0), "node 0x21: failed, did not become operational after NMT start at 0.563000 s");
     EXPECT_EQ(m.b.node.mode(), NodeMode::kSafe);
   }
+}
+
+// The safety option (canopen_cia406_srdo): the node reads each encoder's SRDO signature and valid
+// flag back before the NMT start (two more SDO transfers, inside the wait for the operational
+// heartbeat: ready in period 72 as without), then checks every SRDO pair beside TPDO1. An SRDO
+// that stops is the encoder_device fault one SCT after its last pair; a signature that is not the
+// DBC's keeps the node in init with neutral valves and says which.
+TEST(CanopenEncoderNode, SrdoEncodersArmAsOthersAndAStoppedSrdoIsAFault) {
+  Cia406Device::Misbehaviour stops;
+  stops.srdo.stops_us = 300000;
+  CanopenMachine m({true, false, true}, {stops, {}, {}}, exc::EncoderProfile::kCanopenCia406Srdo);
+  EXPECT_EQ(m.until_ready(), 72);
+  // After the 11 downloads of each encoder: the uploads of 0x13FE:00 and 0x13FF:01, then NMT start.
+  for (std::size_t j : {std::size_t{0}, std::size_t{2}}) {
+    std::vector<co::SdoFields> asked;
+    for (const Frame& f : m.device_tx)
+      if (co::SdoFields q; f.id == co::sdo_rx_id(kNodeIds[j]) && co::read_sdo(f, q)) asked.push_back(q);
+    ASSERT_EQ(asked.size(), 13u);
+    EXPECT_EQ(asked[11].command, co::kSdoUploadRequest);
+    EXPECT_EQ(asked[11].index, 0x13FE);
+    EXPECT_EQ(asked[12].index, 0x13FF);
+  }
+  // |SRDO - TPDO1| allowed: the speed limit (60, 120 deg/s) over a period and the SYNC window
+  // (1.5 ms), doubled, at 2^17 counts a turn: 65.5 and 131.1, rounded up.
+  EXPECT_EQ(m.b.node.canopen_encoders().master(0).srdo_tolerance_counts(), 66u);
+  EXPECT_EQ(m.b.node.canopen_encoders().master(2).srdo_tolerance_counts(), 132u);
+  m.b.node.on_frame(m.b.request(1));
+  m.period();
+  ASSERT_EQ(m.b.node.mode(), NodeMode::kArmed);
+  NodeHarness::Sent s;
+  std::uint32_t cycle = 0;
+  while (m.b.node.mode() == NodeMode::kArmed && m.b.node.cycle() < 500) {
+    cycle = m.b.node.cycle();
+    s = m.period();
+  }
+  // Uploads answered in periods 62 and 63, NMT start heard in 64: the boom's first pair 16.5 ms
+  // later (its 81 ms tick), then every 10 ms; the last at 291 ms, taken at that period's time.
+  // More than the SCT (25 ms) later is period 317's end.
+  m.expect_safe(s, Fault::kEncoderDevice, cycle);
+  EXPECT_EQ(cycle, 317u) << m.describe(0);
+  EXPECT_EQ(m.describe(0), "node 0x21: failed, SRDO failed (no valid pair within the safeguard cycle time (SCT)) at 0.317000 s");
+  EXPECT_FALSE(m.b.node.canopen_encoders().failed(2)) << m.describe(2);
+  // The boom's 22 pairs (81 .. 291 ms) and the bucket's (node 0x23: 17.5 ms, so 82 .. 312 ms) 24.
+  EXPECT_EQ(m.b.node.counters().srdo_pairs, 22u + 24u);
+}
+
+TEST(CanopenEncoderNode, AnSrdoEncoderConfiguredOtherwiseKeepsTheNodeNeutralAndSaysWhy) {
+  CanopenMachine m({true, false, true}, {}, exc::EncoderProfile::kCanopenCia406Srdo, 20);
+  m.b.node.on_frame(m.b.request(1));
+  for (int k = 0; k < 1200; ++k) {
+    const auto s = m.period();
+    ASSERT_FALSE(s.cmd.enable) << "period " << k;
+    for (double v : s.cmd.spool) ASSERT_EQ(v, 0.0);
+  }
+  EXPECT_EQ(m.b.node.mode(), NodeMode::kInit);
+  char want[200];
+  std::snprintf(want, sizeof want,
+                "node 0x21: failed, SRDO configuration signature not the expected one reading 0x13FF:01 = 0x%X, "
+                "expected 0x7E4C at 0.063000 s",
+                m.dev[0]->srdo_signature());
+  EXPECT_EQ(m.describe(0), want);
+  EXPECT_EQ(m.dev[0]->nmt_state(), co::NmtState::kPreOperational);  // never started
 }
 
 // Start-up refuses a machine file and DBCs that disagree, and says what to change.
