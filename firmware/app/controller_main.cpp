@@ -83,6 +83,7 @@ nlohmann::ordered_json encoders_json(const exc::ControllerNode& node) {
       const auto& s = e.master(j).srdo().counters();
       out.back()["srdo"] = {{"state", exc::devices::SrdoConsumer::state_name(e.master(j).srdo().state())},
                             {"pairs", s.pairs},
+                            {"unchecked", n.srdo_unchecked},
                             {"refused", s.refused},
                             {"out_of_order", s.out_of_order}};
     }
@@ -193,9 +194,11 @@ void print_summary(const exc::ControllerNode& node, const exc::LoopResult& r, co
                 e["positions"].get<unsigned long long>(), e["late"].get<unsigned long long>(),
                 e["doubled"].get<unsigned long long>(), e["refused"].get<unsigned long long>());
     if (e.contains("srdo"))
-      std::printf("    its SRDO: %s; valid pairs %llu, refused %llu, out of order %llu\n",
+      std::printf("    its SRDO: %s; valid pairs %llu (not compared, no recent TPDO1: %llu), refused %llu, out of "
+                  "order %llu\n",
                   e["srdo"]["state"].get<std::string>().c_str(), e["srdo"]["pairs"].get<unsigned long long>(),
-                  e["srdo"]["refused"].get<unsigned long long>(), e["srdo"]["out_of_order"].get<unsigned long long>());
+                  e["srdo"]["unchecked"].get<unsigned long long>(), e["srdo"]["refused"].get<unsigned long long>(),
+                  e["srdo"]["out_of_order"].get<unsigned long long>());
   }
   if (node.canopen_encoders().any())
     std::printf("  CANopen encoders brought up again by an arm request: %llu; incomplete periods while one was "

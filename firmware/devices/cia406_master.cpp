@@ -200,9 +200,9 @@ void Cia406Master::on_srdo(const protocol::Frame& f, std::int64_t t_us) noexcept
     ++n_.unexpected;
     return;
   }
-  if (f.id == cfg_.srdo.normal_id) {
+  if (f.id == cfg_.srdo.normal_id) {  // the tolerance holds for a TPDO1 of this window or the last
     counts_at_normal_ = last_counts_;
-    have_at_normal_ = have_last_;
+    have_at_normal_ = have_last_ && syncs_since_tpdo_ <= 1;
   }
   srdo_.on_frame(f, t_us);
   if (srdo_.state() == SrdoConsumer::State::kFailed) return fail(Failure::kSrdoFailed, t_us);
@@ -210,7 +210,11 @@ void Cia406Master::on_srdo(const protocol::Frame& f, std::int64_t t_us) noexcept
   srdo_pairs_seen_ = srdo_.counters().pairs;
   std::array<std::uint8_t, 8> v{};
   std::int64_t at_us = 0;
-  if (!srdo_.value(v, at_us) || !have_at_normal_) return;
+  if (!srdo_.value(v, at_us)) return;
+  if (!have_at_normal_) {
+    ++n_.srdo_unchecked;
+    return;
+  }
   const std::uint32_t srdo_counts = le32(v.data());
   const std::uint32_t tpdo = counts_at_normal_;
   const std::uint32_t d = srdo_counts >= tpdo ? srdo_counts - tpdo : tpdo - srdo_counts;
@@ -248,11 +252,13 @@ void Cia406Master::on_tpdo(const protocol::Frame& f, std::int64_t t_us) noexcept
   }
   counts_ = last_counts_ = counts;
   have_position_ = have_last_ = true;
+  syncs_since_tpdo_ = 0;
   ++n_.positions;
 }
 
 void Cia406Master::on_sync(std::int64_t t_us) noexcept {
   sync_us_ = t_us;
+  if (syncs_since_tpdo_ < 0xFFFFu) ++syncs_since_tpdo_;
   window_ = true;
   have_position_ = doubled_ = false;
 }

@@ -13,8 +13,9 @@
 //                   0x13FE:00 (must be 0xA5, valid) and 0x13FF:01 (must be the signature of the
 //                   SRDO the DBC gives); operational, an SrdoConsumer checks SRDO 1 (SCT, SRVT,
 //                   the inverse), and each valid pair's position must be within
-//                   srdo_tolerance_counts of the TPDO1 last taken when its normal frame came (a
-//                   second channel of the position)
+//                   srdo_tolerance_counts of the TPDO1 last taken when its normal frame came, if
+//                   that was in this SYNC's window or the last one's (a second channel of the
+//                   position; an older TPDO1 is not compared, and the pair is counted unchecked)
 //   failed          latched, with the reason (failure(), describe()); nothing leaves it but a
 //                   new start(). The caller puts the machine in its safe state.
 // Frames are pushed in and pulled out by the caller; time comes with each call (integer us,
@@ -116,6 +117,7 @@ class Cia406Master {
                                       // beyond the range), not acted on
     std::uint64_t unexpected = 0;     // well-formed frames the state does not expect (ignored)
     std::uint64_t heartbeats = 0;
+    std::uint64_t srdo_unchecked = 0; // valid SRDO pairs with no TPDO1 of this or the last window to compare
   };
 
   explicit Cia406Master(const Config& c) noexcept;
@@ -170,6 +172,7 @@ class Cia406Master {
   std::uint32_t last_counts_ = 0;      // the last TPDO1 taken
   std::uint32_t counts_at_normal_ = 0; // ... when the open SRDO pair's normal frame came
   bool have_at_normal_ = false;
+  std::uint32_t syncs_since_tpdo_ = 0; // SYNCs since the last TPDO1 taken
   std::uint32_t read_value_ = 0;       // the failed upload's value, or the disagreeing SRDO position
   std::uint16_t signature_ = 0;        // the SRDO's expected signature
   SrdoConsumer srdo_;

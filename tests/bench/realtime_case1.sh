@@ -71,8 +71,9 @@ for e in encoders:
     print("encoder %s: %s; %d positions, %d late, %d doubled, %d refused, %d heartbeats"
           % (e["joint"], e["describe"], e["positions"], e["late"], e["doubled"], e["refused"], e["heartbeats"]))
     if "srdo" in e:
-        print("  its SRDO: %s; %d valid pairs, %d refused, %d out of order"
-              % (e["srdo"]["state"], e["srdo"]["pairs"], e["srdo"]["refused"], e["srdo"]["out_of_order"]))
+        print("  its SRDO: %s; %d valid pairs (not compared, no recent TPDO1: %d), %d refused, %d out of order"
+              % (e["srdo"]["state"], e["srdo"]["pairs"], e["srdo"]["unchecked"], e["srdo"]["refused"],
+                 e["srdo"]["out_of_order"]))
 encoders_ok = all(e["state"] == "operational" and not e["failed"] for e in encoders)
 if encoders:
     print("incomplete periods %d, of them while an encoder was not operational (its bring-up) %d"

@@ -114,6 +114,7 @@ TEST(Cia406Srdo, BringsTheEncoderUpReadsBackItsSignatureAndChecksEveryPair) {
   EXPECT_EQ(b.device.srdo_pairs(), 99u);
   EXPECT_EQ(b.master.srdo().counters().pairs, 99u);
   EXPECT_EQ(b.master.srdo().counters().refused + b.master.srdo().counters().out_of_order, 0u);
+  EXPECT_EQ(b.master.counters().srdo_unchecked, 0u);
   std::array<std::uint8_t, 8> v{};
   std::int64_t at_us = 0;
   ASSERT_TRUE(b.master.srdo().value(v, at_us));
@@ -155,30 +156,51 @@ TEST(Cia406Srdo, AnSrdoPositionOtherThanTpdo1sFailsTheEncoder) {
   // A second sender's pair, as a stuck or crossed channel would send it: each frame well formed,
   // the inverse right, the position off, the joint still. The tolerance is 66 counts, either way,
   // wrapped.
-  const auto pair = [&](std::uint32_t counts) {
+  const auto forged = [&](Bench& x, std::uint32_t counts) {
     const std::array<std::uint8_t, 4> d{static_cast<std::uint8_t>(counts), static_cast<std::uint8_t>(counts >> 8),
-                                        static_cast<std::uint8_t>(counts >> 16), static_cast<std::uint8_t>(counts >> 24)};
-    b.master.on_frame(co::srdo_normal_frame(co::srdo_normal_id(kNode), d), b.t_us);
-    b.master.on_frame(co::srdo_inverted_frame(co::srdo_inverted_id(kNode), d), b.t_us);
+                                        static_cast<std::uint8_t>(counts >> 16), 0};
+    x.master.on_frame(co::srdo_normal_frame(co::srdo_normal_id(kNode), d), x.t_us);
+    x.master.on_frame(co::srdo_inverted_frame(co::srdo_inverted_id(kNode), d), x.t_us);
   };
-  pair(70000 + 66);
-  pair(70000 - 66);
+  forged(b, 70000 + 66);
+  forged(b, 70000 - 66);
   EXPECT_EQ(b.master.state(), State::kOperational) << b.describe();
   EXPECT_EQ(b.master.srdo().counters().pairs, 4u);
-  pair(70000 + 67);
+  forged(b, 70000 + 67);
   EXPECT_EQ(b.master.failure(), Failure::kSrdoMismatch);
   EXPECT_EQ(b.describe(), "node 0x21: failed, SRDO position disagrees with TPDO1's (SRDO 70067 counts, TPDO1 70000, "
                           "at most 66 apart) at 0.081000 s");
+
+  // With the TPDO1s of two windows lost, the last one is older than the tolerance assumes: a pair
+  // is then not compared (counted unchecked); the next TPDO1 makes the comparison hold again.
+  Bench s(srdo_device(), srdo_master());
+  ASSERT_EQ(s.until(State::kOperational), 51);
+  s.counts = 70000;
+  for (int k = 0; k < 30; ++k) s.period();  // 81 ms
+  s.deliver_tpdo = false;
+  s.period();
+  forged(s, 71000);  // the TPDO1 of the last window is missing, the one before it is the last taken
+  EXPECT_EQ(s.master.failure(), Failure::kSrdoMismatch) << "one lost TPDO1: still compared";
+  Bench u(srdo_device(), srdo_master());
+  ASSERT_EQ(u.until(State::kOperational), 51);
+  u.counts = 70000;
+  for (int k = 0; k < 30; ++k) u.period();
+  u.deliver_tpdo = false;
+  u.period();
+  u.period();  // 83 ms: no TPDO1 for two windows (and the input timeout comes with the third)
+  forged(u, 71000);
+  EXPECT_EQ(u.master.state(), State::kOperational) << u.describe();
+  EXPECT_EQ(u.master.counters().srdo_unchecked, 1u);
+  u.deliver_tpdo = true;
+  u.period();  // 84 ms: a TPDO1 again
+  forged(u, 71000);
+  EXPECT_EQ(u.master.failure(), Failure::kSrdoMismatch);
 
   Bench w(srdo_device(), srdo_master());  // across the wrap: count 5 and count 2^17 - 5 are 10 apart
   ASSERT_EQ(w.until(State::kOperational), 51);
   w.counts = 5;
   for (int k = 0; k < 30; ++k) w.period();
-  const std::uint32_t near = (1u << 17) - 5;
-  const std::array<std::uint8_t, 4> d{static_cast<std::uint8_t>(near), static_cast<std::uint8_t>(near >> 8),
-                                      static_cast<std::uint8_t>(near >> 16), 0};
-  w.master.on_frame(co::srdo_normal_frame(co::srdo_normal_id(kNode), d), w.t_us);
-  w.master.on_frame(co::srdo_inverted_frame(co::srdo_inverted_id(kNode), d), w.t_us);
+  forged(w, (1u << 17) - 5);
   EXPECT_EQ(w.master.state(), State::kOperational) << w.describe();
 }
 
