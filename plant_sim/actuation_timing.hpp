@@ -3,7 +3,8 @@
 // impose on the plant node (scenario [timing], docs/robustness.md). A delay is drawn per command
 // from a histogram of 0.1 ms bins (uniform within its bin), from the SYNC's instant; the valves
 // act no earlier than the command before them (frames on one bus keep their order). A missed
-// command is dropped before the valve driver sees it, as a frame the controller never sent.
+// command is dropped before the valve driver sees it, as a frame the controller never sent. A
+// valve bus slower than the loop takes only every Nth command; the valves hold it in between.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -28,10 +29,18 @@ constexpr std::uint64_t timing_seed(std::uint64_t run_seed) noexcept { return ru
 struct ActuationTiming {
   std::array<double, kDelayBins> delay_weights{};  // all 0: no added delay
   double missed_command_probability = 0.0;
+  // The valves take the command of SYNC 1, N + 1, 2N + 1, ... and hold it for N periods (as a
+  // J1939 driver on a 500 kbit/s bus takes one every 5th period, docs/robustness.md). The
+  // driver still checks every command; the controller does not know which ones act.
+  std::uint32_t valve_update_every_periods = 1;
   std::uint64_t seed = 1;
 
+  // Whether the valves act on the command that answers the plant's sync_number-th SYNC (from 1).
+  bool valves_take(std::uint64_t sync_number) const noexcept {
+    return valve_update_every_periods <= 1 || sync_number % valve_update_every_periods == 1;
+  }
   bool active() const noexcept {
-    if (missed_command_probability > 0.0) return true;
+    if (missed_command_probability > 0.0 || valve_update_every_periods > 1) return true;
     for (double w : delay_weights)
       if (w > 0.0) return true;
     return false;

@@ -48,6 +48,7 @@ class Plant {
   // (rod chamber at `p_rod_base`, cap chamber balancing); spools neutral.
   void balance_pressures_for_rest(double p_rod_base = 3e6);
   void set_valve_commands(const Arr3& spool);      // normalised -1 .. 1, held until changed
+  Arr3 valve_commands() const { return spool_cmd_; }
   void set_cylinder_forces(const Arr3& f);         // kIdealForce mode only
   void set_tip_wrench(const TipWrench& w) { wrench_ = w; }
   void step();                                     // one timestep

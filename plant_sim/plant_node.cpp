@@ -84,6 +84,10 @@ std::optional<std::uint32_t> PlantNode::on_frame(const protocol::Frame& f) noexc
       return std::nullopt;
     }
     if (!acted) return std::nullopt;
+    if (!cfg_.timing.valves_take(counters_.syncs)) {
+      ++counters_.held_commands;
+      return std::nullopt;
+    }
     const auto& s = driver_.spools();
     const Arr3 spool{s[0], s[1], s[2]};
     const double delayed = cfg_.actuation_offset + timing_.delay();

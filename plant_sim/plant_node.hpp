@@ -64,6 +64,7 @@ struct PlantNodeCounters {
   std::uint64_t canopen_unpaired = 0; // CiA 301 SYNCs without a native SYNC before them (not answered)
   std::uint64_t late_commands = 0;    // commands that arrived after their actuation instant
   std::uint64_t missed_commands = 0;  // commands dropped by ActuationTiming (never reach the driver)
+  std::uint64_t held_commands = 0;    // commands the driver took that the valves did not (ActuationTiming's update rate)
   // Plant time from the last SYNC to a command taking effect (the machine's view of the loop
   // delay: answer transport + controller + command transport + actuation offset), s.
   double sync_to_actuation_sum = 0, sync_to_actuation_max = 0;

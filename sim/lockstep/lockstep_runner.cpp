@@ -244,6 +244,7 @@ RunSummary run_lockstep(const MachineParams& machine, const Scenario& sc, const 
     const plant::PlantNodeCounters& c = plant_node.counters();
     o.missed_commands = c.missed_commands;
     o.late_commands = c.late_commands;
+    o.held_commands = c.held_commands;
     o.sync_to_actuation_mean_s = c.sync_to_actuation_n ? c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) : 0.0;
     o.sync_to_actuation_max_s = c.sync_to_actuation_max;
     opt.on_driver(o);

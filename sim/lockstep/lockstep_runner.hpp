@@ -37,7 +37,7 @@ struct DriverOutcome {
   bool latched = false;
   double neutral_since_s = -1;  // plant time since which its spools are driven to neutral (-1: not neutral)
   // The plant node's timing ([timing] of the scenario): commands it dropped, and SYNC to actuation.
-  std::uint64_t missed_commands = 0, late_commands = 0;
+  std::uint64_t missed_commands = 0, late_commands = 0, held_commands = 0;
   double sync_to_actuation_mean_s = 0, sync_to_actuation_max_s = 0;
 };
 

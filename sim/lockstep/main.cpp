@@ -26,6 +26,7 @@ nlohmann::ordered_json driver_json(const exc::DriverOutcome& d) {
                               {"driver_neutral_since_s", d.neutral_since_s},
                               {"missed_commands", d.missed_commands},
                               {"late_commands", d.late_commands},
+                              {"held_commands", d.held_commands},
                               {"sync_to_actuation_mean_s", d.sync_to_actuation_mean_s},
                               {"sync_to_actuation_max_s", d.sync_to_actuation_max_s}};
   nlohmann::ordered_json& counts = j["command_counts"];
@@ -38,6 +39,7 @@ std::string driver_text(const exc::DriverOutcome& d) {
   std::string s = "  valve driver: acted on " + std::to_string(d.acted) + " commands, trips " +
                   std::to_string(d.trips) + ", resets " + std::to_string(d.resets) +
                   (d.latched ? ", latched at the end" : "") + ", missed (timing) " + std::to_string(d.missed_commands) +
+                  ", held by the valves (timing) " + std::to_string(d.held_commands) +
                   "; not acted on:";
   for (std::size_t i = 0; i + 1 < d.counts.size(); ++i)
     s += std::string(" ") + exc::protocol::command_count_name(static_cast<exc::protocol::CommandCount>(i)) + " " +

@@ -346,8 +346,9 @@ int main(int argc, char** argv) {
       std::printf("  SYNC to actuation (plant time): mean %.0f us, max %.0f us; per 0.1 ms:",
                   c.sync_to_actuation_sum / static_cast<double>(c.sync_to_actuation_n) * 1e6, c.sync_to_actuation_max * 1e6);
       for (auto n : c.sync_to_actuation_hist) std::printf(" %llu", static_cast<unsigned long long>(n));
-      std::printf("; late commands %llu, missed (timing) %llu\n", static_cast<unsigned long long>(c.late_commands),
-                  static_cast<unsigned long long>(c.missed_commands));
+      std::printf("; late commands %llu, missed (timing) %llu, held by the valves (timing) %llu\n",
+                  static_cast<unsigned long long>(c.late_commands), static_cast<unsigned long long>(c.missed_commands),
+                  static_cast<unsigned long long>(c.held_commands));
     }
     if (watch_operator)
       std::printf("  operator (lockstep pace): %llu OPERATOR_CMD heard, %llu refused; answers held for it %llu (longest %.1f ms),\n"
@@ -392,6 +393,7 @@ int main(int argc, char** argv) {
       j["sync_to_actuation_max_s"] = c.sync_to_actuation_max;
       j["missed_commands"] = c.missed_commands;
       j["late_commands"] = c.late_commands;
+      j["held_commands"] = c.held_commands;
       if (machine.devices.any_canopen()) j["canopen_syncs"] = {{"heard", c.canopen_syncs}, {"unpaired", c.canopen_unpaired}};
       if (watch_operator)
         j["operator_pace"] = {{"heard", pace.frames()}, {"refused", op_refused}, {"holds", pace.holds()},

@@ -146,7 +146,7 @@ BoundFunction read_bound(TomlReader& r, const std::string& key, double to_si, do
 }
 
 // [timing]: the actuation delay's histogram (the bench's measured one, or the file's own counts
-// per 0.1 ms bin) and the share of commands that never arrive.
+// per 0.1 ms bin), the share of commands that never arrive, and how often the valves take one.
 void read_timing(TomlReader& top, plant::ActuationTiming& t) {
   auto r = top.table("timing");
   const std::string delay = r.string_or("actuation_delay", "none", {"none", "bench", "counts"});
@@ -160,6 +160,8 @@ void read_timing(TomlReader& top, plant::ActuationTiming& t) {
     r.problem(r.path() + ".actuation_delay_counts: only with actuation_delay = \"counts\"");
   }
   t.missed_command_probability = r.number_or("missed_command_probability", 0.0, 0.0, 0.5);
+  if (r.has("valve_update_every_periods"))
+    t.valve_update_every_periods = static_cast<std::uint32_t>(r.integer("valve_update_every_periods", 1, 50));
   r.finish();
 }
 

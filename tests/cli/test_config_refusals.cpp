@@ -495,8 +495,8 @@ TEST(ScenarioFiles, AContourNumberFinerThanTheBusCarriesIsRefusedByName) {
   }
 }
 
-// [timing]: the preset or the file's own 21 counts, a probability of at most 0.5; each mistake
-// named.
+// [timing]: the preset or the file's own 21 counts, a probability of at most 0.5, the valves'
+// update every 1 to 50 periods; each mistake named.
 TEST(ScenarioFiles, TimingIsThePresetOrTwentyOneCountsAndAProbability) {
   const std::string base = slurp(EXC_SOURCE_DIR "/scenarios/case1_horizontal.toml");
   auto with_timing = [&](const std::string& table) { return base + "\n[timing]\n" + table + "\n"; };
@@ -510,6 +510,10 @@ TEST(ScenarioFiles, TimingIsThePresetOrTwentyOneCountsAndAProbability) {
   EXPECT_EQ(own.timing.delay_weights[20], 1.0);
   EXPECT_EQ(own.timing.missed_command_probability, 0.02);
   EXPECT_FALSE(exc::parse_scenario(base, "s.toml", machine()).timing.active()) << "no table: no perturbation";
+  EXPECT_EQ(own.timing.valve_update_every_periods, 1u) << "every period unless said";
+  const exc::Scenario held = exc::parse_scenario(with_timing("valve_update_every_periods = 5"), "s.toml", machine());
+  EXPECT_EQ(held.timing.valve_update_every_periods, 5u);
+  EXPECT_TRUE(held.timing.active());
   const std::vector<std::pair<std::string, std::string>> bad{
       {"actuation_delay = \"lognormal\"", "timing.actuation_delay"},
       {"actuation_delay = \"counts\"\nactuation_delay_counts = [1, 2]", "timing.actuation_delay_counts"},
@@ -521,6 +525,9 @@ TEST(ScenarioFiles, TimingIsThePresetOrTwentyOneCountsAndAProbability) {
       {"missed_command_probability = 0.6", "timing.missed_command_probability"},
       {"missed_command_probability = nan", "timing.missed_command_probability"},
       {"jitter_us = 3", "timing.jitter_us"},
+      {"valve_update_every_periods = 0", "timing.valve_update_every_periods"},
+      {"valve_update_every_periods = 51", "timing.valve_update_every_periods"},
+      {"valve_update_every_periods = 2.5", "timing.valve_update_every_periods"},
   };
   for (const auto& [table, expected] : bad) {
     const std::string problems = joined(problems_of(scenario_reader(), with_timing(table)));

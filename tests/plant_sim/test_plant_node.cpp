@@ -56,6 +56,14 @@ struct Rig {
   void run(double seconds) {
     for (int i = 0; i < static_cast<int>(seconds / 1e-4 + 0.5); ++i) node.step({});
   }
+  // One period of node n: SYNC, the answer, this command, 1 ms of plant time.
+  void period(exc::plant::PlantNode& n, const Frame& cmd) {
+    sync(n);
+    n.answer();
+    n.on_frame(cmd);
+    for (int i = 0; i < 10; ++i) n.step({});
+    ++cycle;
+  }
   // One period: SYNC, its command, 1 ms of plant time.
   void period(double s0, bool reset = false) {
     sync();
@@ -233,12 +241,8 @@ TEST(PlantNode, ARandomDelayActsEachCommandLateButInOrderAndMissedOnesNeverArriv
   exc::plant::PlantNode node(r.plant, r.dbc, cfg);
   int sent = 0;
   for (int k = 0; k < 2000; ++k) {
-    r.sync(node);
-    node.answer();
-    node.on_frame(r.command(k % 2 ? 0.3 : -0.3, true, k == 0));
+    r.period(node, r.command(k % 2 ? 0.3 : -0.3, true, k == 0));
     ++sent;
-    for (int i = 0; i < 10; ++i) node.step({});
-    ++r.cycle;
   }
   const auto& c = node.counters();
   std::uint64_t refused = 0;
@@ -258,6 +262,27 @@ TEST(PlantNode, ARandomDelayActsEachCommandLateButInOrderAndMissedOnesNeverArriv
   std::uint64_t early = 0;
   for (std::size_t b = 0; b < 1; ++b) early += c.sync_to_actuation_hist[b];
   EXPECT_EQ(early, 0u) << "no command acts within 0.1 ms of its SYNC";
+}
+
+// A valve update every 5th period: the driver checks and takes every command, the valves act on
+// the one answering SYNC 1, 6, 11, ... and hold it for five periods; the others are counted held.
+TEST(PlantNode, ValvesUpdatedEveryFifthPeriodHoldTheCommandOfSyncOneSixEleven) {
+  Rig r;
+  exc::plant::PlantNodeConfig cfg = node_config(3e-3);
+  cfg.timing.valve_update_every_periods = 5;
+  exc::plant::PlantNode node(r.plant, r.dbc, cfg);
+  double taken = 0.0;
+  for (int k = 0; k < 23; ++k) {
+    r.period(node, r.command(0.02 * (k + 1), true, k == 0));
+    ASSERT_NEAR(node.driver().spools()[0], 0.02 * (k + 1), 1e-3) << "the driver takes every command, period " << k;
+    if (k % 5 == 0) taken = node.driver().spools()[0];
+    EXPECT_EQ(r.plant.valve_commands()[0], taken) << "period " << k;
+  }
+  const auto& c = node.counters();
+  EXPECT_EQ(c.commands, 23u);
+  EXPECT_EQ(c.held_commands, 23u - 5u) << "periods 0, 5, 10, 15, 20 act";
+  EXPECT_EQ(c.sync_to_actuation_n, 5u);
+  EXPECT_EQ(c.watchdog_trips, 0u) << "the driver's own timeout sees every command";
 }
 
 // The real-time plant's SYNC window: answered up to exactly its length after the SYNC arrived,

@@ -136,7 +136,11 @@ try:
     f = os.path.join(tmp, "bad.toml")
     for old, new, expected in (('actuation_delay = "bench"', 'actuation_delay = "gauss"', "timing.actuation_delay"),
                                ('missed_command_probability = 0.01', 'missed_command_probability = 0.7', "outside [0, 0.5]"),
-                               ('missed_command_probability = 0.01', 'jitter = 1', "unknown key(s) jitter")):
+                               ('missed_command_probability = 0.01', 'jitter = 1', "unknown key(s) jitter"),
+                               ('missed_command_probability = 0.01', 'valve_update_every_periods = 2.5',
+                                "timing.valve_update_every_periods: expected a whole number from 1 to 50, got 2.5"),
+                               ('missed_command_probability = 0.01', 'valve_update_every_periods = 0',
+                                "timing.valve_update_every_periods")):
         open(f, "w").write(base.replace(old, new))
         rc, err = sweep("plan", f, os.path.join(tmp, "bad3"))
         check(rc == 2 and expected in err, f"a bad timing is refused ({expected!r}): {err.strip()}")
@@ -178,6 +182,19 @@ try:
         check(abs(v["sync_to_actuation_mean_s"] - d * 1e-3) < 1e-9 and abs(v["sync_to_actuation_max_s"] - d * 1e-3) < 1e-9,
               f"{x['id']}: every command acts {v['sync_to_actuation_mean_s'] * 1e3:.3f} ms (mean; max "
               f"{v['sync_to_actuation_max_s'] * 1e3:.3f}) after its SYNC for a drawn delay of {d:.1f} ms")
+    # A valve bus slower than the loop: the valves take every 5th command, the driver every one.
+    slow = os.path.join(tmp, "slow.toml")
+    open(slow, "w").write(head.split("[[random_variation]]")[0].replace('name = "late"', 'name = "slow"') +
+                          '[[variation]]\nname = "j1939_rate"\ntiming = { valve_update_every_periods = 5 }\n')
+    out = os.path.join(tmp, "slow")
+    rc, err = sweep("run", slow, out)
+    check(rc == 0, f"a sweep with the valves updated every 5th period runs ({rc}) {err[-300:] if rc else ''}")
+    if rc == 0:
+        scen = open(os.path.join(out, "scenarios", "j1939_rate", "case1_horizontal.toml")).read()
+        v = next(iter(summaries(out).values()))["valve_driver"]
+        n, held = v["valve_commands"], v["held_commands"]
+        check("valve_update_every_periods = 5\n" in scen and n > 1000 and abs(held - 0.8 * n) < 1,
+              f"the scenario says 5 (a whole number) and the valves hold 4 of 5 commands: {held} of {n}")
     for timing, expected in (("{ actuation_delay_ms = [1.5, 3.0] }", "timing.actuation_delay_ms: expected [low, high] within [0.1, 2.1]"),
                              ('{ actuation_delay = "bench", actuation_delay_ms = [0.1, 0.2] }', "excludes actuation_delay"),
                              ("{ missed_command_probability = [0.2, 0.1] }", "timing.missed_command_probability: expected [low, high]")):

@@ -234,7 +234,8 @@ def timing_table(t, where):
         return None
     if not isinstance(t, dict):
         raise SweepError(f"{where}.timing: expected a table like {{ actuation_delay = \"bench\" }}")
-    unknown_keys(t, {"actuation_delay", "actuation_delay_counts", "missed_command_probability"}, f"{where}.timing")
+    unknown_keys(t, {"actuation_delay", "actuation_delay_counts", "missed_command_probability",
+                     "valve_update_every_periods"}, f"{where}.timing")
     if t.get("actuation_delay", "none") not in DELAYS:
         raise SweepError(f"{where}.timing.actuation_delay: expected one of {', '.join(DELAYS)}, got {t['actuation_delay']!r}")
     counts = t.get("actuation_delay_counts")
@@ -247,6 +248,9 @@ def timing_table(t, where):
     p = number(t.get("missed_command_probability", 0.0), f"{where}.timing.missed_command_probability")
     if not 0.0 <= p <= 0.5:
         raise SweepError(f"{where}.timing.missed_command_probability: {p} outside [0, 0.5]")
+    u = t.get("valve_update_every_periods", 1)
+    if isinstance(u, bool) or not isinstance(u, int) or not 1 <= u <= 50:
+        raise SweepError(f"{where}.timing.valve_update_every_periods: expected a whole number from 1 to 50, got {u!r}")
     return t
 
 
@@ -254,7 +258,8 @@ def timing_text(t):
     lines = ["", "# [timing] of the sweep's variation", "[timing]"]
     for k, v in t.items():
         value = json.dumps(v) if isinstance(v, str) else (
-            "[" + ", ".join(repr(float(x)) for x in v) + "]" if isinstance(v, list) else repr(float(v)))
+            "[" + ", ".join(repr(float(x)) for x in v) + "]" if isinstance(v, list) else
+            str(v) if isinstance(v, int) and k == "valve_update_every_periods" else repr(float(v)))
         lines.append(f"{k} = {value}")
     return "\n".join(lines) + "\n"
 
