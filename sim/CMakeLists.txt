@@ -17,10 +17,10 @@ if(EXC_BUILD_PLANT)
   target_link_libraries(exc_faults PUBLIC exc_protocol exc_hal_interface nlohmann_json::nlohmann_json)
   exc_target_defaults(exc_faults)
 
-  add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/signal_activity.cpp lockstep/lockstep_runner.cpp)
+  add_library(exc_lockstep STATIC lockstep/run_metrics.cpp lockstep/csv_writer.cpp lockstep/signal_activity.cpp lockstep/lockstep_runner.cpp)
   target_include_directories(exc_lockstep PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(exc_lockstep PUBLIC exc_controller_node exc_scenario exc_plant exc_hal exc_machine_params exc_controller_loop exc_faults
-                        nlohmann_json::nlohmann_json)
+                        nlohmann_json::nlohmann_json Threads::Threads)
   exc_target_defaults(exc_lockstep)
 
   add_executable(excavator_sim lockstep/main.cpp)

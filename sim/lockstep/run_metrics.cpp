@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -11,6 +10,7 @@
 
 #include "firmware/cycle/control_cycle.hpp"
 #include "firmware/supervisor/supervisor.hpp"
+#include "sim/lockstep/csv_writer.hpp"
 #include "sim/lockstep/signal_activity.hpp"
 
 namespace exc {
@@ -19,44 +19,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kActivityCutoffHz = 20.0;  // above it a spool's or force's motion is chatter, not tracking
-
-// Shortest text that reads back to the same double: exact and byte-for-byte reproducible.
-// Rows gather here and go to the stream in chunks: a row handed over alone is longer than the
-// file buffer's direct-write threshold, so each one was a write syscall (a tenth of a run: perf).
-class CsvRow {
- public:
-  static constexpr std::size_t kChunkBytes = 64 * 1024;
-  void num(double v) {
-    sep();
-    char buf[32];
-    auto res = std::to_chars(buf, buf + sizeof buf, v);
-    line_.append(buf, res.ptr);
-  }
-  void integer(std::uint64_t v) {
-    sep();
-    char buf[24];
-    auto res = std::to_chars(buf, buf + sizeof buf, v);
-    line_.append(buf, res.ptr);
-  }
-  void end() {
-    line_ += '\n';
-    first_ = true;
-  }
-  bool full() const { return line_.size() >= kChunkBytes; }
-  // Writes the rows gathered so far.
-  void flush_to(std::ostream& out) {
-    out << line_;
-    line_.clear();
-  }
-
- private:
-  void sep() {
-    if (!first_) line_ += ',';
-    first_ = false;
-  }
-  std::string line_;
-  bool first_ = true;
-};
 
 Vec3 to_vec(const std::array<double, 3>& a) { return Vec3(a[0], a[1], a[2]); }
 std::array<double, 3> to_array(const Vec3& v) { return {v[0], v[1], v[2]}; }
@@ -107,6 +69,15 @@ std::string csv_header() {
     for (const char* name : col.names)
       if (name != nullptr) (h += h.empty() ? "" : ",") += name;
   return h + '\n';
+}
+
+// Which of the CSV's values are written as integers, one entry per column.
+std::vector<bool> csv_integer_columns() {
+  std::vector<bool> integer;
+  for (const CsvColumns& col : kCsvColumns)
+    for (const char* name : col.names)
+      if (name != nullptr) integer.push_back(col.integer);
+  return integer;
 }
 
 // Follows one wrench step: the jump of the true d and when d_hat has covered 90 % of it.
@@ -171,14 +142,15 @@ struct RunMetrics::Impl {
   bool was_armed = false;
   StepTracker tracker;
   std::size_t next_step = 0;
-  CsvRow row;
+  std::unique_ptr<CsvWriter> writer;  // with a CSV
+  std::vector<double> row;            // one row's values, reused
   // Per joint: the commanded spool of the controlled periods, and in the steady window the
   // commanded spool and the cylinder force (for the activity metrics, computed at the end).
   std::array<std::vector<double>, 3> spool_run, spool_steady, force_steady;
 };
 
 RunMetrics::RunMetrics(const Scenario& sc, std::ostream* csv)
-    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, 0, false, {}, 0, {}, {}, {}, {}})) {
+    : impl_(std::make_unique<Impl>(Impl{sc, csv, {}, {}, 0.0, 0.0, 0, 0, false, {}, 0, {}, {}, {}, {}, {}})) {
   impl_->s.steady_window_start = sc.duration - sc.settle_window;
   impl_->s.min_supply_pressure = std::numeric_limits<double>::infinity();
   auto& pieces = impl_->s.pieces;
@@ -188,12 +160,14 @@ RunMetrics::RunMetrics(const Scenario& sc, std::ostream* csv)
   } else {
     pieces.push_back(PieceMetrics{sc.controller.follows_contour() ? "contour" : "run", 0, 0, 0, {}, {}});
   }
-  if (csv) *csv << csv_header();
+  if (csv) {
+    *csv << csv_header();
+    impl_->writer = std::make_unique<CsvWriter>(*csv, csv_integer_columns());
+    impl_->row.reserve(impl_->writer->columns());
+  }
 }
 
-RunMetrics::~RunMetrics() {
-  if (impl_->csv) impl_->row.flush_to(*impl_->csv);  // the rows after the last full chunk
-}
+RunMetrics::~RunMetrics() = default;  // the writer writes the rows it still holds
 
 void RunMetrics::add(const ControllerTelemetry& c, const plant::PlantTruth& p) {
   Impl& m = *impl_;
@@ -281,25 +255,21 @@ void RunMetrics::accumulate_errors(Impl& m, const ControllerTelemetry& c, const 
 void RunMetrics::write_row(Impl& m, const ControllerTelemetry& c, const plant::PlantTruth& p, double t,
                            const Vec3& eps, const Vec3& r_ref, const Vec3& bound, const Vec3& qd_true,
                            const Vec3& qd_hat, const Vec3& d_hat, const Vec3& d_true, const Vec3& spool) {
-  if (m.csv) {
-    CsvRow& row = m.row;
+  if (m.writer) {
+    m.row.clear();
     const RowInputs in{c, p, t, eps, r_ref, bound, qd_true, qd_hat, d_hat, d_true, spool};
     for (const CsvColumns& col : kCsvColumns) {
       const std::array<double, 3> v = col.values(in);
-      for (std::size_t i = 0; i < v.size() && col.names[i] != nullptr; ++i) {
-        if (col.integer) row.integer(static_cast<std::uint64_t>(v[i]));
-        else row.num(v[i]);
-      }
+      for (std::size_t i = 0; i < v.size() && col.names[i] != nullptr; ++i) m.row.push_back(v[i]);
     }
-    row.end();
-    if (row.full()) row.flush_to(*m.csv);
+    m.writer->add(m.row);
   }
 }
 
 RunSummary RunMetrics::finish(double period) {
   Impl& m = *impl_;
   RunSummary& s = m.s;
-  if (m.csv) m.row.flush_to(*m.csv);
+  if (m.writer) m.writer->finish();
   if (m.tracker.active()) s.steps.push_back(m.tracker.finish());
   s.cycles = m.n;
   s.simulated_s = static_cast<double>(m.n) * period;
