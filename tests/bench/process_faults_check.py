@@ -614,13 +614,17 @@ def plant_case(v, run):
     # first to say armed, so the request comes before that status (in the period or earlier).
     first_req = requests[0]
     armed_line = per[rearm_k]["status"][0].line
-    in_bb = [f for f in bb if f.id == run.id["OPERATOR_CMD"]]
-    last_own = max(f.line for f in run.of(*CTRL_TX))
-    sent_op = [f for f in run.of("OPERATOR_CMD") if f.line < last_own]
-    v.check(first_req.line < armed_line and len(in_bb) == len(sent_op),
+    # Every operator frame on the bus before the controller's last SYNC reached it: the hub hands
+    # a frame to the recorder first, so one recorded before that SYNC was on the controller's
+    # socket when the SYNC went out, and its last period drained it. One that came later, before
+    # the period's own frames, may have come after the drain (seen under load, ASan).
+    in_bb = [f.data for f in bb if f.id == run.id["OPERATOR_CMD"]]
+    last_sync = max(f.line for f in run.of("SYNC"))
+    sent_op = [f.data for f in run.of("OPERATOR_CMD") if f.line < last_sync]
+    v.check(first_req.line < armed_line and in_bb[:len(sent_op)] == sent_op,
             f"re-armed only after the new arm request: the request at line {first_req.line}, the first armed status "
-            f"(cycle {per[rearm_k]['cycle']}) at line {armed_line}; the controller received all {len(in_bb)} OPERATOR_CMD "
-            f"frames sent while it ran ({len(sent_op)}: heartbeats and requests)")
+            f"(cycle {per[rearm_k]['cycle']}) at line {armed_line}; the controller received {len(in_bb)} OPERATOR_CMD "
+            f"frames, every one of the {len(sent_op)} on the bus before its last SYNC (heartbeats and requests)")
     r = status[rearm_k]
     v.check(r["mode"] == 2 and r["faults"] == 0 and r["first"] == 0 and r["fault_cycle"] == 0
             and per[rearm_k]["cmd"] and per[rearm_k]["cmd"][0].raw["Enable"] == 1,
