@@ -2,6 +2,7 @@
 add_library(exc_firmware STATIC
   model/excavator_model.cpp
   force_loop/force_loop.cpp
+  observers/adaptive_low_pass.cpp
   observers/sliding_mode_observer.cpp
   observers/extended_state_observer.cpp
   observers/super_twisting_observer.cpp

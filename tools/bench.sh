@@ -123,7 +123,7 @@ echo "bench.sh: ${#runs[@]} bench runs in $((ms / 1000)).$((ms % 1000 / 100)) s 
 # numbers are read from there (tests/sweep/robustness_claims.py checks them and reruns a sample).
 sweeps=()
 if [[ ${BENCH_SWEEPS:-1} != 0 ]]; then
-  for s in hydraulics_pm20 hydraulics_pm20_observers payload_hydraulics_200; do
+  for s in hydraulics_pm20 hydraulics_pm20_observers payload_hydraulics_200 payload_hydraulics_200_adaptive; do
     rm -rf "out/sweeps/$s"  # fresh: a sweep resumes with the runs it has, which an older build made
     /usr/bin/python3 tools/sweep/excavator_sweep.py run "sweeps/$s.toml" -o "out/sweeps/$s" -j "$(nproc)"
     mkdir -p docs/sweeps

@@ -33,13 +33,20 @@ inline ContouringConfig table2_contouring_config(ContouringPreset p, const std::
 }
 
 // Table 2: omega = 200, eta = 150, eps_v = 0.3 (SMO); omega = 200 (ESO).
-inline SlidingModeObserverConfig table2_smo_config() noexcept { return {200.0, 150.0, 0.3, false}; }
+inline SlidingModeObserverConfig table2_smo_config() noexcept { return {200.0, 150.0, 0.3, false, 0.0, {}}; }
 inline ExtendedStateObserverConfig table2_eso_config() noexcept { return {200.0}; }
 
 // Table 2's SMO with continuous outputs (docs/controllers.md, eq. (O4)); not the paper's.
 inline SlidingModeObserverConfig filtered_smo_config(double output_filter) noexcept {
   SlidingModeObserverConfig c = table2_smo_config();
   c.output_filter = output_filter;
+  return c;
+}
+// Table 2's SMO with its estimates through the adaptive low-pass (docs/controllers.md, eq. (O5));
+// not the paper's.
+inline SlidingModeObserverConfig adaptive_smo_config(const AdaptiveLowPassConfig& filter) noexcept {
+  SlidingModeObserverConfig c = table2_smo_config();
+  c.adaptive = filter;
   return c;
 }
 

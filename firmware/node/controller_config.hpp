@@ -13,6 +13,7 @@
 #include "firmware/force_loop/force_loop.hpp"
 #include "firmware/model/types.hpp"
 #include "firmware/node/controller_kind.hpp"
+#include "firmware/observers/adaptive_low_pass.hpp"
 #include "firmware/observers/super_twisting_observer.hpp"
 
 namespace exc {
@@ -23,16 +24,17 @@ enum class ReferenceKind { kHold, kJointMove, kLineContour, kPathContour, kJobs 
 
 // The contouring controllers' observer: the preset's (Table 2: SMO for proposed and SMOC, ESO for
 // ESOC) or one of the chatter-free variants of docs/controllers.md, which replace it.
-enum class ObserverChoice : std::uint8_t { kPreset, kSuperTwisting, kFilteredSmo };
+enum class ObserverChoice : std::uint8_t { kPreset, kSuperTwisting, kFilteredSmo, kAdaptiveSmo };
 
 struct ObserverChoiceInfo {
   ObserverChoice choice;
   std::string_view name;  // [controller].observer, and the run summary's "observer"
 };
-inline constexpr std::array<ObserverChoiceInfo, 3> kObserverChoices{{
+inline constexpr std::array<ObserverChoiceInfo, 4> kObserverChoices{{
     {ObserverChoice::kPreset, "preset"},
     {ObserverChoice::kSuperTwisting, "super_twisting"},
     {ObserverChoice::kFilteredSmo, "smo_filtered"},
+    {ObserverChoice::kAdaptiveSmo, "smo_adaptive"},
 }};
 
 constexpr std::string_view observer_choice_name(ObserverChoice c) noexcept {
@@ -70,6 +72,11 @@ struct ControllerConfig {
   ObserverChoice observer = ObserverChoice::kPreset;
   SuperTwistingObserverConfig super_twisting;
   double smo_output_filter = 0.001;  // s, the filtered SMO's v low-pass (eq. (O4))
+  // The adaptive SMO's low-pass of d_hat (eq. (O5)), and the time constant of the force loop's
+  // F_d' filter with it, in place of force_loop.rate_filter_time_constant: its d_hat is smooth
+  // already (docs/controllers.md).
+  AdaptiveLowPassConfig smo_adaptive{3.0, 0.025, 10.0};
+  double smo_adaptive_rate_filter = 0.0005;  // s
 
   bool contouring() const noexcept { return kind != ControllerKind::kJointPd; }
   bool follows_contour() const noexcept {

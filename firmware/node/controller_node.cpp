@@ -115,6 +115,7 @@ ControllerNode::ControllerNode(const MachineParams& machine, const protocol::Dbc
       eso_(model_, table2_eso_config(), period),
       sto_(model_, config.super_twisting, period),
       smo_filtered_(model_, filtered_smo_config(config.smo_output_filter), period),
+      smo_adaptive_(model_, adaptive_smo_config(config.smo_adaptive), period),
       joint_pd_(model_, config.pd,
                 JointReference(config.q_initial, config.q_target, config.move_start, config.move_time)),
       approach_pd_(model_, config.pd, JointReference()),
@@ -159,6 +160,7 @@ Observer* ControllerNode::chosen_observer(ContouringPreset preset) noexcept {
   switch (config_.observer) {
     case ObserverChoice::kSuperTwisting: return &sto_;
     case ObserverChoice::kFilteredSmo: return &smo_filtered_;
+    case ObserverChoice::kAdaptiveSmo: return &smo_adaptive_;
     case ObserverChoice::kPreset: break;
   }
   return preset_observer(preset) == ObserverKind::kSlidingMode ? static_cast<Observer*>(&smo_) : &eso_;
@@ -189,7 +191,9 @@ bool ControllerNode::select(ControllerKind kind) noexcept {
     controller = &*contouring_;
     observer = chosen_observer(preset);
   }
-  cycle_run_.emplace(model_, machine_, cycle_cfg_, *observer, *controller);
+  CycleConfig cycle = cycle_cfg_;
+  if (observer == &smo_adaptive_) cycle.force_loop.rate_filter_time_constant = config_.smo_adaptive_rate_filter;
+  cycle_run_.emplace(model_, machine_, cycle, *observer, *controller);
   kind_ = kind;
   // The barrier is a fault where the law is built on it (a BLF channel); a PD channel's bound is
   // a metric only.

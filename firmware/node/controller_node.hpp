@@ -237,6 +237,7 @@ class ControllerNode {
   ExtendedStateObserver eso_;
   SuperTwistingObserver sto_;
   SlidingModeObserver smo_filtered_;
+  SlidingModeObserver smo_adaptive_;
   JointPdController joint_pd_;
   JointPdController approach_pd_;  // the approach move's controller (the difference observer's pair)
   bool approaching_ = false;

@@ -22,6 +22,7 @@ void SlidingModeObserver::reset(const Vec3& q) noexcept {
   s1_ = q;
   s2_.setZero();
   v_filtered_.setZero();
+  adaptive_.reset();
   started_ = false;
 }
 
@@ -35,6 +36,10 @@ StateEstimate SlidingModeObserver::update(const Vec3& q, const Vec3& u) noexcept
   const Vec3 v = smo_switching_function(q - s1_, cfg_.eta, cfg_.eps_v, cfg_.per_joint_norm);
   q_last_ = q;
   v_last_ = v;
+  if (cfg_.adaptive.on()) {  // (O5)
+    const Vec3 d_hat = adaptive_.step(cfg_.omega * v);
+    return {s2_ + d_hat / cfg_.omega, d_hat};
+  }
   if (cfg_.output_filter > 0.0) {  // (O4)
     v_filtered_ += dt_ / (cfg_.output_filter + dt_) * (v - v_filtered_);
     return {s2_ + v_filtered_, cfg_.omega * v_filtered_};

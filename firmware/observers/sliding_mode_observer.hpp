@@ -8,6 +8,7 @@
 // then computes v_k from the new error; v_k gives this sample's estimates and drives the next
 // advance (docs/equations.md, eq. (12): recomputing v after the update makes the sampled loop unstable).
 #include "firmware/model/excavator_model.hpp"
+#include "firmware/observers/adaptive_low_pass.hpp"
 #include "firmware/observers/observer.hpp"
 
 namespace exc {
@@ -22,6 +23,10 @@ struct SlidingModeObserverConfig {
   // > 0: the filtered variant (docs/controllers.md, eq. (O4)): eq. 12 with v through a first-order
   // low-pass of this time constant (s); 0: eq. 12 as written.
   double output_filter = 0.0;
+  // On: the adaptive variant (docs/controllers.md, eq. (O5)): eq. 12's d_hat = omega v through
+  // the adaptive low-pass, q'_hat = s2 + d_hat / omega with the same filtered v. It takes the
+  // place of output_filter.
+  AdaptiveLowPassConfig adaptive;
 };
 
 // Eq. 13 (eq. 5 when eps_v = 0): v = eta e / (||e|| + eps_v), and 0 where e = 0.
@@ -30,7 +35,7 @@ Vec3 smo_switching_function(const Vec3& e, double eta, double eps_v, bool per_jo
 class SlidingModeObserver final : public Observer {
  public:
   SlidingModeObserver(const ExcavatorModel& model, const SlidingModeObserverConfig& cfg, double period) noexcept
-      : model_(model), cfg_(cfg), dt_(period) {}
+      : model_(model), cfg_(cfg), dt_(period), adaptive_(cfg.adaptive, period) {}
   void reset(const Vec3& q) noexcept override;
   StateEstimate update(const Vec3& q, const Vec3& u) noexcept override;
 
@@ -41,6 +46,7 @@ class SlidingModeObserver final : public Observer {
   Vec3 s1_ = Vec3::Zero(), s2_ = Vec3::Zero();
   Vec3 q_last_ = Vec3::Zero(), v_last_ = Vec3::Zero();  // x1 and v at the last sample
   Vec3 v_filtered_ = Vec3::Zero();
+  AdaptiveLowPass3 adaptive_;
   bool started_ = false;
 };
 

@@ -173,6 +173,10 @@ void read_observer(TomlReader& r, ControllerConfig& cc) {
   cc.super_twisting.disturbance_rate_bound = r.number_or("observer_disturbance_rate_bound_rad_s3", 2000.0, 1.0, 1e7);
   cc.super_twisting.linear_bandwidth = r.number_or("observer_linear_bandwidth_rad_s", 300.0, 0.0, 1e4);
   cc.smo_output_filter = r.number_or("observer_output_filter_ms", 1.0, 0.0, 100.0, 1e-3);
+  cc.smo_adaptive.min_cutoff_hz = r.number_or("observer_adaptive_min_cutoff_hz", 3.0, 0.01, 500.0);
+  cc.smo_adaptive.cutoff_slope = r.number_or("observer_adaptive_cutoff_slope_hz_s3_rad", 0.025, 0.0, 100.0);
+  cc.smo_adaptive.rate_cutoff_hz = r.number_or("observer_adaptive_rate_cutoff_hz", 10.0, 0.01, 500.0);
+  cc.smo_adaptive_rate_filter = r.number_or("observer_adaptive_force_rate_filter_ms", 0.5, 0.0, 100.0, 1e-3);
 }
 
 // [controller] and [bounds]: the controller's tuning, of a scenario or a tuning file. The

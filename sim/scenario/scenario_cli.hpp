@@ -49,8 +49,8 @@ inline void add_scenario_options(CLI::App& app, ScenarioChoice& c) {
   for (const auto& i : kObserverChoices) observers.emplace_back(i.name);
   app.add_option("--observer", c.observer,
                  "Contouring controllers' observer, overriding [controller].observer: preset (the controller's\n"
-                 "Table 2 observer) | super_twisting | smo_filtered (docs/controllers.md, chatter-free observers).\n"
-                 "The run's name gets _<observer>.")
+                 "Table 2 observer) | super_twisting | smo_filtered | smo_adaptive (docs/controllers.md, chatter-free\n"
+                 "observers). The run's name gets _<observer>.")
       ->check(CLI::IsMember(observers));
   app.add_option("-m,--machine", c.machine_path, "Machine parameter file (TOML)")
       ->check(CLI::ExistingFile)

@@ -604,6 +604,10 @@ TEST(TuningFile, EachScenariosTuningReadsBackAsItsControllerSettingsBitForBit) {
         {t.barrier_weight, c.barrier_weight},
         {t.barrier_clamp_fraction, c.barrier_clamp_fraction},
         {t.smo_output_filter, c.smo_output_filter},
+        {t.smo_adaptive.min_cutoff_hz, c.smo_adaptive.min_cutoff_hz},
+        {t.smo_adaptive.cutoff_slope, c.smo_adaptive.cutoff_slope},
+        {t.smo_adaptive.rate_cutoff_hz, c.smo_adaptive.rate_cutoff_hz},
+        {t.smo_adaptive_rate_filter, c.smo_adaptive_rate_filter},
         {t.super_twisting.disturbance_rate_bound, c.super_twisting.disturbance_rate_bound},
         {t.super_twisting.linear_bandwidth, c.super_twisting.linear_bandwidth}};
     for (std::size_t i = 0; i < numbers.size(); ++i) EXPECT_EQ(numbers[i].first, numbers[i].second) << file << " number " << i;

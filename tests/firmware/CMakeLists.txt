@@ -18,6 +18,10 @@ target_link_libraries(test_contour_check PRIVATE exc_firmware exc_machine_params
 exc_test(test_approach_move control/test_approach_move.cpp)
 target_link_libraries(test_approach_move PRIVATE exc_firmware exc_machine_params)
 
+# observers/: the adaptive low-pass of the adaptive SMO against its closed forms.
+exc_test(test_adaptive_low_pass observers/test_adaptive_low_pass.cpp)
+target_link_libraries(test_adaptive_low_pass PRIVATE exc_firmware)
+
 if(EXC_BUILD_PLANT)
   # observers/: the SMO and the ESO on the MuJoCo plant and on a recorded closed-loop run.
   exc_test(test_observers observers/test_observers.cpp)

@@ -2,14 +2,16 @@
 """The robustness numbers the docs give are the sweeps' own, and still what the code gives.
 
 The main job (tools/bench.sh) runs the sweeps of docs/robustness.md and keeps each runs.csv as
-docs/sweeps/<sweep>.csv. Here, in CI's time (about 20 runs of the 2020):
+docs/sweeps/<sweep>.csv. Here, in CI's time (22 runs of the 2584):
   1. each committed CSV has one row per run of its sweep file, in its order;
   2. a sample of 20 runs of the 200-run set (three plants, the softest among them, with every
-     controller in both cases, and two more of Case 2's crossings) is run again through the
-     sweep's own manifest: every cell of runs.csv equals the committed row's;
+     controller in both cases, and two more of Case 2's crossings), and those two plants' Case 2
+     runs with the adaptive SMO, are run again through each sweep's own manifest: every cell of
+     runs.csv equals the committed row's;
   3. the claims docs/robustness.md makes, over every committed run: the proposed law (Table 2's
      observer) keeps every bound in every Case 1 run; every Case 2 run of it that crosses a bound
      crosses only eps_n, by under 3.5 % of the bound, on a plant with a bulk modulus factor under 0.72;
+     with the adaptive SMO it keeps every bound in every run of both cases;
   4. the README's headline columns per variation set, cell by cell, and docs/robustness.md's
      tables (each right after a `<!-- sweep table: NAME -->` line) are what the committed CSVs
      give (tools/report/robustness_doc.py, which the main job runs, writes those tables).
@@ -25,11 +27,16 @@ import subprocess
 import sys
 import tempfile
 
-SETS = ("hydraulics_pm20", "hydraulics_pm20_observers", "payload_hydraulics_200")
-SAMPLE_SET = "payload_hydraulics_200"
-SAMPLE = ([f"{s}-{p}-{c}-preset-s2" for p in ("plant001", "plant033", "plant066")
-           for s in ("case1_horizontal", "case2_slope45") for c in ("proposed", "smoc", "esoc")]
-          + ["case2_slope45-plant026-proposed-preset-s2", "case2_slope45-plant037-proposed-preset-s2"])
+SETS = ("hydraulics_pm20", "hydraulics_pm20_observers", "payload_hydraulics_200", "payload_hydraulics_200_adaptive")
+# Per set, the runs made again: three plants with every controller in both cases and two of Case
+# 2's crossings; of the adaptive SMO's set, the same two plants of Case 2.
+SAMPLES = {
+    "payload_hydraulics_200": ([f"{s}-{p}-{c}-preset-s2" for p in ("plant001", "plant033", "plant066")
+                                for s in ("case1_horizontal", "case2_slope45") for c in ("proposed", "smoc", "esoc")]
+                               + ["case2_slope45-plant026-proposed-preset-s2", "case2_slope45-plant037-proposed-preset-s2"]),
+    "payload_hydraulics_200_adaptive": ["case2_slope45-plant026-proposed-smo_adaptive-s2",
+                                        "case2_slope45-plant037-proposed-smo_adaptive-s2"],
+}
 # The README's headline rows and the sweeps' scenario names.
 CASE_SCENARIO = {"1": "case1_horizontal", "2": "case2_slope45"}
 README_SETS = ("hydraulics_pm20", "payload_hydraulics_200")  # its columns 6 and 7, in this order
@@ -75,18 +82,20 @@ def main():
         check([r["id"] for r in committed[name]] == ids,
               f"docs/sweeps/{name}.csv: one row per run of sweeps/{name}.toml, in its order ({len(committed[name])} of {len(ids)})")
 
-    # 2. The sample, run again through the sweep's own manifest lines.
-    if SAMPLE_SET in committed:
+    # 2. The samples, run again through each sweep's own manifest lines.
+    for sample_set, sample in SAMPLES.items():
+        if sample_set not in committed:
+            continue
         with tempfile.TemporaryDirectory(prefix="robustness_") as tmp:
-            args = argparse.Namespace(sweep=os.path.join(a.src, "sweeps", SAMPLE_SET + ".toml"),
+            args = argparse.Namespace(sweep=os.path.join(a.src, "sweeps", sample_set + ".toml"),
                                       machine=os.path.join(a.src, "config", "machine.toml"),
                                       sim=os.path.join(a.bin, "excavator_sim"), output=tmp)
             sweep, runs, out = sw.plan(args)
             lines = dict(zip((r["id"] for r in runs), open(os.path.join(out, "manifest.txt")).read().splitlines()))
-            missing = [i for i in SAMPLE if i not in lines]
-            check(not missing, f"the sample's runs are runs of the sweep (missing: {missing})")
+            missing = [i for i in sample if i not in lines]
+            check(not missing, f"{sample_set}: the sample's runs are runs of the sweep (missing: {missing})")
             procs = []
-            for rid in SAMPLE:
+            for rid in sample:
                 if rid in lines:
                     procs.append(subprocess.Popen(lines[rid], shell=True))
                     if len(procs) >= 2:
@@ -95,9 +104,9 @@ def main():
                 p.wait()
             sw.collect_runs(sweep, runs, out)
             again = {r["id"]: r for r in raw_rows(os.path.join(out, "runs.csv"))}
-            want = {r["id"]: r for r in committed[SAMPLE_SET]}
-            check(sorted(again) == sorted(SAMPLE), f"the {len(SAMPLE)} sample runs ran ({len(again)} collected)")
-            for rid in SAMPLE:
+            want = {r["id"]: r for r in committed[sample_set]}
+            check(sorted(again) == sorted(sample), f"{sample_set}: the {len(sample)} sample runs ran ({len(again)} collected)")
+            for rid in sample:
                 if rid in again:
                     diff = [k for k in want[rid] if want[rid][k] != again[rid].get(k)]
                     check(not diff, f"{rid}: runs again to the committed row" +
@@ -106,7 +115,14 @@ def main():
 
     # 3. The claims over every committed run.
     for name, rows in typed.items():
+        adaptive = [r for r in rows if r["controller"] == "proposed" and r["observer"] == "smo_adaptive"]
+        if adaptive:
+            check(all(r["keeps_every_bound"] for r in adaptive),
+                  f"{name}: the proposed law on the adaptive SMO keeps every bound in all {len(adaptive)} runs "
+                  f"({sum(r['keeps_every_bound'] for r in adaptive)} do)")
         prop = [r for r in rows if r["controller"] == "proposed" and r["observer"] == "preset"]
+        if not prop:
+            continue
         c1 = [r for r in prop if r["scenario"] == "case1_horizontal"]
         check(bool(c1) and all(r["keeps_every_bound"] for r in c1),
               f"{name}: the proposed law keeps every bound in all {len(c1)} Case 1 runs "

@@ -34,7 +34,7 @@ import tomllib
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CONTROLLERS = ("proposed", "smoc", "esoc")
-OBSERVERS = ("preset", "smo_filtered", "super_twisting")
+OBSERVERS = ("preset", "smo_filtered", "smo_adaptive", "super_twisting")
 ERRORS = ("n", "t", "phi")
 # One table for runs.csv: the column and where it comes from (the run's key, its JSON summary's
 # key with an index for per-joint arrays, or derived).

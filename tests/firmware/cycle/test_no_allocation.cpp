@@ -50,11 +50,21 @@ TEST(NoAllocation, ThePaperControllersCycleAllocatesNothing) {
   c.phi = -100.0 * std::numbers::pi / 180.0;
   const std::array<exc::BoundFunction, 3> b{exc::BoundFunction{0.02, 0.003, 2.0}, exc::BoundFunction{0.05, 0.01, 2.0},
                                             exc::BoundFunction{0.1, 0.02, 2.0}};
-  for (auto preset : {exc::ContouringPreset::kProposed, exc::ContouringPreset::kEsoc}) {
+  // The paper's SMO and ESO, and the adaptive SMO (eq. (O5)).
+  struct Variant {
+    exc::ContouringPreset preset;
+    bool adaptive;
+  };
+  for (const Variant variant : {Variant{exc::ContouringPreset::kProposed, false}, Variant{exc::ContouringPreset::kEsoc, false},
+                                Variant{exc::ContouringPreset::kProposed, true}}) {
+    const exc::ContouringPreset preset = variant.preset;
     exc::ContouringController ctl(model, c, exc::table2_contouring_config(preset, b, 1e-6));
     exc::SlidingModeObserver smo(model, exc::table2_smo_config(), 1e-3);
+    exc::SlidingModeObserver adaptive(model, exc::adaptive_smo_config(exc::ControllerConfig{}.smo_adaptive), 1e-3);
     exc::ExtendedStateObserver eso(model, exc::table2_eso_config(), 1e-3);
-    exc::Observer& obs = preset == exc::ContouringPreset::kEsoc ? static_cast<exc::Observer&>(eso) : smo;
+    exc::Observer& obs = preset == exc::ContouringPreset::kEsoc ? static_cast<exc::Observer&>(eso)
+                         : variant.adaptive                     ? static_cast<exc::Observer&>(adaptive)
+                                                                : smo;
     exc::ControlCycle cycle(model, p, exc::CycleConfig{}, obs, ctl);
     exc::Measurement m;
     m.q = *model.inverse_kinematics(c.at(0.0).r);
@@ -74,7 +84,7 @@ TEST(NoAllocation, ThePaperControllersCycleAllocatesNothing) {
     m.q[2] = std::numeric_limits<double>::quiet_NaN();  // the refusal path too
     sink += cycle.step(m).spool.sum();
     g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 0) << exc::preset_name(preset);
+    EXPECT_EQ(g_allocations.load(), 0) << exc::preset_name(preset) << (variant.adaptive ? ", adaptive SMO" : "");
     EXPECT_TRUE(std::isfinite(sink));
   }
   // The counter works: an allocation while counting is seen.

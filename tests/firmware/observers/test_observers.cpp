@@ -110,18 +110,20 @@ TEST(SlidingModeObserver, ConstantDisturbanceOnTheMujocoPlantIsEstimated) {
 }
 
 // The chatter-free variants on the same machine: the same mean and less noise in d_hat than Table
-// 2's SMO; the filtered SMO's velocity is quieter too.
+// 2's SMO; the filtered and the adaptive SMO's velocity is quieter too.
 TEST(ChatterFreeObservers, ConstantDisturbanceOnTheMujocoPlantIsEstimatedWithLessNoise) {
   const exc::ExcavatorModel model(params());
   exc::SlidingModeObserver smo(model, exc::table2_smo_config(), 1e-3);
   const HeldMachineResult table2 = estimate_on_held_machine(smo, model);
   exc::SlidingModeObserver filtered(model, exc::filtered_smo_config(exc::ControllerConfig{}.smo_output_filter), 1e-3);
+  exc::SlidingModeObserver adaptive(model, exc::adaptive_smo_config(exc::ControllerConfig{}.smo_adaptive), 1e-3);
   exc::SuperTwistingObserver sto(model, exc::SuperTwistingObserverConfig{}, 1e-3);
-  for (exc::Observer* o : {static_cast<exc::Observer*>(&filtered), static_cast<exc::Observer*>(&sto)}) {
+  for (exc::Observer* o : {static_cast<exc::Observer*>(&filtered), static_cast<exc::Observer*>(&adaptive),
+                           static_cast<exc::Observer*>(&sto)}) {
     const HeldMachineResult r = estimate_on_held_machine(*o, model);
     expect_constant_d_estimated(r, 0.1);
     EXPECT_LT(r.worst_error.maxCoeff(), table2.worst_error.maxCoeff());
-    if (o == &filtered) {  // the STO's velocity is no quieter
+    if (o != &sto) {  // the STO's velocity is no quieter
       EXPECT_LT(r.rms_qd_hat, table2.rms_qd_hat);
     }
   }
@@ -175,28 +177,44 @@ TEST(SuperTwistingObserver, LevantsTermsAloneAreExactOnAModelMotionWithABoundedR
   EXPECT_LT(hundredth, 0.5 * tenth);
 }
 
-// (O4) changes only what the SMO reports: its d_hat is Table 2's d_hat through the first-order
-// low-pass, sample for sample, and q'_hat = s2 + v_f with the same shift.
-TEST(FilteredSmo, IsTable2sEstimateThroughTheLowPass) {
+// A variant of Table 2's SMO that changes only what it reports, driven beside Table 2's over any
+// motion and force: its d_hat is `expected(Table 2's d_hat)` sample for sample, and its q'_hat
+// is s2 + d_hat / omega with Table 2's s2. Returns the largest d_hat difference.
+template <typename Expected>
+double worst_against_table2(const exc::SlidingModeObserverConfig& variant_cfg, Expected expected) {
   const exc::ExcavatorModel model(params());
-  const double tau = 1e-3, dt = 1e-3;
+  const double dt = 1e-3;
   exc::SlidingModeObserver table2(model, exc::table2_smo_config(), dt);
-  exc::SlidingModeObserver filtered(model, exc::filtered_smo_config(tau), dt);
+  exc::SlidingModeObserver variant(model, variant_cfg, dt);
   Vec3 q(0.3, -1.2, -0.9);
   table2.reset(q);
-  filtered.reset(q);
-  Vec3 d_lp = Vec3::Zero();
+  variant.reset(q);
   const double omega = exc::table2_smo_config().omega;
   double worst = 0;
   for (int k = 0; k < 3000; ++k) {
     q += Vec3(0.2, -0.1, 0.3) * 1e-3 * std::sin(1e-2 * k);  // any motion
     const Vec3 u(1e4 * std::cos(3e-3 * k), 2e3, -5e3);
-    const auto a = table2.update(q, u), b = filtered.update(q, u);
-    d_lp += dt / (tau + dt) * (a.d_hat - d_lp);
-    worst = std::max(worst, (b.d_hat - d_lp).cwiseAbs().maxCoeff());
+    const auto a = table2.update(q, u), b = variant.update(q, u);
+    worst = std::max(worst, (b.d_hat - expected(a.d_hat)).cwiseAbs().maxCoeff());
     EXPECT_NEAR((b.qd_hat - b.d_hat / omega - (a.qd_hat - a.d_hat / omega)).norm(), 0.0, 1e-9) << "s2 is shared, k " << k;
   }
-  EXPECT_LT(worst, 1e-9);
+  return worst;
+}
+
+// (O4): d_hat is Table 2's through the first-order low-pass, q'_hat = s2 + v_f.
+TEST(FilteredSmo, IsTable2sEstimateThroughTheLowPass) {
+  const double tau = 1e-3, dt = 1e-3;
+  Vec3 d_lp = Vec3::Zero();
+  EXPECT_LT(worst_against_table2(exc::filtered_smo_config(tau),
+                                 [&](const Vec3& d) { return d_lp += dt / (tau + dt) * (d - d_lp); }),
+            1e-9);
+}
+
+// (O5): d_hat is Table 2's through the adaptive low-pass, q'_hat = s2 + d_hat / omega.
+TEST(AdaptiveSmo, IsTable2sEstimateThroughTheAdaptiveLowPass) {
+  const exc::AdaptiveLowPassConfig filter = exc::ControllerConfig{}.smo_adaptive;
+  exc::AdaptiveLowPass3 lp(filter, 1e-3);
+  EXPECT_LT(worst_against_table2(exc::adaptive_smo_config(filter), [&](const Vec3& d) { return lp.step(d); }), 1e-9);
 }
 
 // One closed-loop run (proposed controller, Case 1, hydraulics, sensor noise) recorded, then the
@@ -280,18 +298,19 @@ TEST(Observers, SmoAndEsoOnTheSameRecordedInputBothConvergeAndTheSmoRisesFaster)
 
 namespace {
 
-// Both variants on the recorded input of Case 1: the steady d estimate as good as the others'
+// The variants on the recorded input of Case 1: the steady d estimate as good as the others'
 // (the same 15 % of rms d), with d_hat moving less per period than Table 2's.
 TEST(ChatterFreeObservers, OnTheRecordedInputDHatIsAsGoodAndMovesLess) {
   const Recording rec = record_case1();
   const exc::ExcavatorModel model(params());
   exc::SlidingModeObserver table2(model, exc::table2_smo_config(), 1e-3);
   exc::SlidingModeObserver filtered(model, exc::filtered_smo_config(exc::ControllerConfig{}.smo_output_filter), 1e-3);
+  exc::SlidingModeObserver adaptive(model, exc::adaptive_smo_config(exc::ControllerConfig{}.smo_adaptive), 1e-3);
   exc::SuperTwistingObserver sto(model, exc::SuperTwistingObserverConfig{}, 1e-3);
-  const std::array<exc::Observer*, 3> obs{&table2, &filtered, &sto};
-  const std::array<const char*, 3> names{"table2", "smo_filtered", "super_twisting"};
-  std::array<double, 3> sq{}, travel{};
-  std::array<Vec3, 3> last{};
+  const std::array<exc::Observer*, 4> obs{&table2, &filtered, &adaptive, &sto};
+  const std::array<const char*, 4> names{"table2", "smo_filtered", "smo_adaptive", "super_twisting"};
+  std::array<double, 4> sq{}, travel{};
+  std::array<Vec3, 4> last{};
   double sq_d = 0;
   for (exc::Observer* o : obs) o->reset(rec.m[0].q);
   for (std::size_t k = 0; k < rec.m.size(); ++k) {
@@ -330,6 +349,26 @@ TEST(ChatterFreeObservers, FilteredSmoInTheClosedLoopKeepsTheBoundsWithHalfTheSp
               b.max_abs_eps[0] * 1e3);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(b.bound_violations[i], 0u) << "error " << i;
   EXPECT_LT(b.spool_total_variation_per_s[0], 0.5 * a.spool_total_variation_per_s[0]);
+}
+
+// The closed loop, both cases in full (proposed law, hydraulics, sensor noise, seed 1): the
+// adaptive SMO keeps every bound with the boom spool travelling at most a fifth as far as with
+// Table 2's SMO, and max |eps_n| within 1.2x of Table 2's (docs/controllers.md).
+TEST(ChatterFreeObservers, AdaptiveSmoInTheClosedLoopKeepsTheBoundsWithAFifthOfTheSpoolTravel) {
+  const auto& p = params();
+  for (const char* name : {"case1_horizontal", "case2_slope45"}) {
+    const std::string file = std::string(EXC_SOURCE_DIR) + "/scenarios/" + name + ".toml";
+    exc::Scenario table2 = exc::load_scenario(file, p, "proposed");
+    exc::Scenario adaptive = table2;
+    adaptive.controller.observer = exc::ObserverChoice::kAdaptiveSmo;
+    const exc::RunSummary a = exc::run_lockstep(p, table2, {}), b = exc::run_lockstep(p, adaptive, {});
+    std::printf("%s: boom spool travel %.0f /s (Table 2) -> %.0f /s (smo_adaptive); max |eps_n| %.3f -> %.3f mm\n", name,
+                a.spool_total_variation_per_s[0], b.spool_total_variation_per_s[0], a.max_abs_eps[0] * 1e3,
+                b.max_abs_eps[0] * 1e3);
+    for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(b.bound_violations[i], 0u) << name << " error " << i;
+    EXPECT_LT(b.spool_total_variation_per_s[0], 0.2 * a.spool_total_variation_per_s[0]) << name;
+    EXPECT_LT(b.max_abs_eps[0], 1.2 * a.max_abs_eps[0]) << name;
+  }
 }
 
 }  // namespace
