@@ -90,7 +90,8 @@ set_tests_properties(sweep_small_runs_restarts_and_runs_under_parallel PROPERTIE
 add_test(NAME sweep_robustness_claims_are_the_committed_runs
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/sweep/robustness_claims.py ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(sweep_robustness_claims_are_the_committed_runs PROPERTIES TIMEOUT 300)
-# docs/robustness.md's table of delay margins against the force-loop gain (100 runs) made again.
+# docs/robustness.md's tables of delay margins against the force-loop gain (Table 2's SMO, the
+# adaptive SMO, the valves holding commands: 292 runs) made again.
 add_test(NAME delay_margin_table_is_the_runs
          COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/sweep/delay_margin.py --doc ${PROJECT_SOURCE_DIR}/docs/robustness.md
                  --check --sim $<TARGET_FILE:excavator_sim> -j 2)

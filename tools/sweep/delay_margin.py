@@ -5,10 +5,11 @@ synchronous RPDOs), for each force-loop gain; one markdown table of max |eps_n| 
 that reach a bound, and each gain's margin (the largest delay of the grid with every bound kept
 in both cases). With --valve-update-periods, a row per gain and update rate: the valves take a
 new command only every N periods and hold it (scenario [timing] valve_update_every_periods, as a
-J1939 driver on a 500 kbit/s bus). In process and deterministic: the same table on every machine.
+J1939 driver on a 500 kbit/s bus). --observer runs the law on one of excavator_sim's observers
+(default: Table 2's SMO). In process and deterministic: the same table on every machine.
 
 usage: delay_margin.py [--sim PATH] [--gains 300,200,150,100] [--delays-ms 0,0.3,...]
-                       [--valve-update-periods 1,5] [-j N] [-o FILE]
+                       [--valve-update-periods 1,5] [--observer smo_adaptive] [-j N] [-o FILE]
        delay_margin.py --doc FILE [--check]   each table after one of FILE's lines
                                              `<!-- delay margin table: OPTIONS -->`, made again with
                                              its OPTIONS and written there (--check: only compared)
@@ -25,6 +26,8 @@ import tempfile
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CASES = {1: "scenarios/case1_horizontal.toml", 2: "scenarios/case2_slope45.toml"}
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from excavator_sweep import OBSERVERS  # noqa: E402  (the sweep tool's list of excavator_sim's observers)
 
 
 def bad(message):
@@ -54,9 +57,10 @@ def with_gain(text, gain, update_periods):
     return out
 
 
-def run(sim, scenario, delay_ms, tmp):
+def run(sim, scenario, delay_ms, observer, tmp):
     out = tempfile.mkdtemp(dir=tmp)
-    p = subprocess.run([sim, "--scenario", scenario, "--controller", "proposed", "--actuation-offset-us",
+    chosen = [] if observer == "preset" else ["--observer", observer]
+    p = subprocess.run([sim, "--scenario", scenario, "--controller", "proposed", *chosen, "--actuation-offset-us",
                         repr(delay_ms * 1e3), "--json", "--quiet", "-o", out], capture_output=True, text=True)
     if p.returncode != 0:
         raise RuntimeError(f"{scenario} at {delay_ms} ms: exit {p.returncode}\n{p.stderr[-800:]}")
@@ -104,6 +108,8 @@ def parser():
     ap.add_argument("--delays-ms", default="0,0.3,0.6,0.9,1.2,1.5,1.8", help="delays, ms (default %(default)s)")
     ap.add_argument("--valve-update-periods",
                     help="the valves take a new command every N periods, N from 1 to 50: a row for each N given")
+    ap.add_argument("--observer", default="preset", choices=OBSERVERS,
+                    help="the proposed law's observer (excavator_sim --observer; default %(default)s: Table 2's SMO)")
     ap.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("-o", "--output", help="write the table here too")
     ap.add_argument("--doc", help="the markdown file whose marked table to make again (see above)")
@@ -150,7 +156,7 @@ def table(a):
                         with open(os.path.join(REPO, path)) as f, open(scen, "w") as o:
                             o.write(with_gain(f.read(), g, u))
                         for d in delays:
-                            jobs[pool.submit(run, a.sim, scen, d, tmp)] = (g, u, c, d)
+                            jobs[pool.submit(run, a.sim, scen, d, a.observer, tmp)] = (g, u, c, d)
             for i, fut in enumerate(concurrent.futures.as_completed(jobs), 1):
                 try:
                     res[jobs[fut]] = fut.result()
